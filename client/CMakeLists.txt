@@ -1,0 +1,8 @@
+set(CHUTE_CLIENT_SOURCES main.cpp progress_bar.cpp)
+foreach(area results remote)
+  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${area}.cmake)
+    include(${CMAKE_CURRENT_SOURCE_DIR}/${area}.cmake)  # appends to CHUTE_CLIENT_SOURCES
+  endif()
+endforeach()
+add_executable(chute ${CHUTE_CLIENT_SOURCES})
+target_link_libraries(chute PRIVATE chute::core)

@@ -1,0 +1,106 @@
+// chute: command-line client. `chute run SPEC.json` runs a job locally, without a daemon.
+#include <unistd.h>
+
+#include <atomic>
+#include <csignal>
+#include <cstdio>
+#include <cstring>
+#include <fstream>
+#include <iostream>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "chute/run.hpp"
+#include "chute/spec.hpp"
+#include "progress_bar.hpp"
+
+namespace {
+
+std::atomic<bool> g_stop{false};
+void on_signal(int) { g_stop.store(true); }
+
+constexpr int kExitOk = 0;
+constexpr int kExitUsage = 2;
+constexpr int kExitBadSpec = 3;
+constexpr int kExitIo = 4;
+
+const char* kUsage =
+    "usage: chute run SPEC.json [-o RESULT.json] [--quiet]\n"
+    "  run     run a chute job locally and write its result JSON\n";
+
+bool read_file(const std::string& path, std::string& out) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) return false;
+  std::ostringstream ss;
+  ss << in.rdbuf();
+  out = ss.str();
+  return true;
+}
+
+int cmd_run(const std::vector<std::string>& args) {
+  std::string spec_path, out_path;
+  bool quiet = false;
+  for (std::size_t i = 0; i < args.size(); ++i) {
+    if (args[i] == "-o" && i + 1 < args.size()) out_path = args[++i];
+    else if (args[i] == "--quiet") quiet = true;
+    else if (spec_path.empty() && args[i][0] != '-') spec_path = args[i];
+    else { std::fprintf(stderr, "chute run: unexpected argument '%s'\n%s", args[i].c_str(), kUsage); return kExitUsage; }
+  }
+  if (spec_path.empty()) { std::fprintf(stderr, "%s", kUsage); return kExitUsage; }
+  std::string text;
+  if (!read_file(spec_path, text)) {
+    std::fprintf(stderr, "chute run: cannot read %s: %s\n", spec_path.c_str(), std::strerror(errno));
+    return kExitIo;
+  }
+  chute::Spec spec;
+  try {
+    spec = chute::parse_spec(text);
+  } catch (const chute::SpecError& e) {
+    std::fprintf(stderr, "chute run: invalid spec: %s\n", e.what());
+    return kExitBadSpec;
+  }
+  if (out_path.empty()) out_path = spec.name + ".result.json";
+
+  chute::Run run(spec);
+  chute::cli::ProgressBar bar(!quiet && isatty(STDERR_FILENO));
+  run.add_observer(&bar);
+  std::signal(SIGINT, on_signal);
+  std::signal(SIGTERM, on_signal);
+  const chute::Status status = run.execute(&g_stop);
+  bar.finish();
+
+  std::ofstream out(out_path, std::ios::binary);
+  out << run.result_json() << "\n";
+  out.close();
+  if (!out) {
+    std::fprintf(stderr, "chute run: cannot write %s\n", out_path.c_str());
+    return kExitIo;
+  }
+  const auto& p = run.simulation().particles();
+  const auto& series = run.series();
+  std::printf("%s: status %s after t = %.2f (%llu steps, %zu mobile + %zu base grains)\n", spec.name.c_str(),
+              chute::to_string(status), run.simulation().time(),
+              static_cast<unsigned long long>(run.simulation().step_count()), p.n - p.n_frozen, p.n_frozen);
+  if (!series.empty()) {
+    std::printf("  kinetic energy per grain %.4g mgd, %.2f contacts per grain\n", series.back().ke_per_grain,
+                series.back().contacts_per_grain);
+  }
+  std::printf("  %.3g particle-steps/s on %d thread(s), %.1f s wall\n",
+              run.wall_seconds() > 0 ? static_cast<double>(run.simulation().step_count()) * p.n / run.wall_seconds() : 0.0,
+              run.simulation().params().threads, run.wall_seconds());
+  std::printf("  result written to %s\n", out_path.c_str());
+  return kExitOk;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  if (argc < 2) { std::fprintf(stderr, "%s", kUsage); return kExitUsage; }
+  const std::string cmd = argv[1];
+  std::vector<std::string> args(argv + 2, argv + argc);
+  if (cmd == "run") return cmd_run(args);
+  if (cmd == "-h" || cmd == "--help" || cmd == "help") { std::printf("%s", kUsage); return kExitOk; }
+  std::fprintf(stderr, "chute: unknown command '%s'\n%s", cmd.c_str(), kUsage);
+  return kExitUsage;
+}

@@ -1,0 +1,54 @@
+#pragma once
+// Verlet neighbour list with a skin, built through a cell grid, with the
+// grain–grain contact history (tangential springs) stored beside it.
+//
+// The list is a half list in CSR form: grain i's partners j > i are
+// partner[offset[i] .. offset[i+1]), sorted by j. Pairs of two frozen grains are
+// left out. A rebuild is a pure function of the positions and the previous list
+// (whose springs are carried over pair by pair), so it is deterministic and can
+// be restored exactly from a checkpoint.
+#include <cstddef>
+#include <cstdint>
+#include <vector>
+
+#include "chute/box.hpp"
+#include "chute/particles.hpp"
+
+namespace chute {
+
+class NeighbourList {
+ public:
+  std::vector<std::uint32_t> offset;   // n + 1
+  std::vector<std::uint32_t> partner;  // j of each pair slot
+  std::vector<double> xi_x, xi_y, xi_z;  // tangential spring of each pair slot [d]
+  std::vector<double> ref_x, ref_y, ref_z;  // positions at the last build [d]
+  std::vector<std::size_t> part_begin;  // work partitions: grains [part_begin[t], part_begin[t+1])
+  double skin = 0.2;
+  std::uint64_t builds = 0;
+
+  std::size_t pairs() const { return partner.size(); }
+
+  /// Rebuilds the list for the current positions, carrying springs over, and
+  /// splits the grains into `partitions` ranges of about equal work.
+  void build(const Particles& p, const Box& box, double skin_length, int partitions);
+
+  /// Largest squared displacement of a mobile grain since the last build.
+  double max_displacement2(const Particles& p, const Box& box) const;
+
+  /// Number of pair slots whose spring is non-zero (contacts that carry history).
+  std::size_t springs_in_use() const;
+
+ private:
+  template <class Visit>
+  void for_each_candidate(const Particles& p, const Box& box, std::size_t i, Visit&& visit) const;
+
+  // grid and scratch, kept between builds so that rebuilding does not allocate
+  int ncx_ = 0, ncy_ = 0, ncz_ = 0;
+  double lox_ = 0, loy_ = 0, loz_ = 0, csx_ = 1, csy_ = 1, csz_ = 1;
+  double cut_extra_ = 0;
+  std::vector<std::uint32_t> cell_of_, cell_start_, cell_items_, count_;
+  std::vector<std::uint32_t> new_offset_, new_partner_;
+  std::vector<double> new_xi_x_, new_xi_y_, new_xi_z_;
+};
+
+}  // namespace chute

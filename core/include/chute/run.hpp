@@ -1,0 +1,101 @@
+#pragma once
+// The chute protocol driver: spin-up at theta_start, transient at theta until the
+// flow is steady (or jams, or the budget runs out), then sampling.
+//
+// The driver owns the Simulation and calls its observers at fixed step intervals;
+// observers never change the state. Every decision depends on the state only
+// (never on wall-clock time), so a run is reproducible step for step.
+#include <atomic>
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "chute/scene/chute.hpp"
+#include "chute/simulation.hpp"
+#include "chute/spec.hpp"
+
+namespace chute {
+
+enum class Phase { spinup, transient, sampling, done };
+enum class Status { running, steady, jammed, not_steady, capped, interrupted, failed };
+
+const char* to_string(Phase p);
+const char* to_string(Status s);
+
+/// One point of the diagnostic series, taken every `diag_interval` of simulated time.
+struct SeriesPoint {
+  double t;            ///< simulated time [sqrt(d/g)]
+  double ke_per_grain; ///< kinetic energy per mobile grain [mgd]
+  double outflow;      ///< net mass through the periodic boundary since t = 0 [m]
+  double contacts_per_grain;  ///< grain–grain contacts per grain (2 x pairs / grains)
+};
+
+struct Progress {
+  Phase phase;
+  double t;            ///< simulated time
+  double t_target;     ///< simulated time at which the run is expected to end
+  std::uint64_t step;
+  double fraction;     ///< 0..1
+  double steps_per_s;
+  double eta_s;
+  double ke_per_grain;
+  double q_star;       ///< outflow rate over the last window, Q/(d sqrt(gd))
+};
+
+class RunObserver {
+ public:
+  virtual ~RunObserver() = default;
+  virtual void on_phase(Phase, const Simulation&) {}
+  /// Called every sampling.every steps of the sampling phase.
+  virtual void on_sample(const Simulation&) {}
+  virtual void on_series(const SeriesPoint&) {}
+  /// Called about every progress_interval_s of wall time.
+  virtual void on_progress(const Progress&) {}
+};
+
+class Run {
+ public:
+  explicit Run(Spec spec);
+
+  void add_observer(RunObserver* o) { observers_.push_back(o); }
+  void set_progress_interval(double seconds) { progress_interval_s_ = seconds; }
+
+  /// Runs to the end of the protocol, to max_steps, or until *stop becomes true.
+  Status execute(const std::atomic<bool>* stop = nullptr);
+
+  const Spec& spec() const { return spec_; }
+  const Simulation& simulation() const { return *sim_; }
+  Phase phase() const { return phase_; }
+  Status status() const { return status_; }
+  double dt() const { return dt_; }
+  double diag_interval() const { return diag_steps_ * dt_; }
+  const std::vector<SeriesPoint>& series() const { return series_; }
+  double steady_time() const { return steady_time_; }
+  double wall_seconds() const { return wall_s_; }
+
+  /// Result document (JSON text): spec, status, series, performance.
+  std::string result_json() const;
+
+ private:
+  void enter(Phase p);
+  void record_series();
+  bool transient_decision();  // true when the transient phase is over
+  Progress progress(double steps_per_s) const;
+
+  Spec spec_;
+  double dt_;
+  std::unique_ptr<Simulation> sim_;
+  std::vector<RunObserver*> observers_;
+  Phase phase_ = Phase::spinup;
+  Status status_ = Status::running;
+  std::uint64_t phase_start_step_ = 0;
+  std::uint64_t diag_steps_ = 1;
+  std::vector<SeriesPoint> series_;
+  double steady_time_ = -1;
+  double progress_interval_s_ = 0.5;
+  double wall_s_ = 0;
+  std::uint64_t steps_run_ = 0;
+};
+
+}  // namespace chute

@@ -1,0 +1,93 @@
+#pragma once
+// The DEM engine: velocity-Verlet integration of translation and rotation,
+// grain–grain and grain–sidewall spring–dashpot contacts with tangential history.
+//
+// One step is: kick (half) -> drift -> rebuild the neighbour list if a grain moved
+// more than skin/2 -> forces -> kick (half). Work is split into a fixed number of
+// partitions (the thread count); each writes forces into its own buffer and the
+// buffers are summed in partition order, so a run is bit-reproducible for a
+// given partition count whatever the OpenMP scheduling.
+#include <cstdint>
+#include <vector>
+
+#include "chute/box.hpp"
+#include "chute/material.hpp"
+#include "chute/neighbours.hpp"
+#include "chute/particles.hpp"
+#include "chute/vec3.hpp"
+
+namespace chute {
+
+struct EngineParams {
+  Material material;
+  Box box;
+  Vec3 gravity{0, 0, -1};  ///< [g]
+  double dt = 1e-5;        ///< time step [sqrt(d/g)]
+  double skin = 0.2;       ///< Verlet skin [d]
+  int threads = 1;         ///< partitions and OpenMP threads, >= 1
+};
+
+/// Contact history of each grain with the two sidewalls (y = -W/2 and y = +W/2).
+struct WallHistory {
+  std::vector<double> lo_x, lo_y, lo_z, hi_x, hi_y, hi_z;
+};
+
+class Simulation {
+ public:
+  Simulation(Particles particles, EngineParams params);
+
+  void step();
+  void run(std::uint64_t steps) { for (std::uint64_t s = 0; s < steps; ++s) step(); }
+
+  const Particles& particles() const { return p_; }
+  Particles& particles() { return p_; }
+  const EngineParams& params() const { return params_; }
+  const NeighbourList& neighbours() const { return nl_; }
+  NeighbourList& neighbours() { return nl_; }
+  const WallHistory& wall_history() const { return wall_; }
+  WallHistory& wall_history() { return wall_; }
+
+  void set_gravity(Vec3 g) { params_.gravity = g; }
+  /// Changes the normal stiffness (k_t follows through kt_over_kn); for stiffness ramps.
+  void set_stiffness(double kn);
+  /// Changes the time step (positions and velocities stay consistent: Verlet kicks use the new dt).
+  void set_dt(double dt);
+  double time() const { return time_; }
+  std::uint64_t step_count() const { return step_; }
+  void set_clock(std::uint64_t step, double time) { step_ = step; time_ = time; }
+
+  /// Translational plus rotational kinetic energy of the mobile grains [mgd].
+  double kinetic_energy() const;
+  /// Net mass carried downstream through the periodic boundary since the start [m].
+  double outflow_mass() const;
+  /// Number of grain–grain pairs in contact at the last force evaluation.
+  std::size_t contacts() const { return contacts_; }
+
+  /// Recomputes forces for the current state (after editing particles by hand).
+  void refresh_forces();
+
+ private:
+  void kick_and_drift();
+  void compute_forces();
+  void finish_kick();
+  void pair_forces(int part, double* fx, double* fy, double* fz, double* tx, double* ty,
+                   double* tz, std::size_t& contacts);
+  void wall_forces(int part, double* fx, double* fy, double* fz, double* tx, double* ty,
+                   double* tz);
+
+  Particles p_;
+  EngineParams params_;
+  NeighbourList nl_;
+  WallHistory wall_;
+  double zeta_ = 0;
+  double kt_ = 0;
+  double time_ = 0;
+  std::uint64_t step_ = 0;
+  std::size_t contacts_ = 0;
+  double max_disp2_ = 0;
+  // force buffers of partitions 1..T-1 (partition 0 writes into the particle arrays)
+  std::vector<std::vector<double>> buffers_;
+  std::vector<std::size_t> part_contacts_;
+};
+
+}  // namespace chute

@@ -1,0 +1,88 @@
+#pragma once
+// The job spec: one chute flow. Every field is optional; defaults are the paper's set-up.
+// JSON field names are part of the public interface (see docs/spec.md).
+#include <cstdint>
+#include <optional>
+#include <stdexcept>
+#include <string>
+
+namespace chute {
+
+struct GeometrySpec {
+  double W = 10.0;                  ///< gap between the sidewalls [d], > 1 + polydispersity
+  double Lx = 25.3;                 ///< periodic length [d]
+  std::optional<std::int64_t> N;    ///< mobile grains; default: a bed about 40 d deep
+  double polydispersity = 0.2;      ///< diameters uniform in [1 - p, 1 + p], 0 <= p < 1
+};
+
+struct MaterialSpec {
+  double kn = 5.6e6;                ///< normal stiffness [mg/d]
+  double kt_over_kn = 2.0 / 7.0;    ///< k_t / k_n
+  double en = 0.88;                 ///< normal restitution, (0, 1]
+  double mu_gg = 0.5;               ///< grain–grain friction
+  double mu_gw = 0.5;               ///< grain–sidewall friction
+};
+
+struct ProtocolSpec {
+  double theta_start = 70.0;        ///< spin-up angle [deg], (0, 90)
+  double t_start = 100.0;           ///< spin-up duration [sqrt(d/g)]
+  double theta = 50.0;              ///< target angle [deg], (0, 90)
+  double t_transient_max = 2000.0;  ///< transient budget [sqrt(d/g)]
+  double t_sample = 200.0;          ///< sampling period [sqrt(d/g)]
+  double steady_window = 20.0;      ///< window of the steady-state test [sqrt(d/g)]
+  double steady_tol = 0.05;         ///< relative tolerance of the steady-state test
+  double jam_ke = 1e-5;             ///< kinetic energy per grain below which the pile is jammed [mgd]
+};
+
+struct NumericsSpec {
+  double dt_over_tc = 0.05;         ///< dt in units of the shortest contact duration
+  double skin = 0.2;                ///< Verlet skin [d]
+  int threads = 0;                  ///< 0: all cores
+  std::optional<std::uint64_t> max_steps;  ///< cap on the total number of steps
+};
+
+struct SamplingSpec {
+  double dz = 1.0;                  ///< slab height of the vertical profiles [d]
+  double dy = 1.0;                  ///< cell width of the transverse profiles [d]
+  int every = 50;                   ///< steps between samples
+};
+
+struct Spec {
+  std::string name = "chute";
+  std::uint64_t seed = 1;
+  GeometrySpec geometry;
+  MaterialSpec material;
+  ProtocolSpec protocol;
+  NumericsSpec numerics;
+  SamplingSpec sampling;
+};
+
+/// A spec that cannot run: names the field (dotted path) and the reason.
+class SpecError : public std::runtime_error {
+ public:
+  SpecError(std::string field, const std::string& reason)
+      : std::runtime_error(field + ": " + reason), field_(std::move(field)), reason_(reason) {}
+  const std::string& field() const { return field_; }
+  const std::string& reason() const { return reason_; }
+
+ private:
+  std::string field_;
+  std::string reason_;
+};
+
+/// Parses and validates a JSON spec; throws SpecError.
+Spec parse_spec(const std::string& json_text);
+/// Checks every value; throws SpecError for the first bad field.
+void validate(const Spec& spec);
+/// The spec as canonical JSON with every default filled in.
+std::string spec_to_json(const Spec& spec);
+
+// Quantities derived from a spec.
+double smallest_contact_duration(const Spec& spec);  ///< t_c of the two smallest grains
+double time_step(const Spec& spec);                  ///< dt = dt_over_tc * t_c
+std::int64_t default_grain_count(const GeometrySpec& g);
+std::int64_t base_grain_count(const GeometrySpec& g);
+std::int64_t grain_count(const Spec& spec);
+int resolved_threads(const Spec& spec);
+
+}  // namespace chute

@@ -1,0 +1,199 @@
+#include "chute/neighbours.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+namespace chute {
+
+namespace {
+
+int cells_along(double extent, double min_size) {
+  return std::max(1, static_cast<int>(std::floor(extent / min_size)));
+}
+
+int clamp_index(double coord, double lo, double size, int count) {
+  const int c = static_cast<int>(std::floor((coord - lo) / size));
+  return std::clamp(c, 0, count - 1);
+}
+
+}  // namespace
+
+template <class Visit>
+void NeighbourList::for_each_candidate(const Particles& p, const Box& box, std::size_t i,
+                                       Visit&& visit) const {
+  const int cx = clamp_index(p.x[i], lox_, csx_, ncx_);
+  const int cy = clamp_index(p.y[i], loy_, csy_, ncy_);
+  const int cz = clamp_index(p.z[i], loz_, csz_, ncz_);
+  const bool i_frozen = i < p.n_frozen;
+  const double xi = p.x[i], yi = p.y[i], zi = p.z[i], ri = p.radius[i];
+  for (int dz = -1; dz <= 1; ++dz) {
+    const int z = cz + dz;
+    if (z < 0 || z >= ncz_) continue;
+    for (int dy = -1; dy <= 1; ++dy) {
+      const int y = cy + dy;
+      if (y < 0 || y >= ncy_) continue;
+      for (int dx = -1; dx <= 1; ++dx) {
+        int x = cx + dx;
+        if (box.periodic_x) {
+          if (ncx_ == 1 && dx != 0) continue;  // one column holds every image
+          x = (x + ncx_) % ncx_;
+        } else if (x < 0 || x >= ncx_) {
+          continue;
+        }
+        const std::size_t cell = (static_cast<std::size_t>(z) * ncy_ + y) * ncx_ + x;
+        for (std::uint32_t k = cell_start_[cell]; k < cell_start_[cell + 1]; ++k) {
+          const std::uint32_t j = cell_items_[k];
+          if (j <= i) continue;
+          if (i_frozen && j < p.n_frozen) continue;
+          const double ddx = box.wrap_dx(xi - p.x[j]);
+          const double ddy = yi - p.y[j];
+          const double ddz = zi - p.z[j];
+          const double cut = ri + p.radius[j] + cut_extra_;
+          if (ddx * ddx + ddy * ddy + ddz * ddz < cut * cut) visit(j);
+        }
+      }
+    }
+  }
+}
+
+void NeighbourList::build(const Particles& p, const Box& box, double skin_length,
+                          int partitions) {
+  const std::size_t n = p.n;
+  skin = skin_length;
+  cut_extra_ = skin_length;
+  double rmax = 0;
+  double lo[3] = {std::numeric_limits<double>::max(), std::numeric_limits<double>::max(),
+                  std::numeric_limits<double>::max()};
+  double hi[3] = {std::numeric_limits<double>::lowest(), std::numeric_limits<double>::lowest(),
+                  std::numeric_limits<double>::lowest()};
+  for (std::size_t i = 0; i < n; ++i) {
+    rmax = std::max(rmax, p.radius[i]);
+    lo[0] = std::min(lo[0], p.x[i]); hi[0] = std::max(hi[0], p.x[i]);
+    lo[1] = std::min(lo[1], p.y[i]); hi[1] = std::max(hi[1], p.y[i]);
+    lo[2] = std::min(lo[2], p.z[i]); hi[2] = std::max(hi[2], p.z[i]);
+  }
+  if (n == 0) { lo[0] = lo[1] = lo[2] = 0; hi[0] = hi[1] = hi[2] = 1; }
+  const double cs = 2.0 * rmax + skin_length;
+
+  // grid: periodic x spans [0, lx); other directions span the grains
+  if (box.periodic_x) {
+    lox_ = 0; ncx_ = cells_along(box.lx, cs);
+    if (ncx_ < 3) ncx_ = 1;  // fewer than three columns would visit a cell twice
+    csx_ = box.lx / ncx_;
+  } else {
+    lox_ = lo[0]; ncx_ = cells_along(hi[0] - lo[0], cs); csx_ = std::max(cs, (hi[0] - lo[0]) / ncx_);
+  }
+  loy_ = lo[1]; ncy_ = cells_along(hi[1] - lo[1], cs); csy_ = std::max(cs, (hi[1] - lo[1]) / ncy_);
+  loz_ = lo[2]; ncz_ = cells_along(hi[2] - lo[2], cs); csz_ = std::max(cs, (hi[2] - lo[2]) / ncz_);
+  // grains thrown far away must not make the grid huge: coarsen z, then y
+  const std::size_t max_cells = 8 * n + 4096;
+  while (static_cast<std::size_t>(ncx_) * ncy_ * ncz_ > max_cells && ncz_ > 1) {
+    ncz_ = (ncz_ + 1) / 2; csz_ = std::max(cs, (hi[2] - lo[2]) / ncz_);
+  }
+  while (static_cast<std::size_t>(ncx_) * ncy_ * ncz_ > max_cells && ncy_ > 1) {
+    ncy_ = (ncy_ + 1) / 2; csy_ = std::max(cs, (hi[1] - lo[1]) / ncy_);
+  }
+  const std::size_t cells = static_cast<std::size_t>(ncx_) * ncy_ * ncz_;
+
+  // counting sort of the grains by cell (stable: ascending index within a cell)
+  cell_of_.resize(n);
+  cell_start_.assign(cells + 1, 0);
+  for (std::size_t i = 0; i < n; ++i) {
+    const int cx = clamp_index(p.x[i], lox_, csx_, ncx_);
+    const int cy = clamp_index(p.y[i], loy_, csy_, ncy_);
+    const int cz = clamp_index(p.z[i], loz_, csz_, ncz_);
+    const std::uint32_t c = static_cast<std::uint32_t>((static_cast<std::size_t>(cz) * ncy_ + cy) * ncx_ + cx);
+    cell_of_[i] = c;
+    ++cell_start_[c + 1];
+  }
+  for (std::size_t c = 0; c < cells; ++c) cell_start_[c + 1] += cell_start_[c];
+  cell_items_.resize(n);
+  count_.assign(cells, 0);
+  for (std::size_t i = 0; i < n; ++i) {
+    const std::uint32_t c = cell_of_[i];
+    cell_items_[cell_start_[c] + count_[c]++] = static_cast<std::uint32_t>(i);
+  }
+
+  // pass 1: count partners; pass 2: fill, sort and carry springs over
+  new_offset_.resize(n + 1);
+  new_offset_[0] = 0;
+  const long long ln = static_cast<long long>(n);
+#pragma omp parallel for schedule(static) num_threads(partitions)
+  for (long long ii = 0; ii < ln; ++ii) {
+    std::uint32_t c = 0;
+    for_each_candidate(p, box, static_cast<std::size_t>(ii), [&](std::uint32_t) { ++c; });
+    new_offset_[ii + 1] = c;
+  }
+  for (std::size_t i = 0; i < n; ++i) new_offset_[i + 1] += new_offset_[i];
+  const std::size_t total = new_offset_[n];
+  new_partner_.resize(total);
+  new_xi_x_.resize(total);
+  new_xi_y_.resize(total);
+  new_xi_z_.resize(total);
+  const bool have_old = offset.size() == n + 1;
+#pragma omp parallel for schedule(static) num_threads(partitions)
+  for (long long ii = 0; ii < ln; ++ii) {
+    const std::size_t i = static_cast<std::size_t>(ii);
+    std::uint32_t* out = new_partner_.data() + new_offset_[i];
+    std::size_t m = 0;
+    for_each_candidate(p, box, i, [&](std::uint32_t j) { out[m++] = j; });
+    std::sort(out, out + m);
+    std::size_t k_old = have_old ? offset[i] : 0;
+    const std::size_t k_old_end = have_old ? offset[i + 1] : 0;
+    for (std::size_t k = 0; k < m; ++k) {
+      const std::size_t slot = new_offset_[i] + k;
+      while (k_old < k_old_end && partner[k_old] < out[k]) ++k_old;
+      if (k_old < k_old_end && partner[k_old] == out[k]) {
+        new_xi_x_[slot] = xi_x[k_old];
+        new_xi_y_[slot] = xi_y[k_old];
+        new_xi_z_[slot] = xi_z[k_old];
+      } else {
+        new_xi_x_[slot] = new_xi_y_[slot] = new_xi_z_[slot] = 0.0;
+      }
+    }
+  }
+  offset.swap(new_offset_);
+  partner.swap(new_partner_);
+  xi_x.swap(new_xi_x_);
+  xi_y.swap(new_xi_y_);
+  xi_z.swap(new_xi_z_);
+
+  ref_x.assign(p.x.begin(), p.x.end());
+  ref_y.assign(p.y.begin(), p.y.end());
+  ref_z.assign(p.z.begin(), p.z.end());
+
+  // partitions of about equal work: one unit per grain plus one per pair slot
+  part_begin.resize(static_cast<std::size_t>(partitions) + 1);
+  const double work = static_cast<double>(n + total);
+  std::size_t i = 0;
+  part_begin[0] = 0;
+  for (int t = 1; t < partitions; ++t) {
+    const double target = work * t / partitions;
+    while (i < n && static_cast<double>(i + offset[i]) < target) ++i;
+    part_begin[t] = i;
+  }
+  part_begin[partitions] = n;
+  ++builds;
+}
+
+double NeighbourList::max_displacement2(const Particles& p, const Box& box) const {
+  double worst = 0;
+  for (std::size_t i = p.n_frozen; i < p.n; ++i) {
+    const double dx = box.wrap_dx(p.x[i] - ref_x[i]);
+    const double dy = p.y[i] - ref_y[i];
+    const double dz = p.z[i] - ref_z[i];
+    worst = std::max(worst, dx * dx + dy * dy + dz * dz);
+  }
+  return worst;
+}
+
+std::size_t NeighbourList::springs_in_use() const {
+  std::size_t c = 0;
+  for (std::size_t k = 0; k < partner.size(); ++k) {
+    if (xi_x[k] != 0.0 || xi_y[k] != 0.0 || xi_z[k] != 0.0) ++c;
+  }
+  return c;
+}
+
+}  // namespace chute

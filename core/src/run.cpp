@@ -1,0 +1,234 @@
+#include "chute/run.hpp"
+
+#include <chrono>
+#include <cmath>
+#include <nlohmann/json.hpp>
+
+#include "chute/spec_json.hpp"
+
+namespace chute {
+
+const char* to_string(Phase p) {
+  switch (p) {
+    case Phase::spinup: return "spinup";
+    case Phase::transient: return "transient";
+    case Phase::sampling: return "sampling";
+    case Phase::done: return "done";
+  }
+  return "?";
+}
+
+const char* to_string(Status s) {
+  switch (s) {
+    case Status::running: return "running";
+    case Status::steady: return "steady";
+    case Status::jammed: return "jammed";
+    case Status::not_steady: return "not_steady";
+    case Status::capped: return "capped";
+    case Status::interrupted: return "interrupted";
+    case Status::failed: return "failed";
+  }
+  return "?";
+}
+
+Run::Run(Spec spec) : spec_(std::move(spec)), dt_(time_step(spec_)) {
+  validate(spec_);
+  ChuteScene scene = build_chute(spec_);
+  EngineParams params;
+  params.material = Material{spec_.material.kn, spec_.material.kt_over_kn, spec_.material.en,
+                             spec_.material.mu_gg, spec_.material.mu_gw};
+  params.box = scene.box;
+  params.gravity = gravity_for(spec_.protocol.theta_start);
+  params.dt = dt_;
+  params.skin = spec_.numerics.skin;
+  params.threads = resolved_threads(spec_);
+  sim_ = std::make_unique<Simulation>(std::move(scene.particles), params);
+  // diagnostics every 0.5 time units (at least every step)
+  diag_steps_ = std::max<std::uint64_t>(1, static_cast<std::uint64_t>(std::llround(0.5 / dt_)));
+  const auto& pr = spec_.protocol;
+  const double t_total = pr.t_start + pr.t_transient_max + pr.t_sample;
+  series_.reserve(static_cast<std::size_t>(t_total / diag_interval()) + 16);
+}
+
+void Run::enter(Phase p) {
+  phase_ = p;
+  phase_start_step_ = sim_->step_count();
+  if (p == Phase::transient) sim_->set_gravity(gravity_for(spec_.protocol.theta));
+  for (auto* o : observers_) o->on_phase(p, *sim_);
+}
+
+void Run::record_series() {
+  const double mobile = static_cast<double>(sim_->particles().n - sim_->particles().n_frozen);
+  SeriesPoint pt{sim_->time(), sim_->kinetic_energy() / mobile, sim_->outflow_mass(),
+                 2.0 * static_cast<double>(sim_->contacts()) / static_cast<double>(sim_->particles().n)};
+  series_.push_back(pt);
+  for (auto* o : observers_) o->on_series(pt);
+}
+
+// Steady: over the last two windows of length w, the mean kinetic energy and the
+// outflowing mass each change by less than steady_tol (the outflow with a floor of
+// two grain masses, the resolution of the crossing count). Jammed: kinetic energy
+// per grain below jam_ke.
+bool Run::transient_decision() {
+  const auto& pr = spec_.protocol;
+  const SeriesPoint& last = series_.back();
+  const double t_in = sim_->time() - phase_start_step_ * dt_;
+  if (last.ke_per_grain < pr.jam_ke) {
+    status_ = Status::jammed;
+    return true;
+  }
+  const std::size_t per_window = static_cast<std::size_t>(std::llround(pr.steady_window / diag_interval()));
+  const std::uint64_t steps_in = sim_->step_count() - phase_start_step_;
+  const std::size_t points_in = static_cast<std::size_t>(steps_in / diag_steps_);
+  if (per_window >= 1 && points_in >= 2 * per_window && series_.size() > 2 * per_window) {
+    const std::size_t end = series_.size();
+    double m1 = 0, m2 = 0;
+    for (std::size_t k = end - 2 * per_window; k < end - per_window; ++k) m1 += series_[k].ke_per_grain;
+    for (std::size_t k = end - per_window; k < end; ++k) m2 += series_[k].ke_per_grain;
+    m1 /= per_window;
+    m2 /= per_window;
+    const double q1 = series_[end - per_window - 1].outflow - series_[end - 2 * per_window - 1].outflow;
+    const double q2 = series_[end - 1].outflow - series_[end - per_window - 1].outflow;
+    const bool ke_flat = std::fabs(m2 - m1) <= pr.steady_tol * std::max(m1, m2);
+    const bool q_flat = std::fabs(q2 - q1) <= std::max(pr.steady_tol * std::max(std::fabs(q1), std::fabs(q2)), 2.0);
+    if (ke_flat && q_flat) {
+      steady_time_ = sim_->time();
+      return true;
+    }
+  }
+  if (t_in >= pr.t_transient_max - 0.5 * dt_) {
+    status_ = Status::not_steady;
+    return true;
+  }
+  return false;
+}
+
+Progress Run::progress(double steps_per_s) const {
+  const auto& pr = spec_.protocol;
+  Progress p{};
+  p.phase = phase_;
+  p.t = sim_->time();
+  p.step = sim_->step_count();
+  const double t_phase0 = phase_start_step_ * dt_;
+  switch (phase_) {
+    case Phase::spinup: p.t_target = pr.t_start + pr.t_transient_max + pr.t_sample; break;
+    case Phase::transient: p.t_target = t_phase0 + pr.t_transient_max + pr.t_sample; break;
+    case Phase::sampling: p.t_target = t_phase0 + pr.t_sample; break;
+    case Phase::done: p.t_target = p.t; break;
+  }
+  if (spec_.numerics.max_steps) {
+    p.t_target = std::min(p.t_target, static_cast<double>(*spec_.numerics.max_steps) * dt_);
+  }
+  p.fraction = p.t_target > 0 ? std::clamp(p.t / p.t_target, 0.0, 1.0) : 1.0;
+  p.steps_per_s = steps_per_s;
+  p.eta_s = steps_per_s > 0 ? (p.t_target - p.t) / dt_ / steps_per_s : -1;
+  if (!series_.empty()) {
+    p.ke_per_grain = series_.back().ke_per_grain;
+    const std::size_t back = std::min<std::size_t>(series_.size() - 1, 20);
+    const auto& a = series_[series_.size() - 1 - back];
+    const auto& b = series_.back();
+    const double span = b.t - a.t;
+    p.q_star = span > 0 ? (b.outflow - a.outflow) / (span * spec_.geometry.W * kGrainDensity) : 0.0;
+  }
+  return p;
+}
+
+Status Run::execute(const std::atomic<bool>* stop) {
+  using clock = std::chrono::steady_clock;
+  const auto& pr = spec_.protocol;
+  const auto t0 = clock::now();
+  auto last_report = t0;
+  std::uint64_t steps_at_report = sim_->step_count();
+  const std::uint64_t cap = spec_.numerics.max_steps.value_or(UINT64_MAX);
+  auto steps_for = [&](double t) { return static_cast<std::uint64_t>(std::llround(t / dt_)); };
+  const std::uint64_t every = static_cast<std::uint64_t>(spec_.sampling.every);
+
+  if (sim_->step_count() == 0) {
+    record_series();
+    enter(Phase::spinup);
+  }
+  while (phase_ != Phase::done) {
+    if (phase_ == Phase::spinup && sim_->step_count() - phase_start_step_ >= steps_for(pr.t_start)) {
+      enter(Phase::transient);
+      continue;
+    }
+    if (phase_ == Phase::sampling && sim_->step_count() - phase_start_step_ >= steps_for(pr.t_sample)) {
+      status_ = Status::steady;
+      enter(Phase::done);
+      break;
+    }
+    if (sim_->step_count() >= cap) {
+      status_ = Status::capped;
+      break;
+    }
+    if (stop && stop->load(std::memory_order_relaxed)) {
+      status_ = Status::interrupted;
+      break;
+    }
+    sim_->step();
+    ++steps_run_;
+    const std::uint64_t in_phase = sim_->step_count() - phase_start_step_;
+    if (sim_->step_count() % diag_steps_ == 0) {
+      record_series();
+      if (!std::isfinite(series_.back().ke_per_grain)) {
+        status_ = Status::failed;
+        break;
+      }
+      if (phase_ == Phase::transient && transient_decision()) {
+        if (status_ == Status::running) {
+          enter(Phase::sampling);
+        } else {
+          enter(Phase::done);
+          break;
+        }
+      }
+    }
+    if (phase_ == Phase::sampling && in_phase % every == 0) {
+      for (auto* o : observers_) o->on_sample(*sim_);
+    }
+    if ((steps_run_ & 63) == 0) {
+      const auto now = clock::now();
+      const double since = std::chrono::duration<double>(now - last_report).count();
+      if (since >= progress_interval_s_) {
+        const double rate = (sim_->step_count() - steps_at_report) / since;
+        const Progress pg = progress(rate);
+        for (auto* o : observers_) o->on_progress(pg);
+        last_report = now;
+        steps_at_report = sim_->step_count();
+      }
+    }
+  }
+  wall_s_ += std::chrono::duration<double>(clock::now() - t0).count();
+  return status_;
+}
+
+std::string Run::result_json() const {
+  using nlohmann::json;
+  json j;
+  j["spec"] = to_json_value(spec_);
+  j["status"] = to_string(status_);
+  j["phase"] = to_string(phase_);
+  const Particles& p = sim_->particles();
+  j["scene"] = {{"n_mobile", p.n - p.n_frozen}, {"n_base", p.n_frozen},
+                {"dt", dt_}, {"t_c", smallest_contact_duration(spec_)}};
+  j["time"] = sim_->time();
+  j["steps"] = sim_->step_count();
+  j["steady_at"] = steady_time_ >= 0 ? json(steady_time_) : json(nullptr);
+  json t = json::array(), ke = json::array(), out = json::array(), nc = json::array();
+  for (const auto& s : series_) {
+    t.push_back(s.t);
+    ke.push_back(s.ke_per_grain);
+    out.push_back(s.outflow);
+    nc.push_back(s.contacts_per_grain);
+  }
+  j["series"] = {{"t", t}, {"ke_per_grain", ke}, {"outflow_mass", out}, {"contacts_per_grain", nc}};
+  const double particle_steps = static_cast<double>(steps_run_) * static_cast<double>(p.n);
+  j["performance"] = {{"steps", steps_run_},
+                      {"wall_s", wall_s_},
+                      {"particle_steps_per_s", wall_s_ > 0 ? particle_steps / wall_s_ : 0.0},
+                      {"threads", sim_->params().threads},
+                      {"neighbour_builds", sim_->neighbours().builds}};
+  return j.dump(1);
+}
+
+}  // namespace chute

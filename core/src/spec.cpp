@@ -1,0 +1,283 @@
+#include "chute/spec.hpp"
+
+#include <omp.h>
+#include <unistd.h>
+
+#include <cmath>
+#include <set>
+
+#include "chute/material.hpp"
+#include "chute/spec_json.hpp"
+
+namespace chute {
+
+using nlohmann::json;
+
+namespace {
+
+// Reads one JSON object, refusing unknown keys and wrong types with the field's path.
+class ObjectReader {
+ public:
+  ObjectReader(const json& j, std::string path) : j_(j), path_(std::move(path)) {
+    if (!j_.is_object()) throw SpecError(path_.empty() ? "spec" : path_, "must be a JSON object");
+  }
+  ~ObjectReader() = default;
+
+  std::string field(const std::string& key) const { return path_.empty() ? key : path_ + "." + key; }
+
+  const json* find(const std::string& key) {
+    seen_.insert(key);
+    auto it = j_.find(key);
+    if (it == j_.end() || it->is_null()) return nullptr;
+    return &*it;
+  }
+
+  void number(const std::string& key, double& out) {
+    if (const json* v = find(key)) {
+      if (!v->is_number()) throw SpecError(field(key), "must be a number");
+      out = v->get<double>();
+      if (!std::isfinite(out)) throw SpecError(field(key), "must be finite");
+    }
+  }
+  template <class Int>
+  void integer(const std::string& key, Int& out) {
+    if (const json* v = find(key)) out = read_integer<Int>(key, *v);
+  }
+  template <class Int>
+  void optional_integer(const std::string& key, std::optional<Int>& out) {
+    if (const json* v = find(key)) out = read_integer<Int>(key, *v);
+  }
+  void string(const std::string& key, std::string& out) {
+    if (const json* v = find(key)) {
+      if (!v->is_string()) throw SpecError(field(key), "must be a string");
+      out = v->get<std::string>();
+    }
+  }
+  const json* object(const std::string& key) { return find(key); }
+
+  void refuse_unknown() const {
+    for (auto it = j_.begin(); it != j_.end(); ++it) {
+      if (!seen_.count(it.key())) throw SpecError(field(it.key()), "unknown field");
+    }
+  }
+
+ private:
+  template <class Int>
+  Int read_integer(const std::string& key, const json& v) {
+    if (v.is_number_integer()) {
+      if (std::is_unsigned_v<Int> && v.is_number_integer() && !v.is_number_unsigned() &&
+          v.get<std::int64_t>() < 0) {
+        throw SpecError(field(key), "must be >= 0");
+      }
+      return v.get<Int>();
+    }
+    if (v.is_number_float()) {
+      const double d = v.get<double>();
+      if (std::isfinite(d) && d == std::floor(d) && std::fabs(d) < 9e15) {
+        if (std::is_unsigned_v<Int> && d < 0) throw SpecError(field(key), "must be >= 0");
+        return static_cast<Int>(d);
+      }
+    }
+    throw SpecError(field(key), "must be an integer");
+  }
+
+  const json& j_;
+  std::string path_;
+  std::set<std::string> seen_;
+};
+
+void require(bool ok, const std::string& field, const std::string& reason) {
+  if (!ok) throw SpecError(field, reason);
+}
+
+std::string fmt(double v) {
+  char buf[64];
+  std::snprintf(buf, sizeof buf, "%.6g", v);
+  return buf;
+}
+
+}  // namespace
+
+Spec from_json_value(const json& j) {
+  Spec s;
+  ObjectReader top(j, "");
+  top.string("name", s.name);
+  top.integer("seed", s.seed);
+  if (const json* g = top.object("geometry")) {
+    ObjectReader r(*g, "geometry");
+    r.number("W", s.geometry.W);
+    r.number("Lx", s.geometry.Lx);
+    r.optional_integer("N", s.geometry.N);
+    r.number("polydispersity", s.geometry.polydispersity);
+    r.refuse_unknown();
+  }
+  if (const json* m = top.object("material")) {
+    ObjectReader r(*m, "material");
+    r.number("kn", s.material.kn);
+    r.number("kt_over_kn", s.material.kt_over_kn);
+    r.number("en", s.material.en);
+    r.number("mu_gg", s.material.mu_gg);
+    r.number("mu_gw", s.material.mu_gw);
+    r.refuse_unknown();
+  }
+  if (const json* p = top.object("protocol")) {
+    ObjectReader r(*p, "protocol");
+    r.number("theta_start", s.protocol.theta_start);
+    r.number("t_start", s.protocol.t_start);
+    r.number("theta", s.protocol.theta);
+    r.number("t_transient_max", s.protocol.t_transient_max);
+    r.number("t_sample", s.protocol.t_sample);
+    r.number("steady_window", s.protocol.steady_window);
+    r.number("steady_tol", s.protocol.steady_tol);
+    r.number("jam_ke", s.protocol.jam_ke);
+    r.refuse_unknown();
+  }
+  if (const json* n = top.object("numerics")) {
+    ObjectReader r(*n, "numerics");
+    r.number("dt_over_tc", s.numerics.dt_over_tc);
+    r.number("skin", s.numerics.skin);
+    r.integer("threads", s.numerics.threads);
+    r.optional_integer("max_steps", s.numerics.max_steps);
+    r.refuse_unknown();
+  }
+  if (const json* sm = top.object("sampling")) {
+    ObjectReader r(*sm, "sampling");
+    r.number("dz", s.sampling.dz);
+    r.number("dy", s.sampling.dy);
+    r.integer("every", s.sampling.every);
+    r.refuse_unknown();
+  }
+  top.refuse_unknown();
+  validate(s);
+  return s;
+}
+
+Spec parse_spec(const std::string& json_text) {
+  json j;
+  try {
+    j = json::parse(json_text);
+  } catch (const json::parse_error& e) {
+    throw SpecError("spec", std::string("malformed JSON: ") + e.what());
+  }
+  return from_json_value(j);
+}
+
+json to_json_value(const Spec& s) {
+  json j;
+  j["name"] = s.name;
+  j["seed"] = s.seed;
+  j["geometry"] = {{"W", s.geometry.W},
+                   {"Lx", s.geometry.Lx},
+                   {"N", grain_count(s)},
+                   {"polydispersity", s.geometry.polydispersity}};
+  j["material"] = {{"kn", s.material.kn},
+                   {"kt_over_kn", s.material.kt_over_kn},
+                   {"en", s.material.en},
+                   {"mu_gg", s.material.mu_gg},
+                   {"mu_gw", s.material.mu_gw}};
+  j["protocol"] = {{"theta_start", s.protocol.theta_start},
+                   {"t_start", s.protocol.t_start},
+                   {"theta", s.protocol.theta},
+                   {"t_transient_max", s.protocol.t_transient_max},
+                   {"t_sample", s.protocol.t_sample},
+                   {"steady_window", s.protocol.steady_window},
+                   {"steady_tol", s.protocol.steady_tol},
+                   {"jam_ke", s.protocol.jam_ke}};
+  j["numerics"] = {{"dt_over_tc", s.numerics.dt_over_tc},
+                   {"skin", s.numerics.skin},
+                   {"threads", s.numerics.threads},
+                   {"max_steps", s.numerics.max_steps ? json(*s.numerics.max_steps) : json(nullptr)}};
+  j["sampling"] = {{"dz", s.sampling.dz}, {"dy", s.sampling.dy}, {"every", s.sampling.every}};
+  return j;
+}
+
+std::string spec_to_json(const Spec& spec) { return to_json_value(spec).dump(); }
+
+double smallest_contact_duration(const Spec& s) {
+  const double r_min = 0.5 * (1.0 - s.geometry.polydispersity);
+  const double m = grain_mass(r_min);
+  return contact_duration(s.material.kn, 0.5 * m, s.material.en);
+}
+
+double time_step(const Spec& s) { return s.numerics.dt_over_tc * smallest_contact_duration(s); }
+
+std::int64_t base_grain_count(const GeometrySpec& g) {
+  const std::int64_t nx = static_cast<std::int64_t>(std::floor(g.Lx));
+  const double row = std::sqrt(3.0) / 2.0;
+  const std::int64_t ny = static_cast<std::int64_t>(std::floor((g.W - 1.0) / row)) + 1;
+  return std::max<std::int64_t>(nx, 1) * std::max<std::int64_t>(ny, 1);
+}
+
+std::int64_t default_grain_count(const GeometrySpec& g) {
+  // a bed about 40 d deep at volume fraction 0.6; <d^3> = ((1+p)^4 - (1-p)^4) / (8p)
+  const double p = g.polydispersity;
+  const double d3 = p > 0 ? (std::pow(1 + p, 4) - std::pow(1 - p, 4)) / (8 * p) : 1.0;
+  const double grain_volume = kPi / 6.0 * d3;
+  return static_cast<std::int64_t>(std::llround(0.6 * 40.0 * g.W * g.Lx / grain_volume));
+}
+
+std::int64_t grain_count(const Spec& s) {
+  return s.geometry.N ? *s.geometry.N : default_grain_count(s.geometry);
+}
+
+int resolved_threads(const Spec& s) {
+  return s.numerics.threads > 0 ? s.numerics.threads : std::max(1, omp_get_num_procs());
+}
+
+void validate(const Spec& s) {
+  const auto& g = s.geometry;
+  const auto& m = s.material;
+  const auto& p = s.protocol;
+  const auto& n = s.numerics;
+  const auto& sm = s.sampling;
+  require(g.polydispersity >= 0 && g.polydispersity < 1, "geometry.polydispersity",
+          "must be in [0, 1), got " + fmt(g.polydispersity));
+  const double d_max = 1.0 + g.polydispersity;
+  require(g.W > d_max, "geometry.W",
+          "must exceed the largest grain diameter " + fmt(d_max) + " (2 x max radius), got " + fmt(g.W));
+  require(g.W <= 1e4, "geometry.W", "must be <= 10000, got " + fmt(g.W));
+  require(n.skin > 0 && n.skin <= 1.0, "numerics.skin", "must be in (0, 1] d, got " + fmt(n.skin));
+  const double cut = d_max + n.skin;
+  require(g.Lx > 2.0 * cut, "geometry.Lx",
+          "must exceed twice the neighbour cut-off (2 x " + fmt(cut) + ") for the periodic images, got " + fmt(g.Lx));
+  require(g.Lx <= 1e4, "geometry.Lx", "must be <= 10000, got " + fmt(g.Lx));
+  require(m.kn > 0, "material.kn", "must be > 0, got " + fmt(m.kn));
+  require(m.kt_over_kn >= 0, "material.kt_over_kn", "must be >= 0, got " + fmt(m.kt_over_kn));
+  require(m.en > 0 && m.en <= 1, "material.en", "must be in (0, 1], got " + fmt(m.en));
+  require(m.mu_gg >= 0, "material.mu_gg", "friction must be >= 0, got " + fmt(m.mu_gg));
+  require(m.mu_gw >= 0, "material.mu_gw", "friction must be >= 0, got " + fmt(m.mu_gw));
+  require(p.theta > 0 && p.theta < 90, "protocol.theta", "must be in (0, 90) degrees, got " + fmt(p.theta));
+  require(p.theta_start > 0 && p.theta_start < 90, "protocol.theta_start",
+          "must be in (0, 90) degrees, got " + fmt(p.theta_start));
+  require(p.t_start >= 0, "protocol.t_start", "must be >= 0, got " + fmt(p.t_start));
+  require(p.t_transient_max >= 0, "protocol.t_transient_max", "must be >= 0, got " + fmt(p.t_transient_max));
+  require(p.t_sample >= 0, "protocol.t_sample", "must be >= 0, got " + fmt(p.t_sample));
+  require(p.steady_window > 0, "protocol.steady_window", "must be > 0, got " + fmt(p.steady_window));
+  require(p.steady_tol > 0 && p.steady_tol < 1, "protocol.steady_tol", "must be in (0, 1), got " + fmt(p.steady_tol));
+  require(p.jam_ke >= 0, "protocol.jam_ke", "must be >= 0, got " + fmt(p.jam_ke));
+  const double limit = verlet_stability_limit(m.en);
+  require(n.dt_over_tc > 0 && n.dt_over_tc < limit, "numerics.dt_over_tc",
+          "must be in (0, " + fmt(limit) + "): velocity Verlet is unstable above dt = 2/omega0, got " +
+              fmt(n.dt_over_tc));
+  require(n.threads >= 0 && n.threads <= 256, "numerics.threads", "must be in [0, 256] (0: all cores), got " +
+                                                                       std::to_string(n.threads));
+  if (n.max_steps) require(*n.max_steps >= 1, "numerics.max_steps", "must be >= 1");
+  require(sm.dz > 0 && sm.dz <= 100, "sampling.dz", "must be in (0, 100] d, got " + fmt(sm.dz));
+  require(sm.dy > 0 && sm.dy <= g.W, "sampling.dy", "must be in (0, W], got " + fmt(sm.dy));
+  require(sm.every >= 1, "sampling.every", "must be >= 1 step, got " + std::to_string(sm.every));
+
+  const std::int64_t base = base_grain_count(g);
+  const std::int64_t count = grain_count(s);
+  if (g.N) {
+    require(count >= base, "geometry.N",
+            "too small to cover the base: need at least " + std::to_string(base) + " grains (one layer over the " +
+                std::to_string(base) + "-grain bed), got " + std::to_string(count));
+  }
+  // about 700 bytes per grain (arrays, neighbour list, history, force buffers)
+  const double bytes = 700.0 * static_cast<double>(count + base) * std::max(1, s.numerics.threads);
+  const double phys = static_cast<double>(sysconf(_SC_PHYS_PAGES)) * static_cast<double>(sysconf(_SC_PAGE_SIZE));
+  require(bytes < 0.5 * phys, "geometry.N",
+          "needs about " + fmt(bytes / 1e9) + " GB, more than half of this machine's " + fmt(phys / 1e9) + " GB");
+}
+
+}  // namespace chute
