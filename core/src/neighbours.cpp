@@ -95,6 +95,9 @@ void NeighbourList::build(const Particles& p, const Box& box, double skin_length
     ncy_ = (ncy_ + 1) / 2; csy_ = std::max(cs, (hi[1] - lo[1]) / ncy_);
   }
   const std::size_t cells = static_cast<std::size_t>(ncx_) * ncy_ * ncz_;
+  // grow scratch with slack so that rebuilds in a running simulation stop allocating
+  if (cell_start_.capacity() < cells + 1) cell_start_.reserve(cells + cells / 4 + 64);
+  if (count_.capacity() < cells) count_.reserve(cells + cells / 4 + 64);
 
   // counting sort of the grains by cell (stable: ascending index within a cell)
   cell_of_.resize(n);
@@ -127,6 +130,14 @@ void NeighbourList::build(const Particles& p, const Box& box, double skin_length
   }
   for (std::size_t i = 0; i < n; ++i) new_offset_[i + 1] += new_offset_[i];
   const std::size_t total = new_offset_[n];
+  if (new_partner_.capacity() < total) {
+    // a dense packing has about 7 partners per grain within the cut-off
+    const std::size_t want = std::max(total + total / 4 + 64, 8 * n + 64);
+    new_partner_.reserve(want);
+    new_xi_x_.reserve(want);
+    new_xi_y_.reserve(want);
+    new_xi_z_.reserve(want);
+  }
   new_partner_.resize(total);
   new_xi_x_.resize(total);
   new_xi_y_.resize(total);

@@ -84,7 +84,11 @@ void Simulation::kick_and_drift() {
     double x = p.x[i] + dt * p.vx[i];
     if (box.periodic_x) {
       if (x >= box.lx) { x -= box.lx; ++p.image_x[i]; }
-      else if (x < 0.0) { x += box.lx; --p.image_x[i]; }
+      else if (x < 0.0) {
+        x += box.lx;
+        --p.image_x[i];
+        if (x >= box.lx) x = 0.0;  // x was -0 or a tiny negative: stay inside [0, lx)
+      }
     }
     p.x[i] = x;
     p.y[i] += dt * p.vy[i];
@@ -181,7 +185,7 @@ void Simulation::pair_forces(int part, double* fx, double* fy, double* fz, doubl
   for (std::size_t i = ib; i < ie; ++i) {
     const double xi = p.x[i], yi = p.y[i], zi = p.z[i], ri = p.radius[i];
     const Vec3 vi{p.vx[i], p.vy[i], p.vz[i]};
-    const Vec3 rwi = ri * Vec3{p.wx[i], p.wy[i], p.wz[i]};
+    const Vec3 wi{p.wx[i], p.wy[i], p.wz[i]};
     const double mi = p.mass[i];
     const bool i_frozen = i < nf;
     Vec3 fi{}, ti{};
@@ -203,8 +207,10 @@ void Simulation::pair_forces(int part, double* fx, double* fy, double* fz, doubl
       const Vec3 vij = vi - Vec3{p.vx[j], p.vy[j], p.vz[j]};
       const double vn = dot(vij, n);
       const double fn = contact::normal_force(kn, two_zeta_sqrt_kn * std::sqrt(meff), delta, vn);
-      const double rj = p.radius[j];
-      const Vec3 rot = rwi + rj * Vec3{p.wx[j], p.wy[j], p.wz[j]};
+      // lever arms reach the contact point, so that they add up to |r_ij|
+      const double li = ri - 0.5 * delta;
+      const double lj = p.radius[j] - 0.5 * delta;
+      const Vec3 rot = li * wi + lj * Vec3{p.wx[j], p.wy[j], p.wz[j]};
       const Vec3 vt = vij - vn * n - cross(rot, n);
       Vec3 spring{sx[k], sy[k], sz[k]};
       const Vec3 ft = contact::tangential_force(spring, n, vt, kt, mu, std::fabs(fn), dt);
@@ -212,9 +218,9 @@ void Simulation::pair_forces(int part, double* fx, double* fy, double* fz, doubl
       const Vec3 f = fn * n + ft;
       const Vec3 nxft = cross(n, ft);
       fi += f;
-      ti -= ri * nxft;
+      ti -= li * nxft;
       fx[j] -= f.x; fy[j] -= f.y; fz[j] -= f.z;
-      tx[j] -= rj * nxft.x; ty[j] -= rj * nxft.y; tz[j] -= rj * nxft.z;
+      tx[j] -= lj * nxft.x; ty[j] -= lj * nxft.y; tz[j] -= lj * nxft.z;
     }
     fx[i] += fi.x; fy[i] += fi.y; fz[i] += fi.z;
     tx[i] += ti.x; ty[i] += ti.y; tz[i] += ti.z;
@@ -254,7 +260,8 @@ void Simulation::wall_forces(int part, double* fx, double* fy, double* fz, doubl
       const double vn = dot(vi, n);
       const double fn =
           contact::normal_force(kn, two_zeta_sqrt_kn * std::sqrt(p.mass[i]), delta, vn);
-      const Vec3 rot = ri * Vec3{p.wx[i], p.wy[i], p.wz[i]};
+      const double li = ri - delta;  // lever arm to the contact point on the wall
+      const Vec3 rot = li * Vec3{p.wx[i], p.wy[i], p.wz[i]};
       const Vec3 vt = vi - vn * n - cross(rot, n);
       Vec3 spring{*hx, *hy, *hz};
       const Vec3 ft = contact::tangential_force(spring, n, vt, kt, mu, std::fabs(fn), dt);
@@ -262,7 +269,7 @@ void Simulation::wall_forces(int part, double* fx, double* fy, double* fz, doubl
       const Vec3 f = fn * n + ft;
       const Vec3 nxft = cross(n, ft);
       fx[i] += f.x; fy[i] += f.y; fz[i] += f.z;
-      tx[i] -= ri * nxft.x; ty[i] -= ri * nxft.y; tz[i] -= ri * nxft.z;
+      tx[i] -= li * nxft.x; ty[i] -= li * nxft.y; tz[i] -= li * nxft.z;
     }
   }
 }
@@ -281,6 +288,18 @@ double Simulation::outflow_mass() const {
   double m = 0;
   for (std::size_t i = p_.n_frozen; i < p_.n; ++i) m += p_.mass[i] * p_.image_x[i];
   return m;
+}
+
+}  // namespace chute
+
+namespace chute {
+
+void Simulation::set_threads(int threads) {
+  if (threads < 1) throw std::invalid_argument("threads must be >= 1");
+  params_.threads = threads;
+  buffers_.resize(static_cast<std::size_t>(threads - 1));
+  for (auto& b : buffers_) b.assign(kBufferArrays * p_.n, 0.0);
+  part_contacts_.assign(static_cast<std::size_t>(threads), 0);
 }
 
 }  // namespace chute

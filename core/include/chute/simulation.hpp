@@ -66,6 +66,13 @@ class Simulation {
   /// Recomputes forces for the current state (after editing particles by hand).
   void refresh_forces();
 
+  // restoring a checkpoint (chute/run_state.hpp)
+  /// Changes the partition and thread count; the neighbour list's partitions must then be
+  /// rebuilt or restored for the same count.
+  void set_threads(int threads);
+  /// Restores the contact count of the last force evaluation.
+  void set_contact_count(std::size_t c) { contacts_ = c; }
+
  private:
   void kick_and_drift();
   void compute_forces();

@@ -1,0 +1,66 @@
+// The chute scene and a short run of the protocol: grains stay inside.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <nlohmann/json.hpp>
+
+#include "chute/run.hpp"
+#include "chute/scene/chute.hpp"
+#include "chute/spec.hpp"
+
+using namespace chute;
+
+TEST(ChuteScene, InitialPackingHasNoOverlapsAndRespectsTheWalls) {
+  const Spec spec = parse_spec(R"({"geometry": {"W": 5, "Lx": 10, "N": 1500}})");
+  const ChuteScene s = build_chute(spec);
+  const Particles& p = s.particles;
+  ASSERT_EQ(p.n - p.n_frozen, 1500u);
+  ASSERT_EQ(static_cast<std::int64_t>(p.n_frozen), base_grain_count(spec.geometry));
+  for (std::size_t i = 0; i < p.n; ++i) {
+    EXPECT_GE(p.radius[i], 0.4);
+    EXPECT_LE(p.radius[i], 0.6);
+    EXPECT_LE(std::fabs(p.y[i]) + p.radius[i], 2.5 + 1e-12);
+    EXPECT_GE(p.x[i], 0.0);
+    EXPECT_LT(p.x[i], 10.0);
+    if (i < p.n_frozen) {
+      EXPECT_DOUBLE_EQ(p.z[i], p.radius[i]);  // glued on z = 0
+    }
+  }
+  double min_gap = 1e9;
+  for (std::size_t i = p.n_frozen; i < p.n; ++i)
+    for (std::size_t j = 0; j < p.n; ++j) {
+      if (j == i) continue;
+      const double dx = s.box.wrap_dx(p.x[i] - p.x[j]), dy = p.y[i] - p.y[j], dz = p.z[i] - p.z[j];
+      min_gap = std::min(min_gap, std::sqrt(dx * dx + dy * dy + dz * dz) - p.radius[i] - p.radius[j]);
+    }
+  EXPECT_GT(min_gap, 0.0) << "the initial packing must be dilute";
+  // velocities uniform in +-sqrt(2 g R)
+  for (std::size_t i = p.n_frozen; i < p.n; ++i) EXPECT_LE(std::fabs(p.vz[i]), 1.0);
+}
+
+TEST(ChuteScene, ShortRunKeepsEveryGrainInsideTheWallsAndAboveTheBase) {
+  const Spec spec = parse_spec(R"({"geometry": {"W": 4, "Lx": 8, "N": 500}, "material": {"kn": 2e4},
+      "protocol": {"t_start": 3, "theta": 40, "t_transient_max": 3, "t_sample": 1},
+      "numerics": {"threads": 2}})");
+  chute::Run run(spec);
+  const Particles& p0 = run.simulation().particles();
+  const std::size_t n0 = p0.n;
+  double mass0 = 0;
+  for (double m : p0.mass) mass0 += m;
+  run.execute();
+  const Particles& p = run.simulation().particles();
+  ASSERT_EQ(p.n, n0);
+  double mass = 0;
+  for (double m : p.mass) mass += m;
+  EXPECT_DOUBLE_EQ(mass, mass0);
+  const double overlap_allowed = 0.05;  // soft springs: a few percent of d at most
+  for (std::size_t i = p.n_frozen; i < p.n; ++i) {
+    ASSERT_LE(std::fabs(p.y[i]), 2.0 - p.radius[i] + overlap_allowed) << "grain " << i;
+    ASSERT_GT(p.z[i], 0.0) << "grain " << i << " fell through the base";
+    ASSERT_TRUE(std::isfinite(p.x[i] + p.vx[i] + p.wx[i]));
+  }
+  EXPECT_GT(run.simulation().outflow_mass(), 0.0) << "at 70 degrees the pile flows downstream";
+  const auto result = nlohmann::json::parse(run.result_json());
+  EXPECT_EQ(result.at("spec").at("geometry").at("N"), 500);
+  EXPECT_GT(result.at("performance").at("particle_steps_per_s").get<double>(), 0.0);
+}

@@ -1,0 +1,78 @@
+// Same spec and seed: bit-identical; 1 against 2 threads: equal to round-off.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstring>
+
+#include "chute/scene/chute.hpp"
+#include "chute/simulation.hpp"
+#include "chute/spec.hpp"
+
+using namespace chute;
+
+namespace {
+
+Spec small_spec() {
+  return parse_spec(R"({"seed": 3, "geometry": {"W": 4, "Lx": 8, "N": 600},
+                        "material": {"kn": 2e4}, "numerics": {"dt_over_tc": 0.05}})");
+}
+
+Simulation make(const Spec& spec, int threads) {
+  ChuteScene scene = build_chute(spec);
+  EngineParams ep;
+  ep.material = Material{spec.material.kn, spec.material.kt_over_kn, spec.material.en, spec.material.mu_gg,
+                         spec.material.mu_gw};
+  ep.box = scene.box;
+  ep.gravity = gravity_for(spec.protocol.theta_start);
+  ep.dt = time_step(spec);
+  ep.skin = spec.numerics.skin;
+  ep.threads = threads;
+  return Simulation(std::move(scene.particles), ep);
+}
+
+bool same_bytes(const std::vector<double>& a, const std::vector<double>& b) {
+  return a.size() == b.size() && std::memcmp(a.data(), b.data(), a.size() * sizeof(double)) == 0;
+}
+
+double max_diff(const std::vector<double>& a, const std::vector<double>& b) {
+  double m = 0;
+  for (std::size_t i = 0; i < a.size(); ++i) m = std::max(m, std::fabs(a[i] - b[i]));
+  return m;
+}
+
+}  // namespace
+
+TEST(Determinism, TwoRunsWithOneSeedAreBitIdentical) {
+  for (int threads : {1, 2}) {
+    Simulation a = make(small_spec(), threads);
+    Simulation b = make(small_spec(), threads);
+    a.run(3000);
+    b.run(3000);
+    ASSERT_GT(a.contacts(), 0u);
+    const Particles& p = a.particles();
+    const Particles& q = b.particles();
+    EXPECT_TRUE(same_bytes(p.x, q.x) && same_bytes(p.y, q.y) && same_bytes(p.z, q.z));
+    EXPECT_TRUE(same_bytes(p.vx, q.vx) && same_bytes(p.vy, q.vy) && same_bytes(p.vz, q.vz));
+    EXPECT_TRUE(same_bytes(p.wx, q.wx) && same_bytes(p.wy, q.wy) && same_bytes(p.wz, q.wz));
+    EXPECT_TRUE(same_bytes(a.neighbours().xi_x, b.neighbours().xi_x));
+    EXPECT_EQ(a.neighbours().builds, b.neighbours().builds);
+  }
+}
+
+TEST(Determinism, OneAndTwoThreadsAgreeToRoundOff) {
+  Simulation a = make(small_spec(), 1);
+  Simulation b = make(small_spec(), 2);
+  a.run(1500);
+  b.run(1500);
+  ASSERT_GT(a.contacts(), 0u);
+  const Particles& p = a.particles();
+  const Particles& q = b.particles();
+  EXPECT_LT(max_diff(p.x, q.x) + max_diff(p.y, q.y) + max_diff(p.z, q.z), 1e-8);
+  EXPECT_LT(max_diff(p.vx, q.vx) + max_diff(p.vy, q.vy) + max_diff(p.vz, q.vz), 1e-6);
+}
+
+TEST(Determinism, DifferentSeedsGiveDifferentScenes) {
+  Spec s1 = small_spec(), s2 = small_spec();
+  s2.seed = 4;
+  EXPECT_FALSE(same_bytes(build_chute(s1).particles.vx, build_chute(s2).particles.vx));
+}

@@ -1,0 +1,108 @@
+// The Verlet list against brute force, across the periodic boundary and many rebuilds.
+#include <gtest/gtest.h>
+
+#include <set>
+#include <utility>
+
+#include "chute/rng.hpp"
+#include "chute/simulation.hpp"
+#include "scenes.hpp"
+
+using namespace chute;
+
+namespace {
+
+using PairSet = std::set<std::pair<std::uint32_t, std::uint32_t>>;
+
+PairSet brute_force(const Particles& p, const Box& box, double extra) {
+  PairSet s;
+  for (std::size_t i = 0; i < p.n; ++i) {
+    for (std::size_t j = i + 1; j < p.n; ++j) {
+      if (i < p.n_frozen && j < p.n_frozen) continue;
+      const double dx = box.wrap_dx(p.x[i] - p.x[j]);
+      const double dy = p.y[i] - p.y[j], dz = p.z[i] - p.z[j];
+      const double cut = p.radius[i] + p.radius[j] + extra;
+      if (dx * dx + dy * dy + dz * dz < cut * cut) s.emplace(i, j);
+    }
+  }
+  return s;
+}
+
+PairSet listed(const NeighbourList& nl, std::size_t n) {
+  PairSet s;
+  for (std::size_t i = 0; i < n; ++i) {
+    for (std::uint32_t k = nl.offset[i]; k < nl.offset[i + 1]; ++k) s.emplace(i, nl.partner[k]);
+  }
+  return s;
+}
+
+// A gas of grains in a short periodic channel between walls, with a few frozen grains.
+Simulation gas(int threads) {
+  Rng rng(11);
+  Particles p;
+  for (int k = 0; k < 12; ++k) p.add(rng.uniform(0, 7.0), rng.uniform(-1.4, 1.4), 0.5, 0.5, true);
+  for (int k = 0; k < 500; ++k) {
+    const double r = rng.uniform(0.4, 0.6);
+    p.add(rng.uniform(0, 7.0), rng.uniform(-2.4, 2.4), rng.uniform(1.2, 12.0), r, false);
+  }
+  for (std::size_t i = p.n_frozen; i < p.n; ++i) {
+    p.vx[i] = rng.uniform(-3, 3) + 2.0;  // a drift through the periodic boundary
+    p.vy[i] = rng.uniform(-3, 3);
+    p.vz[i] = rng.uniform(-3, 3);
+  }
+  EngineParams ep = chute::testing::free_space(1e4, 0.9, 0.5, 2e-4, threads);
+  ep.box = Box{true, 7.0, true, 3.0};
+  ep.gravity = {0, 0, -1};
+  ep.skin = 0.15;
+  return Simulation(p, ep);
+}
+
+}  // namespace
+
+TEST(NeighbourList, MatchesBruteForceAcrossPeriodicBoundaryAfterManyRebuilds) {
+  for (int threads : {1, 2}) {
+    Simulation sim = gas(threads);
+    std::uint64_t last_builds = sim.neighbours().builds;
+    int checked_rebuilds = 0;
+    for (int s = 0; s < 6000; ++s) {
+      sim.step();
+      const Particles& p = sim.particles();
+      if (sim.neighbours().builds != last_builds) {
+        // right after a build the list is exactly the pairs within R_i + R_j + skin
+        last_builds = sim.neighbours().builds;
+        ASSERT_EQ(listed(sim.neighbours(), p.n), brute_force(p, sim.params().box, sim.params().skin))
+            << "step " << s;
+        ++checked_rebuilds;
+      }
+      if (s % 97 == 0) {
+        // between builds every touching pair is still listed
+        const PairSet list = listed(sim.neighbours(), p.n);
+        for (const auto& pr : brute_force(p, sim.params().box, 0.0)) {
+          ASSERT_TRUE(list.count(pr)) << "missed contact " << pr.first << "-" << pr.second;
+        }
+      }
+    }
+    EXPECT_GT(checked_rebuilds, 20);
+    int crossed = 0;
+    for (auto c : sim.particles().image_x) crossed += c != 0;
+    EXPECT_GT(crossed, 100) << "the test must exercise the periodic boundary";
+  }
+}
+
+TEST(NeighbourList, ContactHistoryIsCarriedAcrossRebuilds) {
+  Simulation sim = gas(1);
+  sim.run(3000);
+  NeighbourList& nl = sim.neighbours();
+  // remember every spring, force a rebuild, and find each again on its pair
+  std::set<std::tuple<std::uint32_t, std::uint32_t, double>> before;
+  for (std::size_t i = 0; i < sim.particles().n; ++i)
+    for (std::uint32_t k = nl.offset[i]; k < nl.offset[i + 1]; ++k)
+      if (nl.xi_x[k] != 0.0) before.emplace(i, nl.partner[k], nl.xi_x[k]);
+  ASSERT_GT(before.size(), 10u);
+  nl.build(sim.particles(), sim.params().box, sim.params().skin, 1);
+  std::set<std::tuple<std::uint32_t, std::uint32_t, double>> after;
+  for (std::size_t i = 0; i < sim.particles().n; ++i)
+    for (std::uint32_t k = nl.offset[i]; k < nl.offset[i + 1]; ++k)
+      if (nl.xi_x[k] != 0.0) after.emplace(i, nl.partner[k], nl.xi_x[k]);
+  EXPECT_EQ(before, after);
+}

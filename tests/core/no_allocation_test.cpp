@@ -1,0 +1,39 @@
+// The step loop allocates nothing once running (counts every operator new).
+#include <gtest/gtest.h>
+
+#include <atomic>
+#include <cstdlib>
+#include <new>
+
+#include "chute/run.hpp"
+#include "chute/spec.hpp"
+
+namespace {
+std::atomic<long> g_allocations{0};
+}
+
+void* operator new(std::size_t n) {
+  g_allocations.fetch_add(1, std::memory_order_relaxed);
+  if (void* p = std::malloc(n == 0 ? 1 : n)) return p;
+  throw std::bad_alloc();
+}
+void operator delete(void* p) noexcept { std::free(p); }
+void operator delete(void* p, std::size_t) noexcept { std::free(p); }
+
+TEST(NoAllocation, StepLoopDoesNotAllocateAfterWarmUp) {
+  for (int threads : {1, 2}) {
+    const chute::Spec spec = chute::parse_spec(
+        R"({"geometry": {"W": 4, "Lx": 8, "N": 400}, "material": {"kn": 2e4},
+            "protocol": {"t_start": 2, "theta": 30, "t_transient_max": 2, "t_sample": 2},
+            "numerics": {"threads": )" + std::to_string(threads) + "}}");
+    chute::Run run(spec);
+    chute::Simulation& sim = const_cast<chute::Simulation&>(run.simulation());
+    sim.run(2000);  // warm-up: the neighbour list reaches its working size
+    const auto builds = sim.neighbours().builds;
+    const long before = g_allocations.load();
+    sim.run(3000);
+    const long during = g_allocations.load() - before;
+    EXPECT_GT(sim.neighbours().builds, builds) << "the window must include rebuilds";
+    EXPECT_EQ(during, 0) << "allocations in 3000 steps with " << threads << " thread(s)";
+  }
+}

@@ -1,0 +1,43 @@
+#pragma once
+// Small hand-built scenes for the engine tests.
+#include <cmath>
+
+#include "chute/material.hpp"
+#include "chute/particles.hpp"
+#include "chute/simulation.hpp"
+
+namespace chute::testing {
+
+/// Free space: no walls, no periodic boundary, no gravity.
+inline EngineParams free_space(double kn, double en, double mu, double dt, int threads = 1) {
+  EngineParams p;
+  p.material = Material{kn, 2.0 / 7.0, en, mu, mu};
+  p.box.periodic_x = false;
+  p.box.walls = false;
+  p.gravity = {0, 0, 0};
+  p.dt = dt;
+  p.skin = 0.2;
+  p.threads = threads;
+  return p;
+}
+
+inline double total_momentum(const Particles& p, int axis) {
+  const auto& v = axis == 0 ? p.vx : axis == 1 ? p.vy : p.vz;
+  double s = 0;
+  for (std::size_t i = p.n_frozen; i < p.n; ++i) s += p.mass[i] * v[i];
+  return s;
+}
+
+/// Angular momentum about the origin, orbital plus spin, one component.
+inline double total_angular_momentum(const Particles& p, int axis) {
+  double s = 0;
+  for (std::size_t i = p.n_frozen; i < p.n; ++i) {
+    const Vec3 r{p.x[i], p.y[i], p.z[i]};
+    const Vec3 v{p.vx[i], p.vy[i], p.vz[i]};
+    const Vec3 l = p.mass[i] * cross(r, v) + (1.0 / p.inv_inertia[i]) * Vec3{p.wx[i], p.wy[i], p.wz[i]};
+    s += axis == 0 ? l.x : axis == 1 ? l.y : l.z;
+  }
+  return s;
+}
+
+}  // namespace chute::testing

@@ -1,0 +1,92 @@
+// Spec parsing and validation: each bad input is refused with its field and reason.
+#include <gtest/gtest.h>
+
+#include <string>
+
+#include "chute/material.hpp"
+#include "chute/spec.hpp"
+
+using namespace chute;
+
+namespace {
+
+// Returns the field named by the SpecError, or "" when the spec was accepted.
+std::string refused_field(const std::string& json, std::string* reason = nullptr) {
+  try {
+    parse_spec(json);
+  } catch (const SpecError& e) {
+    if (reason) *reason = e.reason();
+    return e.field();
+  }
+  return "";
+}
+
+}  // namespace
+
+TEST(Spec, EmptySpecTakesThePaperDefaults) {
+  const Spec s = parse_spec("{}");
+  EXPECT_EQ(s.geometry.W, 10.0);
+  EXPECT_EQ(s.geometry.Lx, 25.3);
+  EXPECT_EQ(s.material.kn, 5.6e6);
+  EXPECT_NEAR(s.material.kt_over_kn, 2.0 / 7.0, 1e-15);
+  EXPECT_EQ(s.material.en, 0.88);
+  EXPECT_EQ(s.protocol.theta_start, 70.0);
+  EXPECT_EQ(s.numerics.dt_over_tc, 0.05);
+  // a bed about 40 d deep at nu = 0.6
+  const double depth = grain_count(s) * (kPi / 6.0 * 1.04) / (0.6 * 10.0 * 25.3);
+  EXPECT_NEAR(depth, 40.0, 0.5);
+}
+
+TEST(Spec, CanonicalJsonRoundTrips) {
+  const Spec s = parse_spec(R"({"name":"x","geometry":{"W":5},"numerics":{"max_steps":100}})");
+  const Spec t = parse_spec(spec_to_json(s));
+  EXPECT_EQ(spec_to_json(s), spec_to_json(t));
+  EXPECT_EQ(t.geometry.W, 5.0);
+  EXPECT_EQ(*t.numerics.max_steps, 100u);
+}
+
+TEST(Spec, RefusesEachImpossibleValueNamingTheField) {
+  struct Case { const char* json; const char* field; };
+  const Case cases[] = {
+      {R"({"geometry":{"W":1.1}})", "geometry.W"},                 // W <= 2 max radius
+      {R"({"geometry":{"W":-3}})", "geometry.W"},
+      {R"({"protocol":{"theta":0}})", "protocol.theta"},
+      {R"({"protocol":{"theta":90}})", "protocol.theta"},
+      {R"({"protocol":{"theta_start":120}})", "protocol.theta_start"},
+      {R"({"material":{"en":0}})", "material.en"},
+      {R"({"material":{"en":1.2}})", "material.en"},
+      {R"({"material":{"mu_gg":-0.1}})", "material.mu_gg"},
+      {R"({"material":{"mu_gw":-1}})", "material.mu_gw"},
+      {R"({"material":{"kn":0}})", "material.kn"},
+      {R"({"geometry":{"N":10}})", "geometry.N"},                  // too small to cover the base
+      {R"({"geometry":{"N":2000000000}})", "geometry.N"},          // would not fit in memory
+      {R"({"numerics":{"dt_over_tc":0.7}})", "numerics.dt_over_tc"},  // beyond Verlet's bound
+      {R"({"numerics":{"threads":-1}})", "numerics.threads"},
+      {R"({"geometry":{"Lx":2}})", "geometry.Lx"},
+      {R"({"sampling":{"every":0}})", "sampling.every"},
+  };
+  for (const Case& c : cases) {
+    std::string reason;
+    EXPECT_EQ(refused_field(c.json, &reason), c.field) << c.json;
+    EXPECT_FALSE(reason.empty()) << c.json;
+  }
+}
+
+TEST(Spec, RefusesUnknownFieldsAndWrongTypes) {
+  EXPECT_EQ(refused_field(R"({"geometry":{"w":5}})"), "geometry.w");
+  EXPECT_EQ(refused_field(R"({"colour":"red"})"), "colour");
+  EXPECT_EQ(refused_field(R"({"geometry":{"W":"wide"}})"), "geometry.W");
+  EXPECT_EQ(refused_field(R"({"geometry":{"N":12.5}})"), "geometry.N");
+  EXPECT_EQ(refused_field(R"({"seed":-4})"), "seed");
+  EXPECT_EQ(refused_field(R"({"material":[1,2]})"), "material");
+  EXPECT_EQ(refused_field(R"([1,2,3])"), "spec");
+  EXPECT_EQ(refused_field(R"({"geometry":)"), "spec");  // malformed JSON
+}
+
+TEST(Spec, StabilityBoundIsTwoOverOmegaZero) {
+  // dt < 2/omega0 with t_c = pi / (omega0 sqrt(1 - zeta^2))
+  const double zeta = damping_ratio(0.88);
+  EXPECT_NEAR(verlet_stability_limit(0.88), 2.0 * std::sqrt(1 - zeta * zeta) / kPi, 1e-15);
+  EXPECT_EQ(refused_field(R"({"numerics":{"dt_over_tc":0.6}})"), "");
+  EXPECT_EQ(refused_field(R"({"numerics":{"dt_over_tc":0.64}})"), "numerics.dt_over_tc");
+}
