@@ -74,13 +74,18 @@ class Simulation {
   void set_contact_count(std::size_t c) { contacts_ = c; }
 
  private:
+  // Packed copies of what the pair loop reads of a partner j (one cache line each),
+  // refreshed from the particle arrays every step, and per-partition force buffers.
+  struct alignas(32) PosRad { double x, y, z, r; };
+  struct alignas(64) Motion { double vx, vy, vz, wx, wy, wz, m, pad; };
+  struct alignas(64) Load { double fx, fy, fz, tx, ty, tz, pad0, pad1; };
+
+  void pack_all();
   void kick_and_drift();
-  void compute_forces();
-  void finish_kick();
-  void pair_forces(int part, double* fx, double* fy, double* fz, double* tx, double* ty,
-                   double* tz, std::size_t& contacts);
-  void wall_forces(int part, double* fx, double* fy, double* fz, double* tx, double* ty,
-                   double* tz);
+  /// Forces for the current positions; with `kick`, also the closing half kick.
+  void forces(bool kick);
+  void pair_forces(int part, Load* load, std::size_t& contacts);
+  void wall_force(std::size_t i, double f[6]);
 
   Particles p_;
   EngineParams params_;
@@ -92,8 +97,9 @@ class Simulation {
   std::uint64_t step_ = 0;
   std::size_t contacts_ = 0;
   double max_disp2_ = 0;
-  // force buffers of partitions 1..T-1 (partition 0 writes into the particle arrays)
-  std::vector<std::vector<double>> buffers_;
+  std::vector<PosRad> pos_;
+  std::vector<Motion> motion_;
+  std::vector<std::vector<Load>> loads_;  // one per partition
   std::vector<std::size_t> part_contacts_;
 };
 
