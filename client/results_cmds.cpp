@@ -1,0 +1,118 @@
+#include "results_cmds.hpp"
+
+#include <cerrno>
+#include <cstdio>
+#include <cstring>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <sstream>
+
+#include "chute/measure/results.hpp"
+
+namespace chute::cli {
+
+namespace {
+
+constexpr int kOk = 0;
+constexpr int kUsage = 2;
+constexpr int kIo = 4;
+constexpr int kNoProfiles = 5;
+
+const char* kProfilesUsage = "usage: chute profiles RESULT.json [--csv DIR]\n";
+const char* kPlotUsage = "usage: chute plot RESULT.json [-o DIR]\n";
+
+bool slurp(const std::string& path, std::string& out) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) return false;
+  std::ostringstream ss;
+  ss << in.rdbuf();
+  out = ss.str();
+  return true;
+}
+
+// RESULT.json plus one optional flag with a value; false on a usage error
+bool parse_args(const std::vector<std::string>& args, const std::string& flag, std::string& input,
+                std::string& value, bool& has_value) {
+  has_value = false;
+  for (std::size_t i = 0; i < args.size(); ++i) {
+    if (args[i] == flag) {
+      if (i + 1 >= args.size()) return false;
+      value = args[++i];
+      has_value = true;
+    } else if (input.empty() && !args[i].empty() && args[i][0] != '-') {
+      input = args[i];
+    } else {
+      return false;
+    }
+  }
+  return !input.empty();
+}
+
+// false when the document is not JSON or has no scalars
+bool print_scalars(const std::string& text) {
+  const nlohmann::json j = nlohmann::json::parse(text, nullptr, false);
+  if (j.is_discarded() || !j.is_object() || !j.contains("scalars") || !j["scalars"].is_object()) return false;
+  if (j.value("provisional", false)) std::printf("(provisional: the sampling period did not finish)\n");
+  std::printf("%-24s %14s %12s  %-10s %s\n", "scalar", "value", "+-", "unit", "note");
+  for (const auto& [name, s] : j["scalars"].items()) {
+    const nlohmann::json& v = s["value"];
+    std::string value = v.is_number() ? std::to_string(v.get<double>()) : (v.is_string() ? v.get<std::string>() : "null");
+    const nlohmann::json u = s.value("uncertainty", nlohmann::json());
+    const std::string unc = u.is_number() ? std::to_string(u.get<double>()) : "-";
+    const std::string note = s.value("reason", s.value("uncertainty_reason", std::string()));
+    std::printf("%-24s %14s %12s  %-10s %s\n", name.c_str(), value.c_str(), unc.c_str(),
+                s.value("unit", std::string()).c_str(), note.c_str());
+  }
+  return true;
+}
+
+}  // namespace
+
+int cmd_profiles(const std::vector<std::string>& args) {
+  std::string input, dir;
+  bool has_dir = false;
+  if (!parse_args(args, "--csv", input, dir, has_dir)) {
+    std::fprintf(stderr, "%s", kProfilesUsage);
+    return kUsage;
+  }
+  std::string text;
+  if (!slurp(input, text)) {
+    std::fprintf(stderr, "chute profiles: cannot read %s: %s\n", input.c_str(), std::strerror(errno));
+    return kIo;
+  }
+  if (!has_dir) {
+    if (print_scalars(text)) return kOk;
+    std::fprintf(stderr, "chute profiles: %s is not a chute result with scalars\n", input.c_str());
+    return kNoProfiles;
+  }
+  try {
+    for (const auto& path : chute::measure::write_profiles_csv(text, dir)) std::printf("wrote %s\n", path.c_str());
+  } catch (const chute::measure::ResultsError& e) {
+    std::fprintf(stderr, "chute profiles: %s: %s\n", input.c_str(), e.what());
+    return e.kind() == chute::measure::ResultsError::Kind::io ? kIo : kNoProfiles;
+  }
+  return kOk;
+}
+
+int cmd_plot(const std::vector<std::string>& args) {
+  std::string input, dir = ".";
+  bool has_dir = false;
+  if (!parse_args(args, "-o", input, dir, has_dir)) {
+    std::fprintf(stderr, "%s", kPlotUsage);
+    return kUsage;
+  }
+  std::string text;
+  if (!slurp(input, text)) {
+    std::fprintf(stderr, "chute plot: cannot read %s: %s\n", input.c_str(), std::strerror(errno));
+    return kIo;
+  }
+  try {
+    for (const auto& path : chute::measure::write_profile_plots(text, dir)) std::printf("wrote %s\n", path.c_str());
+  } catch (const chute::measure::ResultsError& e) {
+    std::fprintf(stderr, "chute plot: %s: %s\n", input.c_str(), e.what());
+    return e.kind() == chute::measure::ResultsError::Kind::io ? kIo : kNoProfiles;
+  }
+  return kOk;
+}
+
+}  // namespace chute::cli

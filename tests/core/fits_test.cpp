@@ -1,0 +1,243 @@
+// The paper's fits on synthetic profiles with noise (analysis/fits.hpp).
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <random>
+
+#include "chute/analysis/fits.hpp"
+
+namespace {
+
+using namespace chute::analysis;
+
+// The synthetic flow: nu = nu0/2 [1 + tanh(2 (z0 - z)/l)];
+// v = A [1 + tanh((z - zi)/w)] above z_j = z0 - l, continued below as a pure exponential
+// with the same value and slope (so lambda = w / (1 - tanh((z_j - zi)/w)));
+// transverse v(y, z) = v(z) [1 - (1 - rho) (cosh(y/D) - 1)/(cosh(W/2D) - 1)].
+struct Truth {
+  double nu0 = 0.6, z0 = 25, l = 4;
+  double A = 2, zi = 25, w = 3;
+  double rho = 0.6, D = 2;
+  double zj() const { return z0 - l; }
+  double lambda() const { return w / (1.0 - std::tanh((zj() - zi) / w)); }
+  double gammadot() const { return A / w; }
+  double h() const { return (z0 - zi) + w + 0.5 * l; }  // tangent meets v = 0 at zi - w
+  double nu(double z) const { return 0.5 * nu0 * (1 + std::tanh(2 * (z0 - z) / l)); }
+  double v(double z) const {
+    if (z >= zj()) return A * (1 + std::tanh((z - zi) / w));
+    return A * (1 + std::tanh((zj() - zi) / w)) * std::exp((z - zj()) / lambda());
+  }
+  double shape(double y, double W) const { return (std::cosh(y / D) - 1) / (std::cosh(0.5 * W / D) - 1); }
+};
+
+struct Synthetic {
+  FlowProfile total;
+  std::vector<FlowProfile> blocks;
+  SidewallProfile side;
+  std::vector<SidewallProfile> side_blocks;
+};
+
+// nblocks profiles with independent noise, and their mean as the whole period; with
+// nblocks = 0 the whole period is the noise-free profile and there are no blocks.
+Synthetic make(const Truth& t, double W, double noise_nu, double noise_v, std::uint64_t seed, int nblocks = 10) {
+  const double dz = 0.25, dy = 0.5;
+  const int nz = 160, ny = static_cast<int>(std::lround(W / dy));
+  std::mt19937_64 rng(seed);
+  std::normal_distribution<double> g(0, 1);
+  Synthetic s;
+  std::vector<double> z(nz), y(ny);
+  for (int k = 0; k < nz; ++k) z[k] = (k + 0.5) * dz;
+  for (int j = 0; j < ny; ++j) y[j] = -0.5 * W + (j + 0.5) * dy;
+  auto empty_flow = [&] {
+    FlowProfile f;
+    f.z = z;
+    f.nu.assign(nz, 0);
+    f.vx.assign(nz, 0);
+    f.wy.assign(nz, 0);
+    f.Nc.assign(nz, 0);
+    f.mass.assign(nz, 0);
+    return f;
+  };
+  auto empty_side = [&] {
+    SidewallProfile p;
+    p.y = y;
+    p.z = z;
+    p.mass.assign(nz * ny, 0);
+    p.vx.assign(nz * ny, 0);
+    return p;
+  };
+  s.total = empty_flow();
+  s.side = empty_side();
+  const int periods = std::max(nblocks, 1);
+  for (int b = 0; b < periods; ++b) {
+    FlowProfile f = empty_flow();
+    SidewallProfile p = empty_side();
+    for (int k = 0; k < nz; ++k) {
+      f.nu[k] = t.nu(z[k]) + noise_nu * g(rng);
+      f.vx[k] = t.v(z[k]) * (1 + noise_v * g(rng));
+      f.mass[k] = t.nu(z[k]);
+      f.wy[k] = 0.5 * t.gammadot();
+      f.Nc[k] = 4.0;
+      for (int j = 0; j < ny; ++j) {
+        p.mass[k * ny + j] = t.nu(z[k]);
+        p.vx[k * ny + j] = t.v(z[k]) * (1 - (1 - t.rho) * t.shape(y[j], W)) * (1 + noise_v * g(rng));
+      }
+    }
+    for (int k = 0; k < nz; ++k) {
+      s.total.nu[k] += f.nu[k] / periods;
+      s.total.vx[k] += f.vx[k] / periods;
+      s.total.mass[k] += f.mass[k] / periods;
+      s.total.wy[k] += f.wy[k] / periods;
+      s.total.Nc[k] += f.Nc[k] / periods;
+      for (int j = 0; j < ny; ++j) {
+        s.side.mass[k * ny + j] += p.mass[k * ny + j] / periods;
+        s.side.vx[k * ny + j] += p.vx[k * ny + j] / periods;
+      }
+    }
+    if (nblocks == 0) continue;
+    s.blocks.push_back(std::move(f));
+    s.side_blocks.push_back(std::move(p));
+  }
+  return s;
+}
+
+// |estimate - truth| within 4 reported standard errors, and the error itself small
+void expect_recovered(const Scalar& s, double truth, double max_sigma, const char* name) {
+  ASSERT_TRUE(s.ok()) << name << ": " << s.reason;
+  ASSERT_TRUE(std::isfinite(s.uncertainty)) << name << ": " << s.uncertainty_reason;
+  EXPECT_GT(s.uncertainty, 0.0) << name;
+  EXPECT_LT(s.uncertainty, max_sigma) << name;
+  EXPECT_NEAR(s.value, truth, 4 * s.uncertainty) << name << " (uncertainty " << s.uncertainty << ")";
+  EXPECT_EQ(s.blocks, 10) << name;
+}
+
+TEST(Fits, SyntheticProfilesWithNoiseRecoverTheirParametersWithinUncertainty) {
+  const Truth t;
+  const double W = 10;
+  const Synthetic s = make(t, W, 0.01, 0.01, 42);
+  const FlowScalars f = analyse_flow(s.total, s.blocks, s.side, s.side_blocks, W);
+  expect_recovered(f.nu0, t.nu0, 0.005, "nu0");
+  expect_recovered(f.z0, t.z0, 0.05, "z0");
+  expect_recovered(f.l, t.l, 0.1, "l");
+  expect_recovered(f.gammadot, t.gammadot(), 0.02, "gammadot");
+  expect_recovered(f.v_inflection, t.A, 0.15, "v_inflection");
+  expect_recovered(f.depth_inflection, t.z0 - t.zi, 0.2, "depth_inflection");
+  expect_recovered(f.h, t.h(), 0.3, "h");
+  expect_recovered(f.lambda, t.lambda(), 0.05, "lambda");
+  expect_recovered(f.kappa, t.gammadot() / std::sqrt(W), 0.01, "kappa");
+  // the band between depths -l/2 and l/2: mass-weighted mean of v over those slabs
+  double m = 0, mv = 0;
+  for (std::size_t k = 0; k < s.total.z.size(); ++k) {
+    const double z = s.total.z[k];
+    if (z >= t.z0 - 0.5 * t.l && z <= t.z0 + 0.5 * t.l) {
+      m += t.nu(z);
+      mv += t.nu(z) * t.v(z);
+    }
+  }
+  expect_recovered(f.v_centre, mv / m, 0.05, "v_centre");
+  expect_recovered(f.v_s, t.rho * mv / m, 0.05, "v_s");
+  expect_recovered(f.Delta_vx, t.D, 0.2, "Delta_vx");
+  EXPECT_NEAR(f.Nc_creep.value, 4.0, 1e-12);
+  EXPECT_NEAR(f.wy_over_half_gammadot.value, 1.0, 0.05);
+  EXPECT_EQ(f.regime, "I");  // l/W = 0.4
+}
+
+TEST(Fits, VmaxIsTheTopOfTheDenseFlow) {
+  // v increases up to the dilute cut (nu = 0.05 nu0), so V_max is v there
+  Truth t;
+  const double W = 10;
+  const Synthetic s = make(t, W, 0.0, 0.0, 1, 0);
+  const FlowScalars f = analyse_flow(s.total, {}, s.side, {}, W);
+  double vtop = 0;
+  for (std::size_t k = 0; k < s.total.z.size(); ++k)
+    if (t.nu(s.total.z[k]) >= 0.05 * t.nu0) vtop = t.v(s.total.z[k]);
+  ASSERT_TRUE(f.V_max.ok()) << f.V_max.reason;
+  EXPECT_NEAR(f.V_max.value, vtop, 0.01 * vtop);
+  EXPECT_NEAR(f.V_max_scaled.value, f.V_max.value / (std::sqrt(W) * f.l.value), 1e-12);
+  EXPECT_FALSE(std::isfinite(f.V_max.uncertainty));
+  EXPECT_EQ(f.V_max.uncertainty_reason, "no blocks");
+}
+
+TEST(Fits, RegimeFollowsFlowingLengthOverGap) {
+  Truth t;
+  t.l = 6;
+  for (double W : {4.0, 8.0}) {
+    const Synthetic s = make(t, W, 0.002, 0.002, 3, 4);
+    const FlowScalars f = analyse_flow(s.total, s.blocks, s.side, s.side_blocks, W);
+    ASSERT_TRUE(f.l_over_W.ok());
+    EXPECT_EQ(f.regime, t.l / W >= 1 ? "II" : "I") << "W = " << W;
+  }
+}
+
+TEST(Fits, ParabolicTransverseProfileGivesSlidingVelocityButNoDeltaVx) {
+  const double W = 5;
+  std::vector<double> y, v, w;
+  for (int j = 0; j < 10; ++j) {
+    y.push_back(-2.25 + 0.5 * j);
+    const double eta = 2 * y.back() / W;
+    v.push_back(3.0 - 1.2 * eta * eta);
+    w.push_back(1.0);
+  }
+  const CoshFit f = fit_sidewall(y, v, w, W);
+  ASSERT_TRUE(f.ok) << f.reason;
+  EXPECT_NEAR(f.v_c, 3.0, 1e-9);
+  EXPECT_NEAR(f.v_s, 1.8, 1e-9);
+  EXPECT_FALSE(std::isfinite(f.delta));
+  EXPECT_FALSE(f.delta_reason.empty());
+}
+
+TEST(Fits, FitsWithoutDataSayWhyInsteadOfGuessing) {
+  // no grains at all
+  FlowProfile empty;
+  for (int k = 0; k < 50; ++k) {
+    empty.z.push_back(k + 0.5);
+    empty.nu.push_back(0);
+    empty.vx.push_back(NAN);
+    empty.mass.push_back(0);
+  }
+  FlowScalars f = analyse_flow(empty, {}, {}, {}, 5);
+  EXPECT_FALSE(f.nu0.ok());
+  EXPECT_FALSE(f.nu0.reason.empty());
+  EXPECT_FALSE(f.h.ok());
+  EXPECT_FALSE(f.h.reason.empty());
+  EXPECT_TRUE(f.regime.empty());
+  EXPECT_FALSE(f.regime_reason.empty());
+  // a pile that fills the whole grid has no free surface to fit
+  FlowProfile full = empty;
+  for (auto& v : full.nu) v = 0.6;
+  f = analyse_flow(full, {}, {}, {}, 5);
+  EXPECT_FALSE(f.nu0.ok());
+  EXPECT_NE(f.nu0.reason.find("free surface"), std::string::npos) << f.nu0.reason;
+  // a bed at rest: no shear rate, so no h
+  Truth t;
+  Synthetic s = make(t, 5, 0, 0, 2, 0);
+  for (auto& v : s.total.vx) v = 0;
+  f = analyse_flow(s.total, {}, s.side, {}, 5);
+  EXPECT_TRUE(f.nu0.ok());
+  EXPECT_FALSE(f.gammadot.ok());
+  EXPECT_FALSE(f.h.ok());
+  EXPECT_FALSE(f.lambda.ok());
+}
+
+TEST(Fits, BlockStandardErrorIsTheSpreadOverRootBlocks) {
+  EXPECT_NEAR(block_standard_error({1, 2, 3, 4}), std::sqrt(5.0 / 12.0), 1e-15);
+  EXPECT_NEAR(block_standard_error({1, NAN, 3}), 1.0, 1e-15);
+  EXPECT_TRUE(std::isnan(block_standard_error({2.0})));
+}
+
+TEST(Fits, CreepFitRecoversDecayLength) {
+  std::vector<double> z, v;
+  std::vector<int> slabs;
+  for (int k = 0; k < 30; ++k) {
+    z.push_back(0.5 * k);
+    v.push_back(0.3 * std::exp((z.back() - 10.0) / 1.7));
+    slabs.push_back(k);
+  }
+  v[3] = -1e-9;  // unresolved slabs are dropped
+  const CreepFit f = fit_creep(z, v, {}, slabs);
+  ASSERT_TRUE(f.ok) << f.reason;
+  EXPECT_NEAR(f.lambda, 1.7, 1e-12);
+  EXPECT_EQ(f.slabs.size(), 29u);
+}
+
+}  // namespace

@@ -1,0 +1,120 @@
+// The measurement JSON and its CSV export (measure/results.hpp).
+#include <gtest/gtest.h>
+#include <unistd.h>
+
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+
+#include "chute/measure/results.hpp"
+
+namespace {
+
+using namespace chute;
+using namespace chute::measure;
+using nlohmann::json;
+
+Simulation lattice_sim() {
+  Particles p;
+  for (int k = 0; k < 4; ++k)
+    for (int j = 0; j < 3; ++j)
+      for (int i = 0; i < 5; ++i) {
+        p.add(0.6 + 1.2 * i, -1.2 + 1.2 * j, 0.6 + 1.2 * k, 0.5, false);
+        p.vx.back() = 0.1 * k;
+      }
+  EngineParams e;
+  e.box = Box{true, 6.0, true, 1.8};
+  e.gravity = {0, 0, 0};
+  e.dt = 1e-3;
+  return Simulation(std::move(p), e);
+}
+
+Spec small_spec() {
+  Spec s;
+  s.geometry.W = 3.6;
+  s.geometry.Lx = 6.0;
+  return s;
+}
+
+SamplerConfig small_config() {
+  SamplerConfig c;
+  c.W = 3.6;
+  c.Lx = 6.0;
+  c.dz = 0.4;
+  c.dy = 1.2;
+  c.blocks = 4;
+  c.expected_samples = 8;
+  return c;
+}
+
+TEST(MeasureResults, RunWithoutSamplingPeriodGivesNullProfilesAndReasons) {
+  ProfileSampler sampler(small_config());
+  const json j = json::parse(profiles_json(sampler, small_spec(), false));
+  EXPECT_TRUE(j["profiles"].is_null());
+  EXPECT_TRUE(j["transverse"].is_null());
+  EXPECT_TRUE(j["provisional"].get<bool>());
+  EXPECT_EQ(j["samples"].get<int>(), 0);
+  for (const auto& [name, s] : j["scalars"].items()) {
+    EXPECT_TRUE(s["value"].is_null()) << name;
+    EXPECT_NE(s["reason"].get<std::string>().find("sampling period"), std::string::npos) << name;
+  }
+  try {
+    write_profiles_csv(j.dump(), "/tmp");
+    FAIL() << "a document without profiles must be refused";
+  } catch (const ResultsError& e) {
+    EXPECT_EQ(e.kind(), ResultsError::Kind::document);
+  }
+}
+
+TEST(MeasureResults, ProfilesStayProvisionalUntilTheSamplerFinishes) {
+  Simulation sim = lattice_sim();
+  ProfileSampler sampler(small_config());
+  sampler.begin(sim);
+  for (int s = 0; s < 3; ++s) sampler.sample(sim);
+  json j = json::parse(profiles_json(sampler, small_spec(), false));
+  EXPECT_TRUE(j["provisional"].get<bool>()) << "3 of 8 samples, not finished";
+  EXPECT_EQ(j["samples"].get<int>(), 3);
+  EXPECT_EQ(j["profiles"]["samples"].get<int>(), 3);
+  sampler.finish();
+  j = json::parse(profiles_json(sampler, small_spec(), false));
+  EXPECT_FALSE(j["provisional"].get<bool>());
+  j = json::parse(profiles_json(sampler, small_spec(), true));
+  EXPECT_TRUE(j["provisional"].get<bool>()) << "the caller can still mark it provisional";
+}
+
+TEST(MeasureResults, CsvHasOneRowPerSlabAndPerCell) {
+  Simulation sim = lattice_sim();
+  ProfileSampler sampler(small_config());
+  sampler.begin(sim);
+  for (int s = 0; s < 8; ++s) sampler.sample(sim);
+  sampler.finish();
+  const std::string text = profiles_json(sampler, small_spec(), false);
+  const json j = json::parse(text);
+  const std::size_t nz = j["profiles"]["z"].size(), ny = j["transverse"]["y"].size();
+  // the lattice's layers move at 0, 0.1, 0.2, 0.3: mean velocity within a layer's slabs
+  EXPECT_NEAR(j["profiles"]["vx"][3].get<double>(), 0.1, 1e-12);
+
+  const auto dir = std::filesystem::temp_directory_path() / ("chute-csv-" + std::to_string(::getpid()));
+  const auto files = write_profiles_csv(text, dir.string());
+  ASSERT_EQ(files.size(), 3u);
+  auto lines = [](const std::string& path, std::string& header) {
+    std::ifstream in(path);
+    std::string line;
+    std::size_t n = 0;
+    while (std::getline(in, line)) {
+      if (n == 0) header = line;
+      ++n;
+    }
+    return n;
+  };
+  std::string header;
+  EXPECT_EQ(lines((dir / "profiles.csv").string(), header), nz + 1);
+  EXPECT_EQ(header.rfind("z,depth,", 0), 0u) << header;
+  EXPECT_NE(header.find(",nu,"), std::string::npos) << header;
+  EXPECT_EQ(lines((dir / "transverse.csv").string(), header), nz * ny + 1);
+  EXPECT_EQ(header, "y,z,depth,nu,vx,T,wz");
+  EXPECT_EQ(lines((dir / "scalars.csv").string(), header), j["scalars"].size() + 1);
+  std::filesystem::remove_all(dir);
+}
+
+}  // namespace

@@ -1,0 +1,9 @@
+# measurement: geometry, sampler, fits, result JSON
+chute_add_test(measure_tests
+  core/measure_geometry_test.cpp
+  core/measure_profiles_test.cpp
+  core/fits_test.cpp
+  core/measure_results_test.cpp
+  core/measure_run_test.cpp
+)
+chute_add_test(measure_no_allocation_tests core/measure_no_allocation_test.cpp)
