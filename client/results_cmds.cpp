@@ -55,7 +55,7 @@ bool print_scalars(const std::string& text) {
   if (j.value("provisional", false)) std::printf("(provisional: the sampling period did not finish)\n");
   std::printf("%-24s %14s %12s  %-10s %s\n", "scalar", "value", "+-", "unit", "note");
   for (const auto& [name, s] : j["scalars"].items()) {
-    const nlohmann::json& v = s["value"];
+    const nlohmann::json v = s.value("value", nlohmann::json());
     std::string value = v.is_number() ? std::to_string(v.get<double>()) : (v.is_string() ? v.get<std::string>() : "null");
     const nlohmann::json u = s.value("uncertainty", nlohmann::json());
     const std::string unc = u.is_number() ? std::to_string(u.get<double>()) : "-";

@@ -9,6 +9,12 @@ namespace {
 
 constexpr double kPi = 3.14159265358979323846;
 
+// atan2(y, x) for y, x >= 0, through atan (about half the cost of atan2 here)
+double atan2_positive(double y, double x) {
+  if (y <= x) return x > 0 ? std::atan(y / x) : 0.0;
+  return 0.5 * kPi - std::atan(x / y);
+}
+
 // Volume with y - yc > a and z - zc > b for a, b >= 0 (origin at the centre).
 // Q = H(c) - H(b), c = sqrt(r^2 - a^2), with H the antiderivative over u = z of the
 // area of the disk of radius sqrt(r^2 - u^2) beyond y = a:
@@ -20,22 +26,14 @@ double beyond_corner_positive(double r, double a, double b) {
   const double c2 = r2 - a * a;
   const double s = std::sqrt(std::max(0.0, c2 - b * b));
   const double hc = kPi * r2 * r / 3.0 - 0.5 * kPi * a * (r2 - a * a / 3.0);
-  const double hb = (r2 * b - b * b * b / 3.0) * std::atan2(s, a) -
-                    a * (r2 - a * a / 3.0) * std::atan2(b, s) - (2.0 / 3.0) * a * b * s +
-                    (2.0 / 3.0) * r2 * r * std::atan2(a * b, r * s);
+  const double hb = (r2 * b - b * b * b / 3.0) * atan2_positive(s, a) -
+                    a * (r2 - a * a / 3.0) * atan2_positive(b, s) - (2.0 / 3.0) * a * b * s +
+                    (2.0 / 3.0) * r2 * r * atan2_positive(a * b, r * s);
   return std::max(0.0, hc - hb);
 }
 
 // Volume with z - zc > t.
 double sphere_above(double r, double t) { return sphere_below(r, -t); }
-
-// Volume beyond both planes (y > a, z > b), any signs, by reflection.
-double beyond_corner(double r, double a, double b) {
-  if (a < 0 && b < 0) return sphere_above(r, b) - sphere_above(r, -a) + beyond_corner_positive(r, -a, -b);
-  if (a < 0) return sphere_above(r, b) - beyond_corner_positive(r, -a, b);
-  if (b < 0) return sphere_above(r, a) - beyond_corner_positive(r, a, -b);
-  return beyond_corner_positive(r, a, b);
-}
 
 }  // namespace
 
@@ -57,14 +55,16 @@ double sphere_slab_volume(double r, double zc, double z0, double z1) {
 }
 
 double sphere_below_corner(double r, double a, double b) {
-  a = std::clamp(a, -r, r);
-  b = std::clamp(b, -r, r);
   if (a <= -r || b <= -r) return 0.0;
-  const double whole = (4.0 / 3.0) * kPi * r * r * r;
   if (a >= r) return sphere_below(r, b);
   if (b >= r) return sphere_below(r, a);
-  // {y < a, z < b} = all - {y > a} - {z > b} + {y > a, z > b}
-  return whole - sphere_above(r, a) - sphere_above(r, b) + beyond_corner(r, a, b);
+  // by reflection everything follows from Q = volume with y > |a| and z > |b|
+  const double ya = std::fabs(a), zb = std::fabs(b);
+  const double q = beyond_corner_positive(r, ya, zb);
+  if (a >= 0 && b >= 0) return (4.0 / 3.0) * kPi * r * r * r - sphere_above(r, ya) - sphere_above(r, zb) + q;
+  if (a < 0 && b >= 0) return sphere_above(r, ya) - q;
+  if (a >= 0) return sphere_above(r, zb) - q;
+  return q;
 }
 
 double sphere_cell_volume(double r, double yc, double zc, double y0, double y1, double z0,

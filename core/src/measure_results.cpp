@@ -499,7 +499,12 @@ std::vector<double> ticks(double lo, double hi) {
       break;
     }
   }
-  for (double v = std::ceil(lo / step) * step; v <= hi + 1e-9 * span; v += step) t.push_back(std::fabs(v) < 1e-12 * step ? 0.0 : v);
+  const double first = std::ceil(lo / step);
+  for (int i = 0; i <= 20; ++i) {
+    const double v = (first + i) * step;
+    if (v > hi + 1e-9 * span) break;
+    t.push_back(std::fabs(v) < 1e-9 * step ? 0.0 : v);
+  }
   return t;
 }
 
@@ -526,8 +531,17 @@ std::string panel(double px, double py, double w, double h, const std::string& x
     o << "<text x='" << px + 0.5 * w << "' y='" << py + 0.5 * h << "' text-anchor='middle'>no data</text>\n</g>\n";
     return o.str();
   }
-  if (xhi == xlo) { xlo -= 0.5; xhi += 0.5; }
-  if (yhi == ylo) { ylo -= 0.5; yhi += 0.5; }
+  // a range too narrow to resolve (a constant profile) is widened around its value
+  auto widen = [](double& lo, double& hi) {
+    const double scale = std::max({std::fabs(lo), std::fabs(hi), 1e-300});
+    if (hi - lo <= 1e-9 * scale) {
+      const double mid = 0.5 * (lo + hi), half = std::max(0.5 * std::fabs(mid), 1e-12);
+      lo = mid - half;
+      hi = mid + half;
+    }
+  };
+  widen(xlo, xhi);
+  widen(ylo, yhi);
   const double padx = 0.04 * (xhi - xlo);
   xlo -= padx;
   xhi += padx;

@@ -7,6 +7,7 @@
 #include <nlohmann/json.hpp>
 
 #include "chute/measure/results.hpp"
+#include "results_cmds.hpp"
 
 namespace {
 
@@ -114,6 +115,31 @@ TEST(MeasureResults, CsvHasOneRowPerSlabAndPerCell) {
   EXPECT_EQ(lines((dir / "transverse.csv").string(), header), nz * ny + 1);
   EXPECT_EQ(header, "y,z,depth,nu,vx,T,wz");
   EXPECT_EQ(lines((dir / "scalars.csv").string(), header), j["scalars"].size() + 1);
+  std::filesystem::remove_all(dir);
+}
+
+// `chute profiles` and `chute plot`: files written, and the exit code of each failure
+TEST(MeasureResults, ExportCommandsWriteFilesAndReportFailuresByExitCode) {
+  Simulation sim = lattice_sim();
+  ProfileSampler sampler(small_config());
+  sampler.begin(sim);
+  for (int s = 0; s < 8; ++s) sampler.sample(sim);
+  sampler.finish();
+  const auto dir = std::filesystem::temp_directory_path() / ("chute-cmds-" + std::to_string(::getpid()));
+  std::filesystem::create_directories(dir);
+  const std::string result = (dir / "result.json").string();
+  std::ofstream(result) << profiles_json(sampler, small_spec(), false);
+  const std::string out = (dir / "out").string();
+  EXPECT_EQ(cli::cmd_profiles({result, "--csv", out}), 0);
+  EXPECT_TRUE(std::filesystem::exists(dir / "out" / "profiles.csv"));
+  EXPECT_EQ(cli::cmd_plot({result, "-o", out}), 0);
+  EXPECT_TRUE(std::filesystem::exists(dir / "out" / "profiles.svg"));
+  EXPECT_EQ(cli::cmd_profiles({}), 2) << "usage";
+  EXPECT_EQ(cli::cmd_plot({result, "-o"}), 2) << "usage";
+  EXPECT_EQ(cli::cmd_profiles({(dir / "missing.json").string(), "--csv", out}), 4) << "unreadable input";
+  const std::string empty = (dir / "empty.json").string();
+  std::ofstream(empty) << profiles_json(ProfileSampler(small_config()), small_spec(), false);
+  EXPECT_EQ(cli::cmd_plot({empty, "-o", out}), 5) << "a result without profiles";
   std::filesystem::remove_all(dir);
 }
 
