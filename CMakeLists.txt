@@ -14,6 +14,8 @@ option(CHUTE_BUILD_BENCH "Build the benchmarks" ON)
 option(CHUTE_NATIVE "Compile for this CPU (-march=native); not for CI or shipped binaries" OFF)
 
 add_compile_options(-Wall -Wextra -Wpedantic)
+# sqrt and friends without errno bookkeeping: inlined, branch-free (we never read errno of math calls)
+add_compile_options(-fno-math-errno)
 if(CHUTE_NATIVE)
   add_compile_options(-march=native)
 endif()

@@ -4,6 +4,8 @@
 #include <cmath>
 #include <nlohmann/json.hpp>
 
+#include "chute/measure/profiles.hpp"
+#include "chute/measure/results.hpp"
 #include "chute/spec_json.hpp"
 
 namespace chute {
@@ -34,6 +36,7 @@ const char* to_string(Status s) {
 Run::Run(Spec spec) : spec_(std::move(spec)), dt_(time_step(spec_)) {
   validate(spec_);
   ChuteScene scene = build_chute(spec_);
+  rng_state_ = scene.rng_state;
   EngineParams params;
   params.material = Material{spec_.material.kn, spec_.material.kt_over_kn, spec_.material.en,
                              spec_.material.mu_gg, spec_.material.mu_gw};
@@ -43,12 +46,16 @@ Run::Run(Spec spec) : spec_(std::move(spec)), dt_(time_step(spec_)) {
   params.skin = spec_.numerics.skin;
   params.threads = resolved_threads(spec_);
   sim_ = std::make_unique<Simulation>(std::move(scene.particles), params);
+  sampler_ = std::make_unique<measure::ProfileSampler>(measure::sampler_config(spec_));
+  observers_.push_back(sampler_.get());
   // diagnostics every 0.5 time units (at least every step)
   diag_steps_ = std::max<std::uint64_t>(1, static_cast<std::uint64_t>(std::llround(0.5 / dt_)));
   const auto& pr = spec_.protocol;
   const double t_total = pr.t_start + pr.t_transient_max + pr.t_sample;
   series_.reserve(static_cast<std::size_t>(t_total / diag_interval()) + 16);
 }
+
+Run::~Run() = default;
 
 void Run::enter(Phase p) {
   phase_ = p;
@@ -228,6 +235,9 @@ std::string Run::result_json() const {
                       {"particle_steps_per_s", wall_s_ > 0 ? particle_steps / wall_s_ : 0.0},
                       {"threads", sim_->params().threads},
                       {"neighbour_builds", sim_->neighbours().builds}};
+  const bool provisional = status_ != Status::steady;
+  const json measured = json::parse(measure::profiles_json(*sampler_, spec_, provisional));
+  for (auto it = measured.begin(); it != measured.end(); ++it) j[it.key()] = it.value();
   return j.dump(1);
 }
 

@@ -147,6 +147,13 @@ Spec from_json_value(const json& j) {
     r.integer("every", s.sampling.every);
     r.refuse_unknown();
   }
+  if (const json* c = top.object("checkpoint")) {
+    ObjectReader r(*c, "checkpoint");
+    r.number("every_t", s.checkpoint.every_t);
+    r.number("every_wall_s", s.checkpoint.every_wall_s);
+    r.integer("keep", s.checkpoint.keep);
+    r.refuse_unknown();
+  }
   top.refuse_unknown();
   validate(s);
   return s;
@@ -188,6 +195,9 @@ json to_json_value(const Spec& s) {
                    {"threads", s.numerics.threads},
                    {"max_steps", s.numerics.max_steps ? json(*s.numerics.max_steps) : json(nullptr)}};
   j["sampling"] = {{"dz", s.sampling.dz}, {"dy", s.sampling.dy}, {"every", s.sampling.every}};
+  j["checkpoint"] = {{"every_t", s.checkpoint.every_t},
+                     {"every_wall_s", s.checkpoint.every_wall_s},
+                     {"keep", s.checkpoint.keep}};
   return j;
 }
 
@@ -262,9 +272,13 @@ void validate(const Spec& s) {
   require(n.threads >= 0 && n.threads <= 256, "numerics.threads", "must be in [0, 256] (0: all cores), got " +
                                                                        std::to_string(n.threads));
   if (n.max_steps) require(*n.max_steps >= 1, "numerics.max_steps", "must be >= 1");
-  require(sm.dz > 0 && sm.dz <= 100, "sampling.dz", "must be in (0, 100] d, got " + fmt(sm.dz));
-  require(sm.dy > 0 && sm.dy <= g.W, "sampling.dy", "must be in (0, W], got " + fmt(sm.dy));
+  require(sm.dz >= 0.01 && sm.dz <= 100, "sampling.dz", "must be in [0.01, 100] d, got " + fmt(sm.dz));
+  require(sm.dy >= 0.01 && sm.dy <= g.W, "sampling.dy", "must be in [0.01, W] d, got " + fmt(sm.dy));
   require(sm.every >= 1, "sampling.every", "must be >= 1 step, got " + std::to_string(sm.every));
+  const auto& ck = s.checkpoint;
+  require(ck.every_t > 0, "checkpoint.every_t", "must be > 0, got " + fmt(ck.every_t));
+  require(ck.every_wall_s > 0, "checkpoint.every_wall_s", "must be > 0 s, got " + fmt(ck.every_wall_s));
+  require(ck.keep >= 1 && ck.keep <= 1000, "checkpoint.keep", "must be in [1, 1000], got " + std::to_string(ck.keep));
 
   const std::int64_t base = base_grain_count(g);
   const std::int64_t count = grain_count(s);

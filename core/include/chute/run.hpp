@@ -5,6 +5,7 @@
 // The driver owns the Simulation and calls its observers at fixed step intervals;
 // observers never change the state. Every decision depends on the state only
 // (never on wall-clock time), so a run is reproducible step for step.
+#include <array>
 #include <atomic>
 #include <cstdint>
 #include <memory>
@@ -54,9 +55,17 @@ class RunObserver {
   virtual void on_progress(const Progress&) {}
 };
 
+struct RunState;  // chute/run_state.hpp
+namespace measure {
+class ProfileSampler;  // chute/measure/profiles.hpp
+}
+
 class Run {
  public:
   explicit Run(Spec spec);
+  ~Run();
+  Run(const Run&) = delete;
+  Run& operator=(const Run&) = delete;
 
   void add_observer(RunObserver* o) { observers_.push_back(o); }
   void set_progress_interval(double seconds) { progress_interval_s_ = seconds; }
@@ -74,8 +83,21 @@ class Run {
   double steady_time() const { return steady_time_; }
   double wall_seconds() const { return wall_s_; }
 
-  /// Result document (JSON text): spec, status, series, performance.
+  /// The profile sampler of the sampling phase (always registered as the first observer).
+  const measure::ProfileSampler& sampler() const { return *sampler_; }
+  measure::ProfileSampler& sampler() { return *sampler_; }
+
+  /// Result document (JSON text): spec, status, series, performance, and the
+  /// measurement (profiles, transverse, scalars; provisional unless the run is steady).
   std::string result_json() const;
+
+  // checkpoint / restart (defined in run_state.cpp; see chute/run_state.hpp)
+  /// Copies out everything that decides how the run continues.
+  RunState export_state() const;
+  /// Replaces the state by one exported from a Run of the same spec; not while executing.
+  void import_state(const RunState& state);
+  /// After execute() returned Status::interrupted: the next execute() continues the run.
+  void clear_interrupt();
 
  private:
   void enter(Phase p);
@@ -86,6 +108,7 @@ class Run {
   Spec spec_;
   double dt_;
   std::unique_ptr<Simulation> sim_;
+  std::unique_ptr<measure::ProfileSampler> sampler_;
   std::vector<RunObserver*> observers_;
   Phase phase_ = Phase::spinup;
   Status status_ = Status::running;
@@ -96,6 +119,7 @@ class Run {
   double progress_interval_s_ = 0.5;
   double wall_s_ = 0;
   std::uint64_t steps_run_ = 0;
+  std::array<std::uint64_t, 4> rng_state_{};  // generator state after building the scene
 };
 
 }  // namespace chute

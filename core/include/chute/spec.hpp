@@ -47,6 +47,12 @@ struct SamplingSpec {
   int every = 50;                   ///< steps between samples
 };
 
+struct CheckpointSpec {
+  double every_t = 10.0;            ///< simulated time between checkpoints [sqrt(d/g)], > 0
+  double every_wall_s = 600.0;      ///< wall-clock time between checkpoints [s], > 0
+  int keep = 3;                     ///< newest checkpoints kept in the directory, >= 1
+};
+
 struct Spec {
   std::string name = "chute";
   std::uint64_t seed = 1;
@@ -55,6 +61,7 @@ struct Spec {
   ProtocolSpec protocol;
   NumericsSpec numerics;
   SamplingSpec sampling;
+  CheckpointSpec checkpoint;
 };
 
 /// A spec that cannot run: names the field (dotted path) and the reason.
