@@ -14,6 +14,7 @@
 #include "chute/run.hpp"
 #include "chute/spec.hpp"
 #include "progress_bar.hpp"
+#include "remote_cmds.hpp"
 
 namespace {
 
@@ -100,6 +101,7 @@ int main(int argc, char** argv) {
   const std::string cmd = argv[1];
   std::vector<std::string> args(argv + 2, argv + argc);
   if (cmd == "run") return cmd_run(args);
+  if (chute::cli::is_remote_command(cmd, args)) return chute::cli::cmd_remote(cmd, args);
   if (cmd == "-h" || cmd == "--help" || cmd == "help") { std::printf("%s", kUsage); return kExitOk; }
   std::fprintf(stderr, "chute: unknown command '%s'\n%s", cmd.c_str(), kUsage);
   return kExitUsage;

@@ -1,0 +1,75 @@
+#pragma once
+// The job event schema: every change of a job is one of these events in the job's stream.
+// Data fields (a JSON object; times are simulated time [sqrt(d/g)], steps are engine steps):
+//
+//   submitted           spec (canonical, defaults filled), priority (int), key (sha256 of spec)
+//   started             worker (int), threads (int)
+//   resumed             worker, threads, checkpoint (file name or null: from scratch), step, t, phase
+//   phase_changed       phase (spinup|transient|sampling|done), step, t
+//   progress            phase, step, t, t_target, fraction (0..1), steps_per_s, eta_s,
+//                       ke_per_grain [mgd], q_star
+//   checkpoint_written  file (name inside the job directory), step, t, checksum
+//   checkpoint_rejected file, reason
+//   steady_reached      step, t
+//   result_published    file, bytes, sha256, provisional (bool)
+//   completed | jammed | not_steady | capped | cancelled
+//                       status (the run's status), step, t
+//   failed              reason, step, t
+//   cancel_requested    (none)
+//   suspended           reason: "shutdown" (SIGTERM) or "crash_recovery" (found running at start)
+//   resume_requested    (none)
+//
+// A job's life: submitted → started → (phase_changed | progress | checkpoint_*)* →
+// result_published → one final event; cancel_requested → cancelled, resume_requested →
+// resumed; suspended → resumed. Readers ignore unknown types and unknown fields.
+#include <cstdint>
+#include <optional>
+#include <string>
+
+#include "chute/run.hpp"
+#include "server/event_store.hpp"
+
+namespace chute::server::ev {
+
+inline constexpr const char* kSubmitted = "submitted";
+inline constexpr const char* kStarted = "started";
+inline constexpr const char* kResumed = "resumed";
+inline constexpr const char* kPhaseChanged = "phase_changed";
+inline constexpr const char* kProgress = "progress";
+inline constexpr const char* kCheckpointWritten = "checkpoint_written";
+inline constexpr const char* kCheckpointRejected = "checkpoint_rejected";
+inline constexpr const char* kSteadyReached = "steady_reached";
+inline constexpr const char* kResultPublished = "result_published";
+inline constexpr const char* kCompleted = "completed";
+inline constexpr const char* kJammed = "jammed";
+inline constexpr const char* kNotSteady = "not_steady";
+inline constexpr const char* kCapped = "capped";
+inline constexpr const char* kFailed = "failed";
+inline constexpr const char* kCancelRequested = "cancel_requested";
+inline constexpr const char* kCancelled = "cancelled";
+inline constexpr const char* kSuspended = "suspended";
+inline constexpr const char* kResumeRequested = "resume_requested";
+
+/// Where a run stands: its step and simulated time.
+struct At {
+  std::uint64_t step = 0;
+  double t = 0;
+};
+
+NewEvent submitted(const std::string& canonical_spec_json, int priority, const std::string& key);
+NewEvent started(int worker, int threads);
+NewEvent resumed(int worker, int threads, const std::optional<std::string>& checkpoint_file, At at, Phase phase);
+NewEvent phase_changed(Phase phase, At at);
+NewEvent progress(const Progress& p);
+NewEvent checkpoint_written(const std::string& file, At at, const std::string& checksum);
+NewEvent checkpoint_rejected(const std::string& file, const std::string& reason);
+NewEvent steady_reached(At at);
+NewEvent result_published(const std::string& file, std::uint64_t bytes, const std::string& sha256, bool provisional);
+/// The final event for a run that ended with `status` (steady → completed, interrupted → cancelled).
+NewEvent finished(Status status, At at);
+NewEvent failed(const std::string& reason, At at);
+NewEvent cancel_requested();
+NewEvent suspended(const std::string& reason);
+NewEvent resume_requested();
+
+}  // namespace chute::server::ev

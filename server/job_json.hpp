@@ -1,0 +1,24 @@
+#pragma once
+// The API's JSON documents (shapes in docs/api.md). Text in, text out, so that callers
+// need not include a JSON library.
+#include <cstddef>
+#include <string>
+#include <vector>
+
+#include "server/event_store.hpp"
+#include "server/job_service.hpp"
+
+namespace chute::server {
+
+/// One job; `with_spec` adds the canonical spec (the single-job view).
+std::string job_json(const JobSnapshot& s, bool with_spec);
+/// A page of jobs, with the offset of the next page (null on the last one).
+std::string job_page_json(const JobPage& page, std::size_t offset, std::size_t limit);
+/// A job's events, each with its data as a JSON object.
+std::string events_json(const std::string& id, const std::vector<Event>& events);
+/// {"error":{"code","message","field"}}; an empty field becomes null.
+std::string error_json(const std::string& code, const std::string& message, const std::string& field = {});
+/// Prometheus text exposition format 0.0.4.
+std::string metrics_text(const Metrics& m);
+
+}  // namespace chute::server

@@ -1,0 +1,517 @@
+#include "server/job_service.hpp"
+
+#include <fcntl.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <cerrno>
+#include <chrono>
+#include <cstring>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <sstream>
+
+#include "server/events.hpp"
+#include "server/run_source.hpp"
+#include "server/sha256.hpp"
+
+namespace chute::server {
+
+using nlohmann::json;
+
+struct JobService::Running {
+  explicit Running(int w) : worker(w) {}
+  int worker;
+  std::atomic<bool> stop{false};
+  bool cancel = false;  // under mu_: the stop is a cancel, not a shutdown
+};
+
+namespace {
+
+constexpr const char* kResultFile = "result.json";
+
+ev::At at_of(const Run& run) { return {run.simulation().step_count(), run.simulation().time()}; }
+
+ProgressState progress_state(const Progress& p) {
+  return ProgressState{to_string(p.phase), p.step,         p.t,     p.t_target,    p.fraction,
+                       p.steps_per_s,      p.eta_s,        p.ke_per_grain,       p.q_star};
+}
+
+// The run's result document with the daemon's fields added.
+std::string result_document(const Run& run, const std::string& id, bool provisional) {
+  json j = json::parse(run.result_json());
+  j["job"] = id;
+  j["provisional"] = provisional;
+  return j.dump(1);
+}
+
+// Writes `text` to `path` so that a reader (or a crash) sees the old file or the new one.
+void write_file_atomic(const std::filesystem::path& path, const std::string& text) {
+  const std::filesystem::path tmp = path.string() + ".tmp";
+  const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
+  if (fd < 0) throw std::runtime_error("cannot write " + tmp.string() + ": " + std::strerror(errno));
+  std::size_t done = 0;
+  while (done < text.size()) {
+    const ssize_t n = ::write(fd, text.data() + done, text.size() - done);
+    if (n < 0 && errno == EINTR) continue;
+    if (n <= 0) {
+      const int err = errno;
+      ::close(fd);
+      throw std::runtime_error("cannot write " + tmp.string() + ": " + std::strerror(err));
+    }
+    done += static_cast<std::size_t>(n);
+  }
+  if (::fsync(fd) != 0 || ::close(fd) != 0) {
+    throw std::runtime_error("cannot write " + tmp.string() + ": " + std::strerror(errno));
+  }
+  std::filesystem::rename(tmp, path);
+  const int dir = ::open(path.parent_path().c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC);
+  if (dir >= 0) {
+    ::fsync(dir);
+    ::close(dir);
+  }
+}
+
+std::string read_file(const std::filesystem::path& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw std::runtime_error("cannot read " + path.string());
+  std::ostringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+// A file name recorded in an event, safe to join to the job directory.
+bool plain_file_name(const std::string& name) {
+  return !name.empty() && name != "." && name != ".." && name.find('/') == std::string::npos &&
+         name.find('\0') == std::string::npos;
+}
+
+}  // namespace
+
+// Reports a running job: phases and throttled progress as events, live progress and
+// provisional results to the service. Runs on the worker's thread, inside Run::execute.
+class JobService::Observer : public RunObserver {
+ public:
+  Observer(JobService& svc, std::string id, const Run& run)
+      : svc_(svc), id_(std::move(id)), run_(run), last_event_(std::chrono::steady_clock::now()) {}
+
+  void on_phase(Phase p, const Simulation& sim) override {
+    const ev::At at{sim.step_count(), sim.time()};
+    std::vector<NewEvent> evs{ev::phase_changed(p, at)};
+    if (p == Phase::sampling) evs.push_back(ev::steady_reached(at));
+    svc_.append(id_, evs);
+  }
+
+  void on_progress(const Progress& p) override {
+    last_ = p;
+    const auto now = std::chrono::steady_clock::now();
+    const bool report = std::chrono::duration<double>(now - last_event_).count() >= svc_.opt_.progress_event_s;
+    svc_.set_live(id_, p, report ? result_document(run_, id_, true) : std::string());
+    if (report) {
+      svc_.append(id_, {ev::progress(p)});
+      last_event_ = now;
+    }
+  }
+
+ private:
+  JobService& svc_;
+  std::string id_;
+  const Run& run_;
+  std::chrono::steady_clock::time_point last_event_;
+  std::optional<Progress> last_;
+
+ public:
+  /// Progress where the run stopped, for the job's last progress event.
+  Progress final_progress(bool ended) const {
+    Progress p = last_.value_or(Progress{});
+    p.phase = run_.phase();
+    p.t = run_.simulation().time();
+    p.step = run_.simulation().step_count();
+    if (!run_.series().empty()) p.ke_per_grain = run_.series().back().ke_per_grain;
+    p.steps_per_s = 0;
+    if (ended) {
+      p.t_target = p.t;
+      p.fraction = 1;
+      p.eta_s = 0;
+    }
+    return p;
+  }
+};
+
+JobService::JobService(EventStore& store, ServiceOptions options) : store_(store), opt_(std::move(options)) {
+  if (opt_.workers < 0) opt_.workers = 0;
+  if (opt_.cores <= 0) opt_.cores = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+}
+
+JobService::~JobService() { shutdown(); }
+
+bool JobService::valid_id(const std::string& id) {
+  return id.size() == 16 && std::all_of(id.begin(), id.end(), [](char c) {
+           return (c >= '0' && c <= '9') || (c >= 'a' && c <= 'f');
+         });
+}
+
+std::filesystem::path JobService::job_dir(const std::string& id) const { return opt_.data_dir / "jobs" / id; }
+
+const Job& JobService::append_locked(const std::string& id, const std::vector<NewEvent>& events) {
+  const Job* j = table_.find(id);
+  const std::vector<Event> stored = store_.append(id, j ? j->version : 0, events);
+  events_appended_ += stored.size();
+  std::unique_lock lock(table_mu_);
+  for (const Event& e : stored) table_.apply(e);
+  return *table_.find(id);
+}
+
+void JobService::append(const std::string& id, const std::vector<NewEvent>& events) {
+  std::lock_guard lock(mu_);
+  append_locked(id, events);
+}
+
+void JobService::start() {
+  std::lock_guard lock(mu_);
+  if (started_) return;
+  started_ = true;
+  {
+    std::unique_lock tl(table_mu_);
+    table_ = JobTable{};
+    constexpr std::size_t kBatch = 10000;
+    for (;;) {
+      const std::vector<Event> batch = store_.read_all(table_.position(), kBatch);
+      for (const Event& e : batch) table_.apply(e);
+      if (batch.size() < kBatch) break;
+    }
+  }
+  std::vector<Job> jobs;
+  for (const auto& [id, job] : table_.jobs()) jobs.push_back(job);
+  for (const Job& job : jobs) {
+    switch (job.status) {
+      case JobStatus::running:
+        append_locked(job.id, {ev::suspended("crash_recovery")});
+        queue_.insert(queue_key(job));
+        break;
+      case JobStatus::cancelling:
+        append_locked(job.id, {ev::finished(Status::interrupted, {job.progress.step, job.progress.t})});
+        break;
+      case JobStatus::queued: queue_.insert(queue_key(job)); break;
+      default: break;
+    }
+  }
+  for (int w = 0; w < opt_.workers; ++w) workers_.emplace_back([this, w] { worker_main(w); });
+}
+
+void JobService::shutdown() {
+  {
+    std::lock_guard lock(mu_);
+    stopping_ = true;
+    for (auto& [id, r] : running_) r->stop = true;
+  }
+  cv_.notify_all();
+  for (auto& t : workers_) {
+    if (t.joinable()) t.join();
+  }
+  workers_.clear();
+}
+
+void JobService::check_limits(const Spec& spec) const {
+  const Limits& L = opt_.limits;
+  const std::int64_t n = grain_count(spec);
+  if (n > L.max_grains) {
+    throw ServiceError(ErrorKind::invalid, "limit_exceeded",
+                       "this server runs at most " + std::to_string(L.max_grains) + " grains per job, the spec asks for " +
+                           std::to_string(n),
+                       "geometry.N");
+  }
+  const auto& pr = spec.protocol;
+  const double t_total = pr.t_start + pr.t_transient_max + pr.t_sample;
+  if (t_total > L.max_sim_time) {
+    std::ostringstream m;
+    m << "t_start + t_transient_max + t_sample = " << t_total << " exceeds this server's limit of " << L.max_sim_time;
+    throw ServiceError(ErrorKind::invalid, "limit_exceeded", m.str(), "protocol");
+  }
+  const double steps = std::min(static_cast<double>(spec.numerics.max_steps.value_or(UINT64_MAX)),
+                                t_total / time_step(spec));
+  if (steps > static_cast<double>(L.max_steps)) {
+    std::ostringstream m;
+    m << "the run would take about " << steps << " steps; this server allows at most " << L.max_steps
+      << " per job (lower numerics.max_steps or the protocol's times)";
+    throw ServiceError(ErrorKind::invalid, "limit_exceeded", m.str(), "numerics.max_steps");
+  }
+}
+
+SubmitOutcome JobService::submit(const Spec& spec, int priority) {
+  check_limits(spec);
+  const std::string canonical = spec_to_json(spec);
+  const std::string key = sha256_hex(canonical);
+  const std::string id = key.substr(0, 16);
+  std::lock_guard lock(mu_);
+  if (stopping_) throw ServiceError(ErrorKind::unavailable, "shutting_down", "the daemon is shutting down");
+  if (const Job* existing = table_.find(id)) {
+    if (existing->key != key) {
+      throw ServiceError(ErrorKind::conflict, "id_collision", "another spec has the same job id; change the seed");
+    }
+    return {snapshot(*existing), false};
+  }
+  if (queue_.size() >= opt_.limits.max_queued) {
+    throw ServiceError(ErrorKind::unavailable, "queue_full",
+                       "the queue holds " + std::to_string(queue_.size()) + " jobs, the most this server accepts");
+  }
+  const Job& job = append_locked(id, {ev::submitted(canonical, priority, key)});
+  queue_.insert(queue_key(job));
+  SubmitOutcome out{snapshot(job), true};
+  cv_.notify_one();
+  return out;
+}
+
+JobSnapshot JobService::snapshot(const Job& job) const {
+  JobSnapshot s{job};
+  std::lock_guard lock(live_mu_);
+  auto it = live_.find(job.id);
+  if (it != live_.end() && (job.status == JobStatus::running || job.status == JobStatus::cancelling)) {
+    s.job.progress = it->second.progress;
+    s.live = true;
+    s.provisional_result = !it->second.provisional.empty();
+  }
+  return s;
+}
+
+void JobService::set_live(const std::string& id, const Progress& p, std::string provisional) {
+  std::lock_guard lock(live_mu_);
+  Live& l = live_[id];
+  l.progress = progress_state(p);
+  if (!provisional.empty()) l.provisional = std::move(provisional);
+}
+
+std::optional<JobSnapshot> JobService::get(const std::string& id) const {
+  std::shared_lock lock(table_mu_);
+  const Job* j = table_.find(id);
+  if (!j) return std::nullopt;
+  return snapshot(*j);
+}
+
+JobPage JobService::list(std::optional<JobStatus> status, std::size_t offset, std::size_t limit) const {
+  std::shared_lock lock(table_mu_);
+  std::vector<const Job*> match;
+  for (const auto& [id, job] : table_.jobs()) {
+    if (!status || job.status == *status) match.push_back(&job);
+  }
+  std::sort(match.begin(), match.end(),
+            [](const Job* a, const Job* b) { return a->submit_position > b->submit_position; });
+  JobPage page;
+  page.total = match.size();
+  for (std::size_t k = offset; k < match.size() && page.jobs.size() < limit; ++k) page.jobs.push_back(snapshot(*match[k]));
+  return page;
+}
+
+std::vector<Event> JobService::events(const std::string& id, std::int64_t after_version, std::size_t limit) const {
+  {
+    std::shared_lock lock(table_mu_);
+    if (!table_.find(id)) throw ServiceError(ErrorKind::not_found, "not_found", "no job " + id);
+  }
+  return store_.read_stream(id, after_version, limit);
+}
+
+ResultDocument JobService::profiles(const std::string& id) const {
+  const std::optional<JobSnapshot> s = get(id);
+  if (!s) throw ServiceError(ErrorKind::not_found, "not_found", "no job " + id);
+  const Job& j = s->job;
+  if (j.result_file && plain_file_name(*j.result_file)) {
+    return {read_file(job_dir(id) / *j.result_file), j.result_provisional};
+  }
+  {
+    std::lock_guard lock(live_mu_);
+    auto it = live_.find(id);
+    if (s->live && it != live_.end() && !it->second.provisional.empty()) return {it->second.provisional, true};
+  }
+  switch (j.status) {
+    case JobStatus::queued:
+      throw ServiceError(ErrorKind::not_ready, "not_ready", "job " + id + " is queued; profiles appear once it runs");
+    case JobStatus::running:
+    case JobStatus::cancelling:
+      throw ServiceError(ErrorKind::not_ready, "not_ready",
+                         "job " + id + " is running; provisional profiles appear with its first progress report");
+    case JobStatus::failed:
+      throw ServiceError(ErrorKind::not_ready, "no_result", "job " + id + " failed and has no profiles: " + j.error);
+    default:
+      throw ServiceError(ErrorKind::not_ready, "no_result", "job " + id + " has no published result");
+  }
+}
+
+std::filesystem::path JobService::checkpoint_file(const std::string& id) const {
+  const std::optional<JobSnapshot> s = get(id);
+  if (!s) throw ServiceError(ErrorKind::not_found, "not_found", "no job " + id);
+  const auto& cps = s->job.checkpoints;
+  for (auto it = cps.rbegin(); it != cps.rend(); ++it) {
+    if (!plain_file_name(it->file)) continue;
+    const std::filesystem::path p = job_dir(id) / it->file;
+    std::error_code ec;
+    if (std::filesystem::is_regular_file(p, ec)) return p;
+  }
+  throw ServiceError(ErrorKind::not_found, "no_checkpoint", "job " + id + " has no checkpoint");
+}
+
+JobSnapshot JobService::cancel(const std::string& id) {
+  std::lock_guard lock(mu_);
+  const Job* j = table_.find(id);
+  if (!j) throw ServiceError(ErrorKind::not_found, "not_found", "no job " + id);
+  auto running = running_.find(id);
+  switch (j->status) {
+    case JobStatus::queued:
+      if (running == running_.end()) {
+        queue_.erase(queue_key(*j));
+        return snapshot(append_locked(
+            id, {ev::cancel_requested(), ev::finished(Status::interrupted, {j->progress.step, j->progress.t})}));
+      }
+      [[fallthrough]];  // taken by a worker that has not started it yet
+    case JobStatus::running: {
+      const Job& after = append_locked(id, {ev::cancel_requested()});
+      if (running != running_.end()) {
+        running->second->cancel = true;
+        running->second->stop = true;
+      }
+      return snapshot(after);
+    }
+    case JobStatus::cancelling: return snapshot(*j);
+    default:
+      throw ServiceError(ErrorKind::conflict, "invalid_transition",
+                         std::string("job ") + id + " is " + to_string(j->status) +
+                             "; only queued or running jobs can be cancelled");
+  }
+}
+
+JobSnapshot JobService::resume(const std::string& id) {
+  std::lock_guard lock(mu_);
+  const Job* j = table_.find(id);
+  if (!j) throw ServiceError(ErrorKind::not_found, "not_found", "no job " + id);
+  if (j->status != JobStatus::cancelled) {
+    throw ServiceError(ErrorKind::conflict, "invalid_transition",
+                       std::string("job ") + id + " is " + to_string(j->status) + "; only cancelled jobs can be resumed");
+  }
+  if (stopping_) throw ServiceError(ErrorKind::unavailable, "shutting_down", "the daemon is shutting down");
+  const Job& after = append_locked(id, {ev::resume_requested()});
+  queue_.insert(queue_key(after));
+  cv_.notify_one();
+  return snapshot(after);
+}
+
+Metrics JobService::metrics() const {
+  Metrics m;
+  for (const char* s : {"queued", "running", "cancelling", "cancelled", "completed", "jammed", "not_steady",
+                        "capped", "failed"}) {
+    m.jobs_by_status[s] = 0;
+  }
+  {
+    std::shared_lock lock(table_mu_);
+    for (const auto& [id, job] : table_.jobs()) {
+      ++m.jobs_by_status[to_string(job.status)];
+      if (job.status == JobStatus::queued) ++m.queued;
+    }
+    m.log_position = table_.position();
+  }
+  {
+    std::lock_guard lock(live_mu_);
+    for (const auto& [id, l] : live_) m.steps_per_s += l.progress.steps_per_s;
+    m.busy_workers = static_cast<int>(live_.size());
+  }
+  m.events_appended = events_appended_.load();
+  m.workers = opt_.workers;
+  return m;
+}
+
+JobTable JobService::table() const {
+  std::shared_lock lock(table_mu_);
+  return table_;
+}
+
+void JobService::worker_main(int worker) {
+  for (;;) {
+    Job job;
+    Running* running = nullptr;
+    {
+      std::unique_lock lock(mu_);
+      cv_.wait(lock, [&] { return stopping_ || !queue_.empty(); });
+      if (stopping_) return;
+      const std::string id = std::get<2>(*queue_.begin());
+      queue_.erase(queue_.begin());
+      job = *table_.find(id);
+      running = running_.emplace(id, std::make_unique<Running>(worker)).first->second.get();
+      if (job.status == JobStatus::cancelling) running->cancel = running->stop = true;
+    }
+    run_job(worker, job, *running);
+    {
+      std::lock_guard lock(live_mu_);
+      live_.erase(job.id);
+    }
+    std::lock_guard lock(mu_);
+    running_.erase(job.id);
+  }
+}
+
+void JobService::run_job(int worker, const Job& job, Running& running) {
+  const std::string& id = job.id;
+  ev::At at{job.progress.step, job.progress.t};
+  try {
+    Spec spec = parse_spec(job.spec_json);
+    const int threads = job.threads > 0                  ? job.threads
+                        : spec.numerics.threads > 0      ? spec.numerics.threads
+                                                         : std::max(1, opt_.cores / std::max(1, opt_.workers));
+    spec.numerics.threads = threads;
+    const std::filesystem::path dir = job_dir(id);
+    std::filesystem::create_directories(dir);
+
+    OpenedRun opened = open_run(spec, dir);
+    Run& run = *opened.run;
+    std::vector<NewEvent> begin;
+    for (const auto& [file, why] : opened.rejected) begin.push_back(ev::checkpoint_rejected(file, why));
+    if (job.starts == 0 && !opened.restored_from) {
+      begin.push_back(ev::started(worker, threads));
+    } else {
+      begin.push_back(ev::resumed(worker, threads,
+                                  opened.restored_from ? std::optional(opened.restored_from->file) : std::nullopt,
+                                  at_of(run), run.phase()));
+    }
+    append(id, begin);
+
+    Observer observer(*this, id, run);
+    run.add_observer(&observer);
+    run.set_progress_interval(std::min(0.5, opt_.progress_event_s));
+    std::unique_ptr<RunObserver> checkpointer = make_checkpointer(run, dir, [&](const CheckpointRef& c) {
+      append(id, {ev::checkpoint_written(c.file, {c.step, c.t}, c.checksum)});
+    });
+    if (checkpointer) run.add_observer(checkpointer.get());
+
+    const Status status = run.execute(&running.stop);
+    at = at_of(run);
+    if (status == Status::interrupted) {
+      std::vector<NewEvent> end;
+      if (auto c = write_final_checkpoint(run, dir)) end.push_back(ev::checkpoint_written(c->file, {c->step, c->t}, c->checksum));
+      bool cancel = false;
+      {
+        std::lock_guard lock(mu_);
+        cancel = running.cancel;
+      }
+      end.push_back(ev::progress(observer.final_progress(false)));
+      if (cancel) {
+        const std::string doc = result_document(run, id, true);
+        write_file_atomic(dir / kResultFile, doc);
+        end.push_back(ev::result_published(kResultFile, doc.size(), sha256_hex(doc), true));
+        end.push_back(ev::finished(Status::interrupted, at));
+      } else {
+        end.push_back(ev::suspended("shutdown"));
+      }
+      append(id, end);
+      return;
+    }
+    const std::string doc = result_document(run, id, false);
+    write_file_atomic(dir / kResultFile, doc);
+    append(id, {ev::progress(observer.final_progress(true)),
+                ev::result_published(kResultFile, doc.size(), sha256_hex(doc), false), ev::finished(status, at)});
+  } catch (const std::exception& e) {
+    try {
+      append(id, {ev::failed(e.what(), at)});
+    } catch (const std::exception&) {
+      // the store itself failed; the job stays running in the log and is resumed at the next start
+    }
+  }
+}
+
+}  // namespace chute::server

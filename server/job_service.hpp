@@ -1,0 +1,172 @@
+#pragma once
+// The job service: submissions, the scheduler and its workers, and the job table.
+// Every change is an event appended to the store and folded into the table in the same
+// critical section, so the table always equals a replay of the log. Handlers call this;
+// it calls the core Run.
+#include <atomic>
+#include <condition_variable>
+#include <cstdint>
+#include <filesystem>
+#include <map>
+#include <memory>
+#include <mutex>
+#include <optional>
+#include <set>
+#include <shared_mutex>
+#include <stdexcept>
+#include <string>
+#include <thread>
+#include <tuple>
+#include <vector>
+
+#include "chute/spec.hpp"
+#include "server/event_store.hpp"
+#include "server/jobs.hpp"
+
+namespace chute {
+struct Progress;  // chute/run.hpp
+}
+
+namespace chute::server {
+
+/// What one job may ask for; a submission past a limit is refused, naming the field.
+struct Limits {
+  std::int64_t max_grains = 200000;      ///< mobile grains per job
+  double max_sim_time = 1e5;             ///< t_start + t_transient_max + t_sample [sqrt(d/g)]
+  std::uint64_t max_steps = 2000000000;  ///< engine steps per job (max_steps, or the protocol's length / dt)
+  std::size_t max_queued = 10000;        ///< jobs waiting in the queue
+};
+
+struct ServiceOptions {
+  std::filesystem::path data_dir;        ///< jobs/<id>/ holds each job's result and checkpoints
+  int workers = 1;                       ///< jobs run at once (0: queue only)
+  int cores = 0;                         ///< cores shared by the workers (0: all)
+  double progress_event_s = 5.0;         ///< wall time between stored progress events [s]
+  Limits limits;
+};
+
+enum class ErrorKind { invalid, not_found, conflict, not_ready, unavailable };
+
+/// A request the service refuses: kind (maps to the HTTP status), a stable code, the
+/// field it concerns (empty when none) and a message for people.
+class ServiceError : public std::runtime_error {
+ public:
+  ServiceError(ErrorKind kind, std::string code, const std::string& message, std::string field = {})
+      : std::runtime_error(message), kind_(kind), code_(std::move(code)), field_(std::move(field)) {}
+  ErrorKind kind() const { return kind_; }
+  const std::string& code() const { return code_; }
+  const std::string& field() const { return field_; }
+
+ private:
+  ErrorKind kind_;
+  std::string code_;
+  std::string field_;
+};
+
+/// A job as the API shows it: the projection, overlaid with the live progress of a running worker.
+struct JobSnapshot {
+  Job job;
+  bool live = false;               ///< progress comes from the worker, newer than the last event
+  bool provisional_result = false; ///< provisional profiles are available
+};
+
+struct SubmitOutcome {
+  JobSnapshot job;
+  bool created = false;  ///< false: the same spec and seed was already submitted
+};
+
+struct JobPage {
+  std::vector<JobSnapshot> jobs;  ///< newest first
+  std::size_t total = 0;          ///< matching jobs over all pages
+};
+
+struct ResultDocument {
+  std::string json;
+  bool provisional = false;
+};
+
+struct Metrics {
+  std::map<std::string, std::size_t> jobs_by_status;
+  double steps_per_s = 0;            ///< summed over running jobs
+  std::uint64_t events_appended = 0; ///< by this process
+  std::int64_t log_position = 0;
+  std::size_t queued = 0;
+  int workers = 0;
+  int busy_workers = 0;
+};
+
+class JobService {
+ public:
+  JobService(EventStore& store, ServiceOptions options);
+  ~JobService();
+  JobService(const JobService&) = delete;
+  JobService& operator=(const JobService&) = delete;
+
+  /// Replays the log into the table, re-queues queued jobs, suspends and re-queues jobs
+  /// that were running (the daemon died under them), then starts the workers.
+  void start();
+  /// Stops taking jobs; running jobs stop at their next step, checkpoint and are suspended,
+  /// to be resumed at the next start. Returns when every worker has finished.
+  void shutdown();
+
+  SubmitOutcome submit(const Spec& spec, int priority);
+  std::optional<JobSnapshot> get(const std::string& id) const;
+  JobPage list(std::optional<JobStatus> status, std::size_t offset, std::size_t limit) const;
+  std::vector<Event> events(const std::string& id, std::int64_t after_version, std::size_t limit) const;
+  ResultDocument profiles(const std::string& id) const;
+  /// The newest checkpoint file of the job that still exists.
+  std::filesystem::path checkpoint_file(const std::string& id) const;
+  /// Queued: cancelled at once. Running: stops at its next step (status cancelling).
+  JobSnapshot cancel(const std::string& id);
+  /// Cancelled: queued again, to continue from its newest checkpoint.
+  JobSnapshot resume(const std::string& id);
+  Metrics metrics() const;
+  /// A copy of the job table (the projection only, no live progress).
+  JobTable table() const;
+
+  /// Server-made ids: 16 lowercase hex digits. Anything else names no job.
+  static bool valid_id(const std::string& id);
+  const ServiceOptions& options() const { return opt_; }
+
+ private:
+  struct Running;
+  struct Live {
+    ProgressState progress;
+    std::string provisional;  // provisional result document, empty until the first snapshot
+  };
+  using QueueKey = std::tuple<int, std::int64_t, std::string>;  // (-priority, queue position, id)
+  class Observer;
+  friend class Observer;
+
+  static QueueKey queue_key(const Job& j) { return {-j.priority, j.queue_position, j.id}; }
+  // under mu_: append to the job's stream and fold the stored events into the table
+  const Job& append_locked(const std::string& id, const std::vector<NewEvent>& events);
+  void append(const std::string& id, const std::vector<NewEvent>& events);
+  void worker_main(int worker);
+  void run_job(int worker, const Job& job, Running& running);
+  void check_limits(const Spec& spec) const;
+  std::filesystem::path job_dir(const std::string& id) const;
+  JobSnapshot snapshot(const Job& job) const;
+  void set_live(const std::string& id, const Progress& p, std::string provisional);
+
+  EventStore& store_;
+  ServiceOptions opt_;
+
+  std::mutex mu_;  // writes: the store's appends, the queue, the running set
+  std::condition_variable cv_;
+  std::set<QueueKey> queue_;
+  std::map<std::string, std::unique_ptr<Running>> running_;
+  bool stopping_ = false;
+  bool started_ = false;
+  std::vector<std::thread> workers_;
+
+  mutable std::shared_mutex table_mu_;  // the table: written under mu_ too, read under this alone
+  JobTable table_;
+
+  mutable std::mutex live_mu_;
+  std::map<std::string, Live> live_;
+
+  std::atomic<std::uint64_t> events_appended_{0};
+};
+
+}  // namespace chute::server

@@ -1,0 +1,126 @@
+#include "server/options.hpp"
+
+#include <arpa/inet.h>
+
+#include <algorithm>
+#include <cctype>
+#include <charconv>
+#include <cstdlib>
+#include <fstream>
+
+namespace chute::server {
+
+const char* const kDaemonUsage =
+    "usage: chuted [--data DIR] [--listen HOST:PORT] [--workers K] [--token-file FILE]\n"
+    "              [--progress-every S] [--max-body BYTES] [--max-grains N] [--max-time T]\n"
+    "              [--max-steps N] [--max-queued N] [--http-threads N] [--cores N]\n"
+    "              [--durability full|normal]\n"
+    "  --data DIR          event log and job files (default $CHUTE_DATA, else ~/.local/share/chute)\n"
+    "  --listen HOST:PORT  default 127.0.0.1:8080; port 0 picks a free one; a non-loopback\n"
+    "                      host needs --token-file\n"
+    "  --workers K         jobs run at once, sharing the cores (default 1; 0 queues only)\n"
+    "  --token-file FILE   require 'Authorization: Bearer <first line of FILE>' on every request\n"
+    "  --progress-every S  wall seconds between stored progress events (default 5)\n"
+    "  --durability        full: fsync every event (default); normal: survive crashes, not power cuts\n";
+
+namespace {
+
+template <class T>
+T parse_number(const std::string& flag, const std::string& text, T lo, T hi) {
+  T v{};
+  const char* end = text.data() + text.size();
+  auto [p, ec] = std::from_chars(text.data(), end, v);
+  if (ec != std::errc() || p != end || v < lo || v > hi) {
+    throw UsageError(flag + ": expected a number in [" + std::to_string(lo) + ", " + std::to_string(hi) + "], got '" +
+                     text + "'");
+  }
+  return v;
+}
+
+std::string env(const char* name) {
+  const char* v = std::getenv(name);
+  return v ? v : "";
+}
+
+}  // namespace
+
+std::filesystem::path default_data_dir() {
+  if (const std::string d = env("CHUTE_DATA"); !d.empty()) return d;
+  if (const std::string x = env("XDG_DATA_HOME"); !x.empty()) return std::filesystem::path(x) / "chute";
+  if (const std::string h = env("HOME"); !h.empty()) return std::filesystem::path(h) / ".local/share/chute";
+  return "chute-data";
+}
+
+bool is_loopback(const std::string& host) {
+  if (host == "localhost" || host == "::1") return true;
+  in_addr a{};
+  if (inet_pton(AF_INET, host.c_str(), &a) == 1) return (ntohl(a.s_addr) >> 24) == 127;
+  return false;
+}
+
+std::string read_token(const std::filesystem::path& file) {
+  std::ifstream in(file);
+  if (!in) throw UsageError("--token-file: cannot read " + file.string());
+  std::string line;
+  std::getline(in, line);
+  auto not_space = [](unsigned char c) { return !std::isspace(c); };
+  line.erase(line.begin(), std::find_if(line.begin(), line.end(), not_space));
+  line.erase(std::find_if(line.rbegin(), line.rend(), not_space).base(), line.end());
+  if (line.size() < 16) throw UsageError("--token-file: the token in " + file.string() + " is shorter than 16 characters");
+  return line;
+}
+
+DaemonOptions parse_daemon_options(const std::vector<std::string>& args) {
+  DaemonOptions o;
+  o.service.data_dir = default_data_dir();
+  for (std::size_t i = 0; i < args.size(); ++i) {
+    const std::string& a = args[i];
+    auto value = [&]() -> const std::string& {
+      if (i + 1 >= args.size()) throw UsageError(a + ": missing value");
+      return args[++i];
+    };
+    if (a == "--data") {
+      o.service.data_dir = value();
+    } else if (a == "--listen") {
+      const std::string& hp = value();
+      const auto colon = hp.rfind(':');
+      if (colon == std::string::npos || colon == 0) throw UsageError("--listen: expected HOST:PORT, got '" + hp + "'");
+      o.host = hp.substr(0, colon);
+      if (o.host.size() > 2 && o.host.front() == '[' && o.host.back() == ']') o.host = o.host.substr(1, o.host.size() - 2);
+      o.port = parse_number<int>("--listen", hp.substr(colon + 1), 0, 65535);
+    } else if (a == "--workers") {
+      o.service.workers = parse_number<int>(a, value(), 0, 256);
+    } else if (a == "--cores") {
+      o.service.cores = parse_number<int>(a, value(), 1, 4096);
+    } else if (a == "--token-file") {
+      o.token_file = value();
+    } else if (a == "--progress-every") {
+      o.service.progress_event_s = parse_number<double>(a, value(), 0.01, 3600.0);
+    } else if (a == "--max-body") {
+      o.max_body = parse_number<std::size_t>(a, value(), 1024, std::size_t{64} << 20);
+    } else if (a == "--max-grains") {
+      o.service.limits.max_grains = parse_number<std::int64_t>(a, value(), 1, std::int64_t{1} << 40);
+    } else if (a == "--max-time") {
+      o.service.limits.max_sim_time = parse_number<double>(a, value(), 1e-3, 1e12);
+    } else if (a == "--max-steps") {
+      o.service.limits.max_steps = parse_number<std::uint64_t>(a, value(), 1, UINT64_MAX);
+    } else if (a == "--max-queued") {
+      o.service.limits.max_queued = parse_number<std::size_t>(a, value(), 1, std::size_t{1} << 30);
+    } else if (a == "--http-threads") {
+      o.http_threads = parse_number<int>(a, value(), 1, 1024);
+    } else if (a == "--durability") {
+      const std::string& d = value();
+      if (d == "full") o.durability = Durability::full;
+      else if (d == "normal") o.durability = Durability::normal;
+      else throw UsageError("--durability: expected full or normal, got '" + d + "'");
+    } else {
+      throw UsageError("unknown argument '" + a + "'");
+    }
+  }
+  if (!is_loopback(o.host) && o.token_file.empty()) {
+    throw UsageError("--listen " + o.host + " is not a loopback address: give --token-file to require a bearer token");
+  }
+  return o;
+}
+
+}  // namespace chute::server

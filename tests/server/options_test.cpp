@@ -1,0 +1,72 @@
+// chuted's command line: defaults, addresses, the token rule for non-loopback hosts.
+#include <gtest/gtest.h>
+
+#include <fstream>
+
+#include "server/options.hpp"
+#include "server/test_util.hpp"
+
+using namespace chute::server;
+
+TEST(DaemonOptions, DefaultsToLoopbackPort8080AndOneWorker) {
+  const DaemonOptions o = parse_daemon_options({"--data", "/tmp/x"});
+  EXPECT_EQ(o.host, "127.0.0.1");
+  EXPECT_EQ(o.port, 8080);
+  EXPECT_EQ(o.service.workers, 1);
+  EXPECT_EQ(o.service.data_dir, "/tmp/x");
+  EXPECT_EQ(o.durability, Durability::full);
+}
+
+TEST(DaemonOptions, ParsesEveryFlag) {
+  const DaemonOptions o =
+      parse_daemon_options({"--listen", "127.0.0.2:0", "--workers", "3", "--max-body", "4096", "--max-grains", "500",
+                            "--max-time", "50", "--max-steps", "9000", "--max-queued", "7", "--progress-every", "0.5",
+                            "--durability", "normal", "--http-threads", "4", "--cores", "2"});
+  EXPECT_EQ(o.host, "127.0.0.2");
+  EXPECT_EQ(o.port, 0);
+  EXPECT_EQ(o.service.workers, 3);
+  EXPECT_EQ(o.max_body, 4096u);
+  EXPECT_EQ(o.service.limits.max_grains, 500);
+  EXPECT_DOUBLE_EQ(o.service.limits.max_sim_time, 50);
+  EXPECT_EQ(o.service.limits.max_steps, 9000u);
+  EXPECT_EQ(o.service.limits.max_queued, 7u);
+  EXPECT_DOUBLE_EQ(o.service.progress_event_s, 0.5);
+  EXPECT_EQ(o.durability, Durability::normal);
+  EXPECT_EQ(o.http_threads, 4);
+  EXPECT_EQ(o.service.cores, 2);
+}
+
+TEST(DaemonOptions, RefusesANonLoopbackAddressWithoutAToken) {
+  EXPECT_THROW(parse_daemon_options({"--listen", "0.0.0.0:8080"}), UsageError);
+  EXPECT_THROW(parse_daemon_options({"--listen", "192.168.1.4:8080"}), UsageError);
+  const DaemonOptions o = parse_daemon_options({"--listen", "0.0.0.0:8080", "--token-file", "/etc/chute/token"});
+  EXPECT_EQ(o.host, "0.0.0.0");
+  EXPECT_EQ(o.token_file, "/etc/chute/token");
+}
+
+TEST(DaemonOptions, RefusesMalformedValues) {
+  for (const std::vector<std::string>& args : std::vector<std::vector<std::string>>{
+           {"--workers", "-1"}, {"--workers", "two"}, {"--listen", "8080"}, {"--listen", "127.0.0.1:70000"},
+           {"--durability", "maybe"}, {"--max-body", "10"}, {"--bogus"}, {"--data"}}) {
+    EXPECT_THROW(parse_daemon_options(args), UsageError) << args[0];
+  }
+}
+
+TEST(DaemonOptions, KnowsWhichHostsAreLoopback) {
+  EXPECT_TRUE(is_loopback("127.0.0.1"));
+  EXPECT_TRUE(is_loopback("127.255.0.9"));
+  EXPECT_TRUE(is_loopback("localhost"));
+  EXPECT_TRUE(is_loopback("::1"));
+  EXPECT_FALSE(is_loopback("0.0.0.0"));
+  EXPECT_FALSE(is_loopback("10.0.0.1"));
+  EXPECT_FALSE(is_loopback("example.org"));
+}
+
+TEST(DaemonOptions, ReadsTheTokenFromTheFirstLineAndRefusesShortOnes) {
+  chute::test::TempDir dir;
+  std::ofstream(dir.path() / "good") << "  s3cret-token-0123456789  \nsecond line\n";
+  EXPECT_EQ(read_token(dir.path() / "good"), "s3cret-token-0123456789");
+  std::ofstream(dir.path() / "short") << "abc\n";
+  EXPECT_THROW(read_token(dir.path() / "short"), UsageError);
+  EXPECT_THROW(read_token(dir.path() / "missing"), UsageError);
+}
