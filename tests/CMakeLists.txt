@@ -5,7 +5,9 @@ function(chute_add_test name)
   add_executable(${name} ${ARGN})
   target_link_libraries(${name} PRIVATE chute::core GTest::gtest_main)
   target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
-  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300)
+  # passive OpenMP waiting: ctest -j runs several multi-threaded tests on two cores
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60
+                       PROPERTIES TIMEOUT 300 ENVIRONMENT OMP_WAIT_POLICY=PASSIVE)
 endfunction()
 
 chute_add_test(engine_tests

@@ -1,6 +1,7 @@
 #include "chute/run.hpp"
 
 #include <chrono>
+#include <cstdio>
 #include <cmath>
 #include <nlohmann/json.hpp>
 
@@ -56,6 +57,32 @@ Run::Run(Spec spec) : spec_(std::move(spec)), dt_(time_step(spec_)) {
 }
 
 Run::~Run() = default;
+
+// A state that cannot be right: non-finite energy, or a grain below the base or outside
+// the sidewalls (by more than half a radius). Sets the diagnostic and returns false.
+bool Run::health_check() {
+  const Particles& p = sim_->particles();
+  char buf[256];
+  if (!std::isfinite(series_.back().ke_per_grain)) {
+    std::snprintf(buf, sizeof buf, "kinetic energy is not finite at t = %.4f (step %llu): the integration blew up",
+                  sim_->time(), static_cast<unsigned long long>(sim_->step_count()));
+    diagnostic_ = buf;
+    return false;
+  }
+  const double hw = sim_->params().box.half_w;
+  for (std::size_t i = p.n_frozen; i < p.n; ++i) {
+    const bool below = p.z[i] < 0.0;
+    const bool outside = sim_->params().box.walls && std::fabs(p.y[i]) > hw - 0.5 * p.radius[i];
+    if (below || outside) {
+      std::snprintf(buf, sizeof buf, "grain %zu %s at t = %.4f (x %.3f, y %.3f, z %.3f)", i,
+                    below ? "fell through the base" : "left the gap between the sidewalls", sim_->time(),
+                    p.x[i], p.y[i], p.z[i]);
+      diagnostic_ = buf;
+      return false;
+    }
+  }
+  return true;
+}
 
 void Run::enter(Phase p) {
   phase_ = p;
@@ -177,7 +204,7 @@ Status Run::execute(const std::atomic<bool>* stop) {
     const std::uint64_t in_phase = sim_->step_count() - phase_start_step_;
     if (sim_->step_count() % diag_steps_ == 0) {
       record_series();
-      if (!std::isfinite(series_.back().ke_per_grain)) {
+      if (!health_check()) {
         status_ = Status::failed;
         break;
       }
@@ -221,6 +248,7 @@ std::string Run::result_json() const {
   j["time"] = sim_->time();
   j["steps"] = sim_->step_count();
   j["steady_at"] = steady_time_ >= 0 ? json(steady_time_) : json(nullptr);
+  j["diagnostic"] = diagnostic_.empty() ? json(nullptr) : json(diagnostic_);
   json t = json::array(), ke = json::array(), out = json::array(), nc = json::array();
   for (const auto& s : series_) {
     t.push_back(s.t);

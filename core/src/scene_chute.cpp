@@ -24,15 +24,17 @@ ChuteScene build_chute(const Spec& spec) {
   Particles& parts = scene.particles;
   auto draw_radius = [&] { return 0.5 * rng.uniform(1.0 - p, 1.0 + p); };
 
-  // bumpy base: a jittered triangular lattice of spacing d, each grain touching z = 0
+  // bumpy base: a jittered triangular lattice of spacing d in x whose rows span the
+  // whole gap (row spacing at most sqrt(3)/2 d), each grain touching z = 0; no hole,
+  // not even beside a sidewall, lets the smallest grain through
   {
-    const int nx = std::max(1, static_cast<int>(std::floor(g.Lx)));
+    const int nx = base_columns(g);
+    const int ny = base_rows(g);
     const double sx = g.Lx / nx;
-    const double row = std::sqrt(3.0) / 2.0;
-    const int ny = std::max(1, static_cast<int>(std::floor((g.W - 1.0) / row)) + 1);
+    const double row = ny > 1 ? (g.W - 1.0) / (ny - 1) : 0.0;
     const double jitter = 0.15;
     for (int r = 0; r < ny; ++r) {
-      const double y0 = -hw + 0.5 + r * row;
+      const double y0 = ny > 1 ? -hw + 0.5 + r * row : 0.0;
       for (int c = 0; c < nx; ++c) {
         const double rad = draw_radius();
         double x = (c + 0.5 * (r % 2)) * sx + rng.uniform(-jitter, jitter);

@@ -211,11 +211,16 @@ double smallest_contact_duration(const Spec& s) {
 
 double time_step(const Spec& s) { return s.numerics.dt_over_tc * smallest_contact_duration(s); }
 
+int base_columns(const GeometrySpec& g) {
+  return std::max(1, static_cast<int>(std::floor(g.Lx)));
+}
+
+int base_rows(const GeometrySpec& g) {
+  return std::max(1, static_cast<int>(std::ceil((g.W - 1.0) / (std::sqrt(3.0) / 2.0) - 1e-9)) + 1);
+}
+
 std::int64_t base_grain_count(const GeometrySpec& g) {
-  const std::int64_t nx = static_cast<std::int64_t>(std::floor(g.Lx));
-  const double row = std::sqrt(3.0) / 2.0;
-  const std::int64_t ny = static_cast<std::int64_t>(std::floor((g.W - 1.0) / row)) + 1;
-  return std::max<std::int64_t>(nx, 1) * std::max<std::int64_t>(ny, 1);
+  return static_cast<std::int64_t>(base_columns(g)) * base_rows(g);
 }
 
 std::int64_t default_grain_count(const GeometrySpec& g) {

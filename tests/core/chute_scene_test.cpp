@@ -64,3 +64,30 @@ TEST(ChuteScene, ShortRunKeepsEveryGrainInsideTheWallsAndAboveTheBase) {
   EXPECT_EQ(result.at("spec").at("geometry").at("N"), 500);
   EXPECT_GT(result.at("performance").at("particle_steps_per_s").get<double>(), 0.0);
 }
+
+TEST(ChuteScene, BaseHasNoHoleTheSmallestGrainCanFallThrough) {
+  // A grain of radius r can cross z = 0 at (x, y) only if no base grain of radius R at
+  // horizontal distance h has h^2 < r^2 + 2 r R (its centre would overlap it there).
+  for (const char* json : {R"({"geometry": {"W": 5, "Lx": 10, "N": 600}})",
+                           R"({"geometry": {"W": 4, "Lx": 8, "N": 600}})",
+                           R"({"geometry": {"W": 2.5, "Lx": 6, "N": 300}})",
+                           R"({"geometry": {"W": 10, "Lx": 25.3, "N": 2000}})"}) {
+    const Spec spec = parse_spec(json);
+    const ChuteScene s = build_chute(spec);
+    const Particles& p = s.particles;
+    const double r = 0.5 * (1.0 - spec.geometry.polydispersity);
+    const double hw = 0.5 * spec.geometry.W;
+    int open_points = 0;
+    for (double x = 0; x < spec.geometry.Lx; x += 0.02) {
+      for (double y = -hw + r; y <= hw - r; y += 0.02) {
+        bool blocked = false;
+        for (std::size_t i = 0; i < p.n_frozen && !blocked; ++i) {
+          const double dx = s.box.wrap_dx(x - p.x[i]), dy = y - p.y[i];
+          blocked = dx * dx + dy * dy < r * r + 2 * r * p.radius[i];
+        }
+        open_points += !blocked;
+      }
+    }
+    EXPECT_EQ(open_points, 0) << json;
+  }
+}

@@ -82,6 +82,8 @@ class Run {
   const std::vector<SeriesPoint>& series() const { return series_; }
   double steady_time() const { return steady_time_; }
   double wall_seconds() const { return wall_s_; }
+  /// Why the run failed (empty unless status is failed).
+  const std::string& diagnostic() const { return diagnostic_; }
 
   /// The profile sampler of the sampling phase (always registered as the first observer).
   const measure::ProfileSampler& sampler() const { return *sampler_; }
@@ -103,6 +105,7 @@ class Run {
   void enter(Phase p);
   void record_series();
   bool transient_decision();  // true when the transient phase is over
+  bool health_check();
   Progress progress(double steps_per_s) const;
 
   Spec spec_;
@@ -116,6 +119,7 @@ class Run {
   std::uint64_t diag_steps_ = 1;
   std::vector<SeriesPoint> series_;
   double steady_time_ = -1;
+  std::string diagnostic_;
   double progress_interval_s_ = 0.5;
   double wall_s_ = 0;
   std::uint64_t steps_run_ = 0;

@@ -89,6 +89,8 @@ double smallest_contact_duration(const Spec& spec);  ///< t_c of the two smalles
 double time_step(const Spec& spec);                  ///< dt = dt_over_tc * t_c
 std::int64_t default_grain_count(const GeometrySpec& g);
 std::int64_t base_grain_count(const GeometrySpec& g);
+int base_columns(const GeometrySpec& g);  ///< base grains along x
+int base_rows(const GeometrySpec& g);     ///< rows of base grains across the gap
 std::int64_t grain_count(const Spec& spec);
 int resolved_threads(const Spec& spec);
 
