@@ -1,5 +1,5 @@
 set(CHUTE_CLIENT_SOURCES main.cpp progress_bar.cpp)
-foreach(area results remote)
+foreach(area results remote checkpoint)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${area}.cmake)
     include(${CMAKE_CURRENT_SOURCE_DIR}/${area}.cmake)  # appends to CHUTE_CLIENT_SOURCES
   endif()

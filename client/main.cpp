@@ -13,6 +13,7 @@
 
 #include "chute/run.hpp"
 #include "chute/spec.hpp"
+#include "checkpoint_cmds.hpp"
 #include "progress_bar.hpp"
 #include "remote_cmds.hpp"
 
@@ -27,8 +28,12 @@ constexpr int kExitBadSpec = 3;
 constexpr int kExitIo = 4;
 
 const char* kUsage =
-    "usage: chute run SPEC.json [-o RESULT.json] [--quiet]\n"
-    "  run     run a chute job locally and write its result JSON\n";
+    "usage: chute run SPEC.json [-o RESULT.json] [--quiet] [--checkpoint-dir DIR]\n"
+    "       chute resume DIR [-o RESULT.json] [--quiet]\n"
+    "       chute inspect FILE.h5\n"
+    "  run      run a chute job locally and write its result JSON (checkpointing into DIR)\n"
+    "  resume   continue the job checkpointed in DIR from its newest valid checkpoint\n"
+    "  inspect  verify one checkpoint file and print a summary\n";
 
 bool read_file(const std::string& path, std::string& out) {
   std::ifstream in(path, std::ios::binary);
@@ -40,11 +45,12 @@ bool read_file(const std::string& path, std::string& out) {
 }
 
 int cmd_run(const std::vector<std::string>& args) {
-  std::string spec_path, out_path;
+  std::string spec_path, out_path, checkpoint_dir;
   bool quiet = false;
   for (std::size_t i = 0; i < args.size(); ++i) {
     if (args[i] == "-o" && i + 1 < args.size()) out_path = args[++i];
     else if (args[i] == "--quiet") quiet = true;
+    else if (args[i] == "--checkpoint-dir" && i + 1 < args.size()) checkpoint_dir = args[++i];
     else if (spec_path.empty() && args[i][0] != '-') spec_path = args[i];
     else { std::fprintf(stderr, "chute run: unexpected argument '%s'\n%s", args[i].c_str(), kUsage); return kExitUsage; }
   }
@@ -68,7 +74,14 @@ int cmd_run(const std::vector<std::string>& args) {
   run.add_observer(&bar);
   std::signal(SIGINT, on_signal);
   std::signal(SIGTERM, on_signal);
-  const chute::Status status = run.execute(&g_stop);
+  chute::Status status;
+  try {
+    status = checkpoint_dir.empty() ? run.execute(&g_stop)
+                                    : chute::cli::execute_with_checkpoints(run, checkpoint_dir, &g_stop);
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "chute run: %s\n", e.what());
+    return kExitIo;
+  }
   bar.finish();
 
   std::ofstream out(out_path, std::ios::binary);
@@ -102,6 +115,8 @@ int main(int argc, char** argv) {
   std::vector<std::string> args(argv + 2, argv + argc);
   if (cmd == "run") return cmd_run(args);
   if (chute::cli::is_remote_command(cmd, args)) return chute::cli::cmd_remote(cmd, args);
+  if (cmd == "resume") return chute::cli::cmd_resume(args);
+  if (cmd == "inspect") return chute::cli::cmd_inspect(args);
   if (cmd == "-h" || cmd == "--help" || cmd == "help") { std::printf("%s", kUsage); return kExitOk; }
   std::fprintf(stderr, "chute: unknown command '%s'\n%s", cmd.c_str(), kUsage);
   return kExitUsage;

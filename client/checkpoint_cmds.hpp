@@ -1,0 +1,29 @@
+#pragma once
+// Checkpoint commands of the client:
+//   chute resume DIR [-o RESULT.json] [--quiet]   continue the job checkpointed in DIR
+//   chute inspect FILE.h5                         verify one checkpoint and summarise it
+// and the hook `chute run SPEC.json --checkpoint-dir DIR` calls.
+#include <atomic>
+#include <string>
+#include <vector>
+
+#include "chute/io/checkpoint.hpp"
+#include "chute/run.hpp"
+
+namespace chute::cli {
+
+/// Exit code of a command that found no usable checkpoint.
+inline constexpr int kExitNoCheckpoint = 5;
+
+int cmd_resume(const std::vector<std::string>& args);
+int cmd_inspect(const std::vector<std::string>& args);
+
+/// Executes `run` like Run::execute(stop), checkpointing into `dir` on the schedule of the
+/// run's spec (`checkpoint` field), at each phase end, at the end and when *stop is set.
+/// `sections`: observers' state to include (e.g. state_section("profiles", sampler)).
+/// Failed writes are reported on stderr and the run goes on. Throws std::runtime_error when
+/// `dir` holds another spec's checkpoints or a later checkpoint of this one.
+Status execute_with_checkpoints(Run& run, const std::string& dir, const std::atomic<bool>* stop,
+                                const std::vector<StateSection>& sections = {});
+
+}  // namespace chute::cli

@@ -1,0 +1,281 @@
+#pragma once
+// Checkpoint / restart. One HDF5 file holds everything a Run needs to continue bit for
+// bit: the grains (laid out as H5MD 1.1), the contact history, the driver's state, the
+// observers' accumulators and the spec. The layout and the checks made on reading are
+// stated in docs/checkpoint.md.
+//
+//   write_checkpoint    one file, atomically (temporary file, fsync, rename, fsync dir)
+//   read_checkpoint     one file, verified; a bad file throws CheckpointError naming the check
+//   find_latest_checkpoint / resume_from   a directory: newest valid file, older ones as fallback
+//   Checkpointer        runs a Run and writes checkpoints on the spec's schedule
+#include <atomic>
+#include <cstdint>
+#include <filesystem>
+#include <functional>
+#include <memory>
+#include <optional>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include "chute/run.hpp"
+#include "chute/run_state.hpp"
+#include "chute/spec.hpp"
+
+namespace chute {
+
+/// Version of the file layout; a reader refuses files with a larger number.
+inline constexpr int kCheckpointSchema = 1;
+
+/// FNV-1a, 64 bit, over `bytes` bytes (offset basis 0xcbf29ce484222325, prime 0x100000001b3).
+std::uint64_t fnv1a64(const void* data, std::size_t bytes);
+/// The spec's identity: fnv1a64 of its canonical JSON (spec_to_json).
+std::uint64_t spec_hash(const Spec& spec);
+/// 16 lower-case hex digits.
+std::string hex64(std::uint64_t v);
+
+// ---- observer state ------------------------------------------------------------------
+
+/// A named array of an observer's state; restoring resizes it to the stored length.
+struct StateArray {
+  std::string name;
+  std::vector<double>* data;
+};
+
+/// A named integer of an observer's state.
+struct StateInt {
+  std::string name;
+  std::int64_t* value;
+};
+
+/// An observer whose accumulators are state (sampler, outflow counter, detector).
+class Checkpointable {
+ public:
+  virtual ~Checkpointable() = default;
+  virtual std::vector<StateArray> state_arrays() = 0;
+  virtual std::vector<StateInt> state_counters() { return {}; }
+};
+
+/// An integer counter of any integer type, reached through get/set.
+struct StateCounter {
+  std::string name;
+  std::function<std::int64_t()> get;
+  std::function<void(std::int64_t)> set;
+};
+
+template <class Int>
+StateCounter state_counter(std::string name, Int& value) {
+  return StateCounter{std::move(name), [&value] { return static_cast<std::int64_t>(value); },
+                      [&value](std::int64_t v) { value = static_cast<Int>(v); }};
+}
+
+/// One observer's state, stored under /sampler/<name>. The Run's own profile sampler is
+/// part of RunState (/sampler/profiles); sections are for further observers. The pointers
+/// must stay valid while a Checkpointer or Checkpoint::restore uses the section.
+struct StateSection {
+  std::string name;
+  std::vector<StateArray> arrays;
+  std::vector<StateCounter> counters;
+  std::function<void()> after_restore;  ///< optional: called once everything is restored
+};
+
+/// The section of any object with `state_arrays()` (items with .name and .data, a
+/// std::vector<double>*), optionally `state_counters()` (items with .name and .value, a
+/// pointer to an integer) and optionally `restored()` (checks the restored state): a
+/// Checkpointable, or any object shaped like measure::ProfileSampler.
+template <class T>
+StateSection state_section(std::string name, T& observer) {
+  StateSection s{std::move(name), {}, {}, {}};
+  for (auto&& a : observer.state_arrays()) s.arrays.push_back(StateArray{std::string(a.name), a.data});
+  if constexpr (requires { observer.state_counters(); }) {
+    for (auto&& c : observer.state_counters()) s.counters.push_back(state_counter(std::string(c.name), *c.value));
+  }
+  if constexpr (requires { observer.restored(); }) s.after_restore = [&observer] { observer.restored(); };
+  return s;
+}
+
+// ---- errors --------------------------------------------------------------------------
+
+/// The check a file failed.
+enum class CheckpointCheck {
+  io,               ///< writing, renaming or syncing failed
+  truncated,        ///< shorter than HDF5's recorded end of file, or empty
+  unreadable,       ///< not an HDF5 file, or HDF5 cannot open or read it
+  not_a_checkpoint, ///< HDF5, but no chute_schema_version attribute
+  future_schema,    ///< written by a newer chute (schema version above kCheckpointSchema)
+  old_schema,       ///< schema version below 1
+  spec_mismatch,    ///< the file belongs to another spec than the one expected
+  missing,          ///< a required group or dataset is absent
+  shape,            ///< a dataset has the wrong shape or element type
+  checksum,         ///< a dataset's bytes do not match its stored fnv1a64 checksum
+  not_finite,       ///< a NaN or infinity in a floating-point dataset
+  inconsistent,     ///< values that contradict each other or the spec
+};
+const char* to_string(CheckpointCheck c);
+
+class CheckpointError : public std::runtime_error {
+ public:
+  CheckpointError(CheckpointCheck check, const std::string& path, const std::string& detail);
+  CheckpointCheck check() const { return check_; }
+  const std::string& path() const { return path_; }
+
+ private:
+  CheckpointCheck check_;
+  std::string path_;
+};
+
+// ---- one file ------------------------------------------------------------------------
+
+/// A verified checkpoint in memory.
+struct Checkpoint {
+  int schema = kCheckpointSchema;
+  std::string program_version;
+  std::string spec_json;        ///< canonical JSON, as stored
+  std::uint64_t spec_hash = 0;  ///< fnv1a64 of spec_json
+  Spec spec;
+  RunState state;
+  std::vector<ObserverState> sections;  ///< the extra observers' sections (the Run's sampler is in state)
+  std::string digest;           ///< fnv1a64 over every dataset's path and checksum, hex
+
+  /// A Run of the stored spec, continued from the stored state (with the stored thread count).
+  std::unique_ptr<Run> make_run() const;
+  /// Copies the stored state of `section.name` into the section's arrays and counters,
+  /// then calls its after_restore; throws CheckpointError (missing / inconsistent) when
+  /// the names differ.
+  void restore(const StateSection& section) const;
+};
+
+/// What was written.
+struct CheckpointInfo {
+  std::filesystem::path path;
+  std::uint64_t step = 0;
+  double time = 0;
+  std::uintmax_t bytes = 0;
+  std::string digest;
+  double seconds = 0;  ///< wall time of the write, fsyncs included
+};
+
+/// Writes `state` atomically to `path`: a temporary file `path.tmp` in the same directory,
+/// flushed, closed and fsynced, renamed over `path`, then the directory fsynced. A state
+/// with status `interrupted` is stored as `running` (it continues where it stopped).
+/// Throws CheckpointError (io, not_finite) and leaves no temporary file behind.
+CheckpointInfo write_checkpoint(const RunState& state, const Spec& spec, const std::filesystem::path& path,
+                                const std::vector<StateSection>& sections = {});
+CheckpointInfo write_checkpoint(const Run& run, const std::filesystem::path& path,
+                                const std::vector<StateSection>& sections = {});
+
+/// Reads and verifies one file. With `expected_spec_hash`, a file of another spec is refused.
+Checkpoint read_checkpoint(const std::filesystem::path& path,
+                           std::optional<std::uint64_t> expected_spec_hash = std::nullopt);
+
+// ---- a directory ---------------------------------------------------------------------
+//
+//   DIR/spec.json                  the job's canonical spec (written once, atomically)
+//   DIR/ckpt-<step, 20 digits>.h5  checkpoints; the newest K are kept
+//   DIR/*.h5.tmp                   a write in progress (or killed): ignored, then removed
+//   DIR/*.h5.rejected              a file that failed verification, set aside
+
+std::filesystem::path checkpoint_path(const std::filesystem::path& dir, std::uint64_t step);
+/// Checkpoint files in `dir`, newest (highest step) first.
+std::vector<std::filesystem::path> list_checkpoints(const std::filesystem::path& dir);
+/// The spec in DIR/spec.json, if there is one; throws SpecError if it does not parse.
+std::optional<Spec> read_directory_spec(const std::filesystem::path& dir);
+
+struct Rejected {
+  std::filesystem::path path;
+  std::string reason;
+};
+
+struct FoundCheckpoint {
+  Checkpoint checkpoint;
+  std::filesystem::path path;
+  std::vector<Rejected> rejected;  ///< newer files that failed verification, newest first
+};
+
+/// The newest checkpoint in `dir` that passes verification (and matches
+/// `expected_spec_hash` when given), falling back to older ones. Throws CheckpointError
+/// (missing) listing every rejection when none is valid.
+FoundCheckpoint find_latest_checkpoint(const std::filesystem::path& dir,
+                                       std::optional<std::uint64_t> expected_spec_hash = std::nullopt);
+
+struct Resumed {
+  std::unique_ptr<Run> run;
+  Checkpoint checkpoint;           ///< for restoring the observers' sections
+  std::filesystem::path path;
+  std::vector<Rejected> rejected;  ///< renamed to *.rejected so that they are not tried again
+};
+
+/// Continues the job in `dir`: the newest valid checkpoint of the spec in DIR/spec.json
+/// (of any spec when there is none), as a Run.
+Resumed resume_from(const std::filesystem::path& dir);
+
+// ---- schedule ------------------------------------------------------------------------
+
+struct CheckpointOptions {
+  std::filesystem::path dir;
+  double every_t = 10.0;       ///< simulated time between checkpoints [sqrt(d/g)]
+  double every_wall_s = 600.0; ///< wall-clock time between checkpoints [s]
+  int keep = 3;                ///< newest files kept
+
+  static CheckpointOptions from_spec(const Spec& spec, std::filesystem::path dir);
+};
+
+struct CheckpointEvent {
+  enum class Kind { written, removed, failed };
+  Kind kind;
+  std::filesystem::path path;
+  std::string detail;   ///< why a write failed
+  CheckpointInfo info;  ///< for `written`
+};
+
+/// Executes a Run and checkpoints it: at the start of a fresh run, every `every_t` of
+/// simulated time or `every_wall_s` of wall time (whichever comes first), at the end of
+/// each protocol phase, when the run ends and when *stop is set.
+///
+/// It stops Run::execute at a step boundary (through the stop flag Run::execute checks
+/// before each step), writes the file and calls execute again, so where and when it saves
+/// never changes the trajectory. Keep it alive while the Run executes.
+class Checkpointer : public RunObserver {
+ public:
+  /// Registers itself as an observer of `run`. Creates the directory and DIR/spec.json;
+  /// throws std::runtime_error when DIR/spec.json holds another spec or DIR holds a
+  /// checkpoint later than the run's current step.
+  Checkpointer(Run& run, CheckpointOptions options);
+  ~Checkpointer() override;
+  Checkpointer(const Checkpointer&) = delete;
+  Checkpointer& operator=(const Checkpointer&) = delete;
+
+  /// Adds an observer's state to every checkpoint (see state_section).
+  void add_section(StateSection section);
+  void set_event_handler(std::function<void(const CheckpointEvent&)> handler);
+
+  /// Like Run::execute: runs to the end of the protocol, to max_steps, or until *stop.
+  /// A failed write is reported as an event and the run goes on.
+  Status execute(const std::atomic<bool>* stop = nullptr);
+
+  std::size_t files_written() const { return written_; }
+  const std::optional<CheckpointInfo>& last() const { return last_; }
+
+  void on_phase(Phase p, const Simulation& sim) override;
+  void on_series(const SeriesPoint& point) override;
+  void on_progress(const Progress& progress) override;
+
+ private:
+  void save();
+  void prune();
+  void emit(const CheckpointEvent& e);
+
+  Run& run_;
+  CheckpointOptions opt_;
+  std::vector<StateSection> sections_;
+  std::function<void(const CheckpointEvent&)> handler_;
+  std::atomic<bool> break_{false};
+  std::atomic<bool> armed_{false};       // wall-clock breaks allowed (the run has taken a step)
+  std::uint64_t next_step_ = 0;          // simulated-time schedule
+  std::uint64_t saved_step_ = UINT64_MAX;
+  std::atomic<std::int64_t> last_save_ns_{0};  // steady-clock time of the last save
+  std::size_t written_ = 0;
+  std::optional<CheckpointInfo> last_;
+};
+
+}  // namespace chute

@@ -1,0 +1,211 @@
+// The client end to end: `chute run --checkpoint-dir` killed with SIGKILL at random moments
+// and in the middle of checkpoint writes, then `chute resume`, gives the result file of the
+// run that was never killed; `chute inspect` summarises a file or refuses it.
+#include <fcntl.h>
+#include <gtest/gtest.h>
+#include <spawn.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <csignal>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <sstream>
+#include <thread>
+
+#include "checkpoint_support.hpp"
+#include "chute/rng.hpp"
+
+extern char** environ;
+
+using namespace chute::testing;
+namespace fs = std::filesystem;
+using Clock = std::chrono::steady_clock;
+
+namespace {
+
+// 200 grains on one thread, about 4700 steps; checkpoints every 0.5 time units and every
+// 10 ms of wall time, so that a kill often lands in a write.
+constexpr const char* kSpec = R"({"name": "ckpt_kill", "seed": 3,
+  "geometry": {"W": 4, "Lx": 6, "N": 200}, "material": {"kn": 1e4},
+  "protocol": {"t_start": 1, "t_transient_max": 3, "t_sample": 2, "steady_window": 0.5, "steady_tol": 0.9},
+  "numerics": {"threads": 1}, "sampling": {"every": 10},
+  "checkpoint": {"every_t": 0.5, "every_wall_s": 0.01, "keep": 3}})";
+
+pid_t spawn_cli(const std::vector<std::string>& args, const fs::path& log) {
+  std::vector<std::string> all = {CHUTE_CLI};
+  all.insert(all.end(), args.begin(), args.end());
+  std::vector<char*> argv;
+  for (auto& a : all) argv.push_back(a.data());
+  argv.push_back(nullptr);
+  posix_spawn_file_actions_t fa;
+  posix_spawn_file_actions_init(&fa);
+  posix_spawn_file_actions_addopen(&fa, STDOUT_FILENO, log.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+  posix_spawn_file_actions_adddup2(&fa, STDOUT_FILENO, STDERR_FILENO);
+  pid_t pid = -1;
+  const int rc = posix_spawn(&pid, CHUTE_CLI, &fa, nullptr, argv.data(), environ);
+  posix_spawn_file_actions_destroy(&fa);
+  EXPECT_EQ(rc, 0) << "cannot start " << CHUTE_CLI;
+  return pid;
+}
+
+// exit code, or minus the signal that ended the process
+int wait_for(pid_t pid) {
+  int st = 0;
+  waitpid(pid, &st, 0);
+  return WIFEXITED(st) ? WEXITSTATUS(st) : -WTERMSIG(st);
+}
+
+int run_cli(const std::vector<std::string>& args, const fs::path& log) { return wait_for(spawn_cli(args, log)); }
+
+std::string slurp(const fs::path& f) {
+  std::ifstream in(f, std::ios::binary);
+  std::ostringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+nlohmann::json result_without_timing(const fs::path& f) {
+  nlohmann::json j = nlohmann::json::parse(slurp(f));
+  j["performance"].erase("wall_s");
+  j["performance"].erase("particle_steps_per_s");
+  return j;
+}
+
+bool holds(const fs::path& dir, const std::string& suffix) {
+  std::error_code ec;
+  for (const auto& e : fs::directory_iterator(dir, ec)) {
+    const std::string name = e.path().filename().string();
+    if (name.size() > suffix.size() && name.compare(name.size() - suffix.size(), suffix.size(), suffix) == 0) return true;
+  }
+  return false;
+}
+
+bool exited(pid_t pid, int& status) { return waitpid(pid, &status, WNOHANG) == pid; }
+
+}  // namespace
+
+TEST(CheckpointCli, KilledRunsResumeToTheUninterruptedResult) {
+  const fs::path dir = scratch_dir();
+  const fs::path spec = dir / "spec.json";
+  std::ofstream(spec) << kSpec;
+  const fs::path ref = dir / "ref.json";
+  const auto t0 = Clock::now();
+  ASSERT_EQ(run_cli({"run", spec.string(), "-o", ref.string(), "--quiet"}, dir / "ref.log"), 0) << slurp(dir / "ref.log");
+  const double ref_s = std::chrono::duration<double>(Clock::now() - t0).count();
+  const nlohmann::json expected = result_without_timing(ref);
+  ASSERT_EQ(expected["status"], "steady");
+
+  chute::Rng rng(20261214);
+  int killed_running = 0, killed_in_write = 0;
+  for (int k = 0; k < 6; ++k) {
+    const fs::path ck = dir / ("ck" + std::to_string(k));
+    const fs::path out = dir / ("out" + std::to_string(k) + ".json");
+    const pid_t pid = spawn_cli({"run", spec.string(), "--checkpoint-dir", ck.string(), "-o", out.string(), "--quiet"},
+                                dir / ("run" + std::to_string(k) + ".log"));
+    ASSERT_GT(pid, 0);
+    // the first checkpoint (the initial state) is written before the first step
+    int status = 0;
+    bool gone = false;
+    const auto deadline = Clock::now() + std::chrono::seconds(120);
+    while (!holds(ck, ".h5") && !(gone = exited(pid, status)) && Clock::now() < deadline) {
+      std::this_thread::sleep_for(std::chrono::microseconds(200));
+    }
+    ASSERT_FALSE(gone) << "the run ended before its first checkpoint";
+    ASSERT_TRUE(holds(ck, ".h5")) << "no checkpoint after 120 s";
+    if (k % 2 == 0) {
+      // a random moment of the run
+      std::this_thread::sleep_for(std::chrono::duration<double>(rng.uniform(0.0, ref_s)));
+      gone = exited(pid, status);
+      if (!gone) {
+        kill(pid, SIGKILL);
+        ++killed_running;
+      }
+    } else {
+      // a random moment, then the moment the next checkpoint write is under way
+      std::this_thread::sleep_for(std::chrono::duration<double>(rng.uniform(0.0, 0.7 * ref_s)));
+      while (!(gone = exited(pid, status)) && !holds(ck, ".h5.tmp")) {
+      }
+      if (!gone) {
+        kill(pid, SIGKILL);
+        ++killed_running;
+        ++killed_in_write;
+      }
+    }
+    if (!gone) {
+      EXPECT_EQ(wait_for(pid), -SIGKILL);
+    }
+
+    const fs::path res = dir / ("res" + std::to_string(k) + ".json");
+    const fs::path log = dir / ("resume" + std::to_string(k) + ".log");
+    ASSERT_EQ(run_cli({"resume", ck.string(), "-o", res.string(), "--quiet"}, log), 0) << slurp(log);
+    EXPECT_EQ(result_without_timing(res), expected) << "kill " << k;
+    EXPECT_FALSE(holds(ck, ".h5.tmp")) << "resume leaves no torn write behind";
+  }
+  EXPECT_GE(killed_running, 3) << "too few kills landed while the run was going";
+  EXPECT_GE(killed_in_write, 1) << "no kill landed in a checkpoint write";
+}
+
+// SIGTERM: the run stops at a step boundary, checkpoints there, writes an interrupted
+// result and exits normally; resuming finishes it exactly.
+TEST(CheckpointCli, SigtermCheckpointsAndResumeFinishesTheRun) {
+  const fs::path dir = scratch_dir();
+  const fs::path spec = dir / "spec.json";
+  std::ofstream(spec) << kSpec;
+  const fs::path ref = dir / "ref.json";
+  ASSERT_EQ(run_cli({"run", spec.string(), "-o", ref.string(), "--quiet"}, dir / "ref.log"), 0) << slurp(dir / "ref.log");
+  const fs::path ck = dir / "ck";
+  const fs::path out = dir / "out.json";
+  const pid_t pid = spawn_cli({"run", spec.string(), "--checkpoint-dir", ck.string(), "-o", out.string(), "--quiet"},
+                              dir / "run.log");
+  const auto deadline = Clock::now() + std::chrono::seconds(120);
+  while (!holds(ck, ".h5") && Clock::now() < deadline) std::this_thread::sleep_for(std::chrono::microseconds(200));
+  std::this_thread::sleep_for(std::chrono::milliseconds(30));
+  kill(pid, SIGTERM);
+  ASSERT_EQ(wait_for(pid), 0) << slurp(dir / "run.log");
+  const nlohmann::json stopped = nlohmann::json::parse(slurp(out));
+  if (stopped["status"] == "interrupted") {
+    const auto steps = stopped["steps"].get<std::uint64_t>();
+    EXPECT_TRUE(fs::exists(chute::checkpoint_path(ck, steps))) << "no checkpoint at the step where the run stopped";
+  } else {
+    EXPECT_EQ(stopped["status"], "steady") << "the run ended before the signal";
+  }
+  const fs::path res = dir / "res.json";
+  ASSERT_EQ(run_cli({"resume", ck.string(), "-o", res.string(), "--quiet"}, dir / "resume.log"), 0)
+      << slurp(dir / "resume.log");
+  EXPECT_EQ(result_without_timing(res), result_without_timing(ref));
+}
+
+TEST(CheckpointCli, InspectSummarisesAFileAndRefusesADamagedOne) {
+  const fs::path dir = scratch_dir();
+  const fs::path spec = dir / "spec.json";
+  nlohmann::json j = nlohmann::json::parse(kSpec);
+  j["numerics"]["max_steps"] = 300;
+  std::ofstream(spec) << j.dump();
+  const fs::path ck = dir / "ck";
+  ASSERT_EQ(run_cli({"run", spec.string(), "--checkpoint-dir", ck.string(), "-o", (dir / "o.json").string(), "--quiet"},
+                    dir / "run.log"),
+            0)
+      << slurp(dir / "run.log");
+  const fs::path file = chute::checkpoint_path(ck, 300);
+  ASSERT_TRUE(fs::exists(file));
+  ASSERT_EQ(run_cli({"inspect", file.string()}, dir / "inspect.log"), 0);
+  const std::string text = slurp(dir / "inspect.log");
+  const chute::Spec parsed = chute::parse_spec(kSpec);
+  const std::int64_t base = chute::base_grain_count(parsed.geometry);
+  const std::string grains = "N = " + std::to_string(200 + base) + " (200 mobile + " + std::to_string(base) + " base)";
+  for (const std::string part : {"valid checkpoint", "ckpt_kill", "step 300", "phase     spinup", grains.c_str(),
+                                 "contacts"}) {
+    EXPECT_NE(text.find(part), std::string::npos) << part << " in:\n" << text;
+  }
+  fs::resize_file(file, fs::file_size(file) / 2);
+  EXPECT_EQ(run_cli({"inspect", file.string()}, dir / "bad.log"), 5);
+  EXPECT_NE(slurp(dir / "bad.log").find("truncated"), std::string::npos) << slurp(dir / "bad.log");
+}
+
+TEST(CheckpointCli, ResumeOfADirectoryWithoutCheckpointsFails) {
+  const fs::path dir = scratch_dir();
+  EXPECT_EQ(run_cli({"resume", dir.string(), "--quiet"}, dir / "log"), 5);
+  EXPECT_NE(slurp(dir / "log").find("no valid checkpoint"), std::string::npos) << slurp(dir / "log");
+}
