@@ -16,6 +16,7 @@
 #include "checkpoint_cmds.hpp"
 #include "progress_bar.hpp"
 #include "remote_cmds.hpp"
+#include "results_cmds.hpp"
 
 namespace {
 
@@ -31,9 +32,13 @@ const char* kUsage =
     "usage: chute run SPEC.json [-o RESULT.json] [--quiet] [--checkpoint-dir DIR]\n"
     "       chute resume DIR [-o RESULT.json] [--quiet]\n"
     "       chute inspect FILE.h5\n"
+    "       chute profiles RESULT.json --csv DIR\n"
+    "       chute plot RESULT.json -o DIR\n"
     "  run      run a chute job locally and write its result JSON (checkpointing into DIR)\n"
     "  resume   continue the job checkpointed in DIR from its newest valid checkpoint\n"
-    "  inspect  verify one checkpoint file and print a summary\n";
+    "  inspect  verify one checkpoint file and print a summary\n"
+    "  profiles write the profiles of a result file as CSV\n"
+    "  plot     draw the profiles of a result file as SVG\n";
 
 bool read_file(const std::string& path, std::string& out) {
   std::ifstream in(path, std::ios::binary);
@@ -69,11 +74,11 @@ int cmd_run(const std::vector<std::string>& args) {
   }
   if (out_path.empty()) out_path = spec.name + ".result.json";
 
+  std::signal(SIGINT, on_signal);
+  std::signal(SIGTERM, on_signal);
   chute::Run run(spec);
   chute::cli::ProgressBar bar(!quiet && isatty(STDERR_FILENO));
   run.add_observer(&bar);
-  std::signal(SIGINT, on_signal);
-  std::signal(SIGTERM, on_signal);
   chute::Status status;
   try {
     status = checkpoint_dir.empty() ? run.execute(&g_stop)
@@ -114,7 +119,10 @@ int main(int argc, char** argv) {
   const std::string cmd = argv[1];
   std::vector<std::string> args(argv + 2, argv + argc);
   if (cmd == "run") return cmd_run(args);
+  // `chute profiles ID` and `chute resume ID` ask the daemon; with a file or directory they are local
   if (chute::cli::is_remote_command(cmd, args)) return chute::cli::cmd_remote(cmd, args);
+  if (cmd == "profiles") return chute::cli::cmd_profiles(args);
+  if (cmd == "plot") return chute::cli::cmd_plot(args);
   if (cmd == "resume") return chute::cli::cmd_resume(args);
   if (cmd == "inspect") return chute::cli::cmd_inspect(args);
   if (cmd == "-h" || cmd == "--help" || cmd == "help") { std::printf("%s", kUsage); return kExitOk; }
