@@ -262,15 +262,26 @@ void print_summary(const json& r) {
   if (r.contains("scene") && r["scene"].is_object()) {
     std::printf("  %.0f mobile grains on a base of %.0f\n", num(r["scene"], "n_mobile"), num(r["scene"], "n_base"));
   }
-  if (r.contains("scalars") && r["scalars"].is_object()) {
-    for (const auto& [k, v] : r["scalars"].items()) {
-      if (v.is_number()) std::printf("  %-24s %.6g\n", k.c_str(), v.get<double>());
-    }
-  }
   if (r.contains("profiles") && r["profiles"].is_object()) {
-    std::string names;
-    for (const auto& [k, v] : r["profiles"].items()) names += (names.empty() ? "" : ", ") + k;
-    std::printf("  profiles: %s\n", names.c_str());
+    const json& p = r["profiles"];
+    const std::size_t slabs = p.contains("z") && p["z"].is_array() ? p["z"].size() : 0;
+    std::printf("  profiles: %zu fields on %zu slabs, %.0f samples\n", p.size(), slabs, num(r, "samples"));
+  }
+  if (r.contains("scalars") && r["scalars"].is_object()) {
+    for (const auto& [name, v] : r["scalars"].items()) {
+      const json& value = v.is_object() ? v.value("value", json()) : v;
+      if (!value.is_number()) continue;
+      std::printf("  %-22s %12.6g", name.c_str(), value.get<double>());
+      if (v.is_object() && v.contains("uncertainty") && v["uncertainty"].is_number()) {
+        std::printf(" +- %-10.3g", v["uncertainty"].get<double>());
+      } else {
+        std::printf("    %-10s", "");
+      }
+      if (v.is_object() && v.contains("unit") && v["unit"].is_string() && v["unit"] != "1") {
+        std::printf(" %s", v["unit"].get<std::string>().c_str());
+      }
+      std::printf("\n");
+    }
   }
 }
 

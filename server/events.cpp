@@ -55,6 +55,12 @@ NewEvent checkpoint_rejected(const std::string& file, const std::string& reason)
   return make(kCheckpointRejected, {{"file", file}, {"reason", reason}});
 }
 
+NewEvent checkpoint_removed(const std::string& file) { return make(kCheckpointRemoved, {{"file", file}}); }
+
+NewEvent checkpoint_failed(const std::string& file, const std::string& reason) {
+  return make(kCheckpointFailed, {{"file", file}, {"reason", reason}});
+}
+
 NewEvent steady_reached(At at) { return make(kSteadyReached, at_fields(at)); }
 
 NewEvent result_published(const std::string& file, std::uint64_t bytes, const std::string& sha256, bool provisional) {

@@ -9,7 +9,9 @@
 //   progress            phase, step, t, t_target, fraction (0..1), steps_per_s, eta_s,
 //                       ke_per_grain [mgd], q_star
 //   checkpoint_written  file (name inside the job directory), step, t, checksum
-//   checkpoint_rejected file, reason
+//   checkpoint_rejected file, reason (refused at a resume and set aside as file.rejected)
+//   checkpoint_removed  file (pruned: only the spec's checkpoint.keep newest stay)
+//   checkpoint_failed   file, reason (a write that failed; the run goes on)
 //   steady_reached      step, t
 //   result_published    file, bytes, sha256, provisional (bool)
 //   completed | jammed | not_steady | capped | cancelled
@@ -38,6 +40,8 @@ inline constexpr const char* kPhaseChanged = "phase_changed";
 inline constexpr const char* kProgress = "progress";
 inline constexpr const char* kCheckpointWritten = "checkpoint_written";
 inline constexpr const char* kCheckpointRejected = "checkpoint_rejected";
+inline constexpr const char* kCheckpointRemoved = "checkpoint_removed";
+inline constexpr const char* kCheckpointFailed = "checkpoint_failed";
 inline constexpr const char* kSteadyReached = "steady_reached";
 inline constexpr const char* kResultPublished = "result_published";
 inline constexpr const char* kCompleted = "completed";
@@ -63,6 +67,8 @@ NewEvent phase_changed(Phase phase, At at);
 NewEvent progress(const Progress& p);
 NewEvent checkpoint_written(const std::string& file, At at, const std::string& checksum);
 NewEvent checkpoint_rejected(const std::string& file, const std::string& reason);
+NewEvent checkpoint_removed(const std::string& file);
+NewEvent checkpoint_failed(const std::string& file, const std::string& reason);
 NewEvent steady_reached(At at);
 NewEvent result_published(const std::string& file, std::uint64_t bytes, const std::string& sha256, bool provisional);
 /// The final event for a run that ended with `status` (steady → completed, interrupted → cancelled).

@@ -63,6 +63,7 @@ std::string job_json(const JobSnapshot& s, bool with_spec) {
   }
   out["checkpoints"] = cps;
   out["rejected_checkpoints"] = j.rejected_checkpoints;
+  out["checkpoint_failures"] = j.checkpoint_failures;
   if (with_spec) out["spec"] = spec;
   return out.dump();
 }

@@ -221,6 +221,12 @@ void JobService::check_limits(const Spec& spec) const {
                            std::to_string(n),
                        "geometry.N");
   }
+  if (spec.checkpoint.keep > L.max_checkpoints_kept) {
+    throw ServiceError(ErrorKind::invalid, "limit_exceeded",
+                       "this server keeps at most " + std::to_string(L.max_checkpoints_kept) +
+                           " checkpoints per job, the spec asks for " + std::to_string(spec.checkpoint.keep),
+                       "checkpoint.keep");
+  }
   const auto& pr = spec.protocol;
   const double t_total = pr.t_start + pr.t_transient_max + pr.t_sample;
   if (t_total > L.max_sim_time) {
@@ -344,7 +350,7 @@ std::filesystem::path JobService::checkpoint_file(const std::string& id) const {
     if (!plain_file_name(it->file)) continue;
     const std::filesystem::path p = job_dir(id) / it->file;
     std::error_code ec;
-    if (std::filesystem::is_regular_file(p, ec)) return p;
+    if (std::filesystem::is_regular_file(p, ec) && !checkpoint_problem(p)) return p;
   }
   throw ServiceError(ErrorKind::not_found, "no_checkpoint", "job " + id + " has no checkpoint");
 }
@@ -474,22 +480,23 @@ void JobService::run_job(int worker, const Job& job, Running& running) {
     Observer observer(*this, id, run);
     run.add_observer(&observer);
     run.set_progress_interval(std::min(0.5, opt_.progress_event_s));
-    std::unique_ptr<RunObserver> checkpointer = make_checkpointer(run, dir, [&](const CheckpointRef& c) {
-      append(id, {ev::checkpoint_written(c.file, {c.step, c.t}, c.checksum)});
+    const Status status = execute_checkpointed(run, dir, &running.stop, [&](const CheckpointNote& n) {
+      switch (n.kind) {
+        case CheckpointNote::Kind::written:
+          append(id, {ev::checkpoint_written(n.ref.file, {n.ref.step, n.ref.t}, n.ref.checksum)});
+          break;
+        case CheckpointNote::Kind::removed: append(id, {ev::checkpoint_removed(n.ref.file)}); break;
+        case CheckpointNote::Kind::failed: append(id, {ev::checkpoint_failed(n.ref.file, n.detail)}); break;
+      }
     });
-    if (checkpointer) run.add_observer(checkpointer.get());
-
-    const Status status = run.execute(&running.stop);
     at = at_of(run);
     if (status == Status::interrupted) {
-      std::vector<NewEvent> end;
-      if (auto c = write_final_checkpoint(run, dir)) end.push_back(ev::checkpoint_written(c->file, {c->step, c->t}, c->checksum));
+      std::vector<NewEvent> end{ev::progress(observer.final_progress(false))};
       bool cancel = false;
       {
         std::lock_guard lock(mu_);
         cancel = running.cancel;
       }
-      end.push_back(ev::progress(observer.final_progress(false)));
       if (cancel) {
         const std::string doc = result_document(run, id, true);
         write_file_atomic(dir / kResultFile, doc);

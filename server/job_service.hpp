@@ -35,6 +35,7 @@ struct Limits {
   double max_sim_time = 1e5;             ///< t_start + t_transient_max + t_sample [sqrt(d/g)]
   std::uint64_t max_steps = 2000000000;  ///< engine steps per job (max_steps, or the protocol's length / dt)
   std::size_t max_queued = 10000;        ///< jobs waiting in the queue
+  int max_checkpoints_kept = 10;         ///< checkpoint.keep: files kept per job
 };
 
 struct ServiceOptions {
@@ -114,7 +115,7 @@ class JobService {
   JobPage list(std::optional<JobStatus> status, std::size_t offset, std::size_t limit) const;
   std::vector<Event> events(const std::string& id, std::int64_t after_version, std::size_t limit) const;
   ResultDocument profiles(const std::string& id) const;
-  /// The newest checkpoint file of the job that still exists.
+  /// The newest checkpoint file of the job that exists and verifies.
   std::filesystem::path checkpoint_file(const std::string& id) const;
   /// Queued: cancelled at once. Running: stops at its next step (status cancelling).
   JobSnapshot cancel(const std::string& id);

@@ -135,6 +135,11 @@ void apply(Job& job, const Event& e) {
   } else if (t == ev::kCheckpointRejected) {
     job.rejected_checkpoints.push_back(field<std::string>(d, "file", "") + ": " +
                                        field<std::string>(d, "reason", ""));
+  } else if (t == ev::kCheckpointRemoved) {
+    const std::string file = field<std::string>(d, "file", "");
+    std::erase_if(job.checkpoints, [&](const CheckpointRef& c) { return c.file == file; });
+  } else if (t == ev::kCheckpointFailed) {
+    ++job.checkpoint_failures;
   } else if (t == ev::kSteadyReached) {
     job.steady_at = field<double>(d, "t", 0.0);
   } else if (t == ev::kResultPublished) {

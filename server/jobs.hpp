@@ -52,8 +52,9 @@ struct Job {
   std::string spec_json;            ///< canonical spec
   std::string key;                  ///< sha256 of spec_json
   ProgressState progress;
-  std::vector<CheckpointRef> checkpoints;    ///< written, oldest first
-  std::vector<std::string> rejected_checkpoints;  ///< "file: reason"
+  std::vector<CheckpointRef> checkpoints;    ///< on disk, oldest first
+  std::vector<std::string> rejected_checkpoints;  ///< "file: reason", refused at a resume
+  int checkpoint_failures = 0;               ///< writes that failed
   std::optional<std::string> result_file;    ///< published result (name inside the job directory)
   bool result_provisional = false;
   std::optional<double> steady_at;  ///< simulated time at which the flow became steady

@@ -1,19 +1,63 @@
 #include "server/run_source.hpp"
 
+#include "chute/io/checkpoint.hpp"
+
 namespace chute::server {
 
-OpenedRun open_run(const Spec& spec, const std::filesystem::path&) {
+namespace fs = std::filesystem;
+
+OpenedRun open_run(const Spec& spec, const fs::path& job_dir) {
   OpenedRun o;
-  o.run = std::make_unique<Run>(spec);
+  const std::uint64_t hash = spec_hash(spec);
+  std::vector<fs::path> refused;
+  for (const fs::path& p : list_checkpoints(job_dir)) {
+    try {
+      Checkpoint ck = read_checkpoint(p, hash);
+      o.run = ck.make_run();
+      o.restored_from = CheckpointRef{p.filename().string(), ck.state.step, ck.state.time, ck.digest};
+      break;
+    } catch (const CheckpointError& e) {
+      o.rejected.emplace_back(p.filename().string(), e.what());
+      refused.push_back(p);
+    }
+  }
+  // set refused files aside, as the core's directory layout asks, so that nothing tries them again
+  for (const fs::path& p : refused) {
+    std::error_code ec;
+    fs::rename(p, fs::path(p.string() + ".rejected"), ec);
+  }
+  if (!o.run) o.run = std::make_unique<Run>(spec);
   return o;
 }
 
-std::unique_ptr<RunObserver> make_checkpointer(Run&, const std::filesystem::path&, CheckpointCallback) {
-  return nullptr;
+Status execute_checkpointed(Run& run, const fs::path& job_dir, const std::atomic<bool>* stop,
+                            const std::function<void(const CheckpointNote&)>& on_note) {
+  Checkpointer ck(run, CheckpointOptions::from_spec(run.spec(), job_dir));
+  ck.set_event_handler([&](const CheckpointEvent& e) {
+    CheckpointNote n{CheckpointNote::Kind::written, CheckpointRef{e.path.filename().string(), 0, 0, ""}, e.detail};
+    switch (e.kind) {
+      case CheckpointEvent::Kind::written:
+        n.ref.step = e.info.step;
+        n.ref.t = e.info.time;
+        n.ref.checksum = e.info.digest;
+        break;
+      case CheckpointEvent::Kind::removed: n.kind = CheckpointNote::Kind::removed; break;
+      case CheckpointEvent::Kind::failed: n.kind = CheckpointNote::Kind::failed; break;
+    }
+    on_note(n);
+  });
+  return ck.execute(stop);
 }
 
-std::optional<CheckpointRef> write_final_checkpoint(Run&, const std::filesystem::path&) { return std::nullopt; }
+std::optional<std::string> checkpoint_problem(const fs::path& path) {
+  try {
+    read_checkpoint(path);
+    return std::nullopt;
+  } catch (const CheckpointError& e) {
+    return std::string(e.what());
+  }
+}
 
-bool checkpointing_available() { return false; }
+bool checkpointing_available() { return true; }
 
 }  // namespace chute::server

@@ -227,6 +227,14 @@ std::string tiny_spec(int seed, int max_steps) {
          std::to_string(max_steps) + "}}";
 }
 
+std::string checkpointed_spec(int seed, int max_steps, double every_t) {
+  nlohmann::json j = nlohmann::json::parse(tiny_spec(seed, max_steps));
+  j["protocol"]["t_transient_max"] = 40;  // max_steps ends it
+  j["protocol"]["t_sample"] = 40;
+  j["checkpoint"] = {{"every_t", every_t}};
+  return j.dump();
+}
+
 std::string endless_spec(int seed) {
   return R"({"seed":)" + std::to_string(seed) +
          R"(,"geometry":{"W":3,"Lx":6,"N":150},"material":{"kn":1e4},)"

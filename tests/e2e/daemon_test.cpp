@@ -87,6 +87,13 @@ TEST(Daemon, RunsASubmittedJobAndServesItsProfiles) {
   EXPECT_EQ(result["status"], "capped");
   EXPECT_EQ(result["steps"], 1500);
 
+  ASSERT_FALSE(done["checkpoints"].empty());
+  auto h5 = c.Get("/v1/jobs/" + id + "/checkpoint");
+  ASSERT_TRUE(h5);
+  ASSERT_EQ(h5->status, 200);
+  EXPECT_EQ(h5->get_header_value("Content-Type"), "application/x-hdf5");
+  EXPECT_EQ(h5->body.substr(0, 8), std::string("\x89HDF\r\n\x1a\n", 8));
+
   const json evs = get_json(c, "/v1/jobs/" + id + "/events");
   ASSERT_GE(evs["events"].size(), 4u);
   EXPECT_EQ(evs["events"][0]["type"], "submitted");
@@ -234,11 +241,12 @@ TEST(Daemon, EveryBadRequestGetsItsStatusAndAJsonError) {
   EXPECT_EQ(d.stop(), 0);
 }
 
-// kill -9 while one job runs and two wait: after the restart every job runs to its result
-// exactly once, the interrupted one resumed, and its result equals an uninterrupted run's.
+// kill -9 while one job runs and two wait, then damage the newest checkpoint: after the
+// restart every job runs to its result exactly once, the interrupted one resumed from the
+// newest checkpoint that still verifies, and its result equals an uninterrupted run's.
 TEST(Daemon, AfterSigkillEveryJobEndsOnceAndTheResultMatchesAnUninterruptedRun) {
   chute::test::TempDir dir;
-  const std::string a_spec = tiny_spec(11, 30000);
+  const std::string a_spec = chute::e2e::checkpointed_spec(11, 30000, 2.0);
   Daemon reference(dir.path() / "reference");
   reference.start();
   auto rc = reference.client();
@@ -251,9 +259,18 @@ TEST(Daemon, AfterSigkillEveryJobEndsOnceAndTheResultMatchesAnUninterruptedRun) 
   const std::string b = post_json(c, "/v1/jobs", tiny_spec(12), 201)["id"];
   const std::string q = post_json(c, "/v1/jobs", tiny_spec(13), 201)["id"];
   EXPECT_EQ(a, ref_id);
-  ASSERT_TRUE(wait_for([&] { return running_with_steps(c, a); }));
+  ASSERT_TRUE(wait_for([&] { return get_json(c, "/v1/jobs/" + a)["checkpoints"].size() >= 3; }));
   EXPECT_EQ(get_json(c, "/v1/jobs/" + b)["status"], "queued");
   d.kill9();
+
+  // a torn newest checkpoint: the resume must fall back to the one before
+  std::vector<std::filesystem::path> files;
+  for (const auto& e : std::filesystem::directory_iterator(d.data_dir() / "jobs" / a)) {
+    if (e.path().extension() == ".h5") files.push_back(e.path());
+  }
+  ASSERT_GE(files.size(), 2u);
+  std::sort(files.begin(), files.end());
+  std::filesystem::resize_file(files.back(), std::filesystem::file_size(files.back()) / 2);
 
   d.start();
   auto c2 = d.client();
@@ -262,6 +279,16 @@ TEST(Daemon, AfterSigkillEveryJobEndsOnceAndTheResultMatchesAnUninterruptedRun) 
   const json a_job = get_json(c2, "/v1/jobs/" + a);
   EXPECT_EQ(a_job["starts"], 1);
   EXPECT_EQ(a_job["resumes"], 1);
+  ASSERT_EQ(a_job["rejected_checkpoints"].size(), 1u);
+  EXPECT_NE(a_job["rejected_checkpoints"][0].get<std::string>().find(files.back().filename().string()), std::string::npos);
+  EXPECT_TRUE(std::filesystem::exists(files.back().string() + ".rejected"));
+  json resumed;
+  const json a_events = get_json(c2, "/v1/jobs/" + a + "/events");
+  for (const json& e : a_events["events"]) {
+    if (e["type"] == "resumed") resumed = e["data"];
+  }
+  EXPECT_EQ(resumed["checkpoint"], files[files.size() - 2].filename().string());
+  EXPECT_GT(resumed["step"].get<std::uint64_t>(), 0u);
 
   wait_final(rc, ref_id);
   const json ours = json::parse(c2.Get("/v1/jobs/" + a + "/profiles")->body);
@@ -280,6 +307,7 @@ TEST(Daemon, AfterSigkillEveryJobEndsOnceAndTheResultMatchesAnUninterruptedRun) 
     EXPECT_EQ(count(t, srv::ev::kResultPublished), 1u);
     EXPECT_EQ(count(t, srv::ev::kSuspended), id == a ? 1u : 0u);
     EXPECT_EQ(count(t, srv::ev::kResumed), id == a ? 1u : 0u);
+    EXPECT_EQ(count(t, srv::ev::kCheckpointRejected), id == a ? 1u : 0u);
   }
 }
 

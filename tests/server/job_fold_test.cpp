@@ -90,6 +90,16 @@ TEST(JobFold, ARunFoldsProgressResultAndItsOutcome) {
   EXPECT_TRUE(has_final_result(j.status));
 }
 
+TEST(JobFold, PrunedCheckpointsLeaveTheListAndFailedWritesAreCounted) {
+  const Job j = fold("a", {ev::submitted(kSpec, 0, "k"), ev::started(0, 1),
+                           ev::checkpoint_written("ckpt-1.h5", {1, 0.1}, "a"),
+                           ev::checkpoint_written("ckpt-2.h5", {2, 0.2}, "b"), ev::checkpoint_removed("ckpt-1.h5"),
+                           ev::checkpoint_failed("ckpt-3.h5", "disk full")});
+  ASSERT_EQ(j.checkpoints.size(), 1u);
+  EXPECT_EQ(j.checkpoints[0].file, "ckpt-2.h5");
+  EXPECT_EQ(j.checkpoint_failures, 1);
+}
+
 TEST(JobFold, EachRunOutcomeHasItsOwnStatus) {
   const std::pair<Status, JobStatus> outcomes[] = {{Status::steady, JobStatus::completed},
                                                    {Status::jammed, JobStatus::jammed},

@@ -2,6 +2,7 @@
 // cancel and resume, and recovery of the jobs a dead daemon left behind.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <chrono>
 #include <filesystem>
 #include <functional>
@@ -114,6 +115,10 @@ TEST_F(JobServiceTest, RefusesJobsPastItsLimitsNamingTheFieldAndStoresNothing) {
   limits.max_sim_time = 100;
   svc = service(0, limits);
   EXPECT_EQ(field_of(tiny()), "numerics.max_steps");
+  limits.max_steps = 100000;
+  limits.max_checkpoints_kept = 2;
+  svc = service(0, limits);
+  EXPECT_EQ(field_of(tiny()), "checkpoint.keep");
   EXPECT_TRUE(store_.read_all().empty());
 }
 
@@ -194,11 +199,22 @@ TEST_F(JobServiceTest, CancelStopsARunningJobAndResumeContinuesIt) {
   EXPECT_TRUE(partial.provisional);
   EXPECT_EQ(json::parse(partial.json)["provisional"], true);
 
+  const std::uint64_t stopped_at = svc->get(id)->job.progress.step;
+  ASSERT_FALSE(svc->get(id)->job.checkpoints.empty());
+  EXPECT_EQ(svc->get(id)->job.checkpoints.back().step, stopped_at);
+  const std::string final_checkpoint = svc->get(id)->job.checkpoints.back().file;
+
   EXPECT_EQ(svc->resume(id).job.status, JobStatus::queued);
   ASSERT_TRUE(wait_for([&] {
     const Job j = svc->get(id)->job;
     return j.status == JobStatus::running && j.resumes == 1;
   }));
+  const auto log = store_.read_stream(id);
+  const auto resumed = std::find_if(log.begin(), log.end(), [](const Event& e) { return e.type == ev::kResumed; });
+  ASSERT_NE(resumed, log.end());
+  const json from = json::parse(resumed->data);
+  EXPECT_EQ(from["checkpoint"], final_checkpoint);
+  EXPECT_EQ(from["step"], stopped_at);
   svc->shutdown();
   const Job after = svc->get(id)->job;
   EXPECT_EQ(after.status, JobStatus::queued);
