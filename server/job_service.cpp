@@ -37,12 +37,19 @@ ProgressState progress_state(const Progress& p) {
                        p.steps_per_s,      p.eta_s,        p.ke_per_grain,       p.q_star};
 }
 
-// The run's result document with the daemon's fields added.
-std::string result_document(const Run& run, const std::string& id, bool provisional) {
+// The run's result document with the job id added. It is provisional when the run marks
+// it so (the sampling period did not run to its end) or when the job has not ended.
+struct ResultText {
+  std::string text;
+  bool provisional;
+};
+
+ResultText result_document(const Run& run, const std::string& id, bool unfinished) {
   json j = json::parse(run.result_json());
   j["job"] = id;
+  const bool provisional = unfinished || j.value("provisional", true);
   j["provisional"] = provisional;
-  return j.dump(1);
+  return {j.dump(1), provisional};
 }
 
 // Writes `text` to `path` so that a reader (or a crash) sees the old file or the new one.
@@ -106,7 +113,7 @@ class JobService::Observer : public RunObserver {
     last_ = p;
     const auto now = std::chrono::steady_clock::now();
     const bool report = std::chrono::duration<double>(now - last_event_).count() >= svc_.opt_.progress_event_s;
-    svc_.set_live(id_, p, report ? result_document(run_, id_, true) : std::string());
+    svc_.set_live(id_, p, report ? result_document(run_, id_, true).text : std::string());
     if (report) {
       svc_.append(id_, {ev::progress(p)});
       last_event_ = now;
@@ -498,9 +505,9 @@ void JobService::run_job(int worker, const Job& job, Running& running) {
         cancel = running.cancel;
       }
       if (cancel) {
-        const std::string doc = result_document(run, id, true);
-        write_file_atomic(dir / kResultFile, doc);
-        end.push_back(ev::result_published(kResultFile, doc.size(), sha256_hex(doc), true));
+        const ResultText doc = result_document(run, id, true);
+        write_file_atomic(dir / kResultFile, doc.text);
+        end.push_back(ev::result_published(kResultFile, doc.text.size(), sha256_hex(doc.text), true));
         end.push_back(ev::finished(Status::interrupted, at));
       } else {
         end.push_back(ev::suspended("shutdown"));
@@ -508,10 +515,12 @@ void JobService::run_job(int worker, const Job& job, Running& running) {
       append(id, end);
       return;
     }
-    const std::string doc = result_document(run, id, false);
-    write_file_atomic(dir / kResultFile, doc);
+    const ResultText doc = result_document(run, id, false);
+    write_file_atomic(dir / kResultFile, doc.text);
     append(id, {ev::progress(observer.final_progress(true)),
-                ev::result_published(kResultFile, doc.size(), sha256_hex(doc), false), ev::finished(status, at)});
+                ev::result_published(kResultFile, doc.text.size(), sha256_hex(doc.text), doc.provisional),
+                status == Status::failed && !run.diagnostic().empty() ? ev::failed(run.diagnostic(), at)
+                                                                      : ev::finished(status, at)});
   } catch (const std::exception& e) {
     try {
       append(id, {ev::failed(e.what(), at)});

@@ -227,6 +227,13 @@ std::string tiny_spec(int seed, int max_steps) {
          std::to_string(max_steps) + "}}";
 }
 
+std::string steady_spec(int seed) {
+  nlohmann::json j = nlohmann::json::parse(tiny_spec(seed, 8000));
+  j["protocol"]["t_transient_max"] = 3;
+  j["protocol"]["steady_tol"] = 0.9;
+  return j.dump();
+}
+
 std::string checkpointed_spec(int seed, int max_steps, double every_t) {
   nlohmann::json j = nlohmann::json::parse(tiny_spec(seed, max_steps));
   j["protocol"]["t_transient_max"] = 40;  // max_steps ends it

@@ -63,6 +63,8 @@ nlohmann::json wait_final(httplib::Client& c, const std::string& id, double time
 
 /// Small specs: `tiny` ends in well under a second; `endless` runs until cancelled.
 std::string tiny_spec(int seed, int max_steps = 1500);
+/// A tiny spec with a loose steady-state tolerance: steady at t = 2, completed at t = 3.
+std::string steady_spec(int seed);
 /// tiny_spec that runs to max_steps, with a checkpoint every `every_t` of simulated time.
 std::string checkpointed_spec(int seed, int max_steps, double every_t);
 std::string endless_spec(int seed);

@@ -63,7 +63,7 @@ TEST(Daemon, RunsASubmittedJobAndServesItsProfiles) {
   auto c = d.client();
   EXPECT_EQ(get_json(c, "/v1/health")["status"], "ok");
 
-  auto r = c.Post("/v1/jobs", tiny_spec(1), "application/json");
+  auto r = c.Post("/v1/jobs", chute::e2e::steady_spec(1), "application/json");
   ASSERT_TRUE(r);
   ASSERT_EQ(r->status, 201) << r->body;
   const json job = json::parse(r->body);
@@ -72,20 +72,26 @@ TEST(Daemon, RunsASubmittedJobAndServesItsProfiles) {
   EXPECT_EQ(job["spec"]["geometry"]["N"], 150);
 
   const json done = wait_final(c, id);
-  EXPECT_EQ(done["status"], "capped");
-  EXPECT_EQ(done["progress"]["step"], 1500);
+  EXPECT_EQ(done["status"], "completed");
+  EXPECT_EQ(done["phase"], "done");
   EXPECT_DOUBLE_EQ(done["progress"]["fraction"].get<double>(), 1.0);
+  EXPECT_TRUE(done["steady_at"].is_number());
   EXPECT_EQ(done["starts"], 1);
   EXPECT_EQ(done["result"]["available"], true);
+  EXPECT_EQ(done["result"]["provisional"], false);
 
   auto p = c.Get("/v1/jobs/" + id + "/profiles");
   ASSERT_TRUE(p);
   ASSERT_EQ(p->status, 200);
   EXPECT_EQ(p->get_header_value("Content-Type"), "application/json");
+  EXPECT_EQ(p->get_header_value("X-Chute-Provisional"), "false");
   const json result = json::parse(p->body);
   EXPECT_EQ(result["provisional"], false);
-  EXPECT_EQ(result["status"], "capped");
-  EXPECT_EQ(result["steps"], 1500);
+  EXPECT_EQ(result["status"], "steady");
+  EXPECT_EQ(result["job"], id);
+  EXPECT_EQ(result["steps"], done["progress"]["step"]);
+  EXPECT_TRUE(result["profiles"].is_object());
+  EXPECT_TRUE(result["scalars"].is_object());
 
   ASSERT_FALSE(done["checkpoints"].empty());
   auto h5 = c.Get("/v1/jobs/" + id + "/checkpoint");
@@ -98,14 +104,14 @@ TEST(Daemon, RunsASubmittedJobAndServesItsProfiles) {
   ASSERT_GE(evs["events"].size(), 4u);
   EXPECT_EQ(evs["events"][0]["type"], "submitted");
   EXPECT_EQ(evs["events"][0]["version"], 1);
-  EXPECT_EQ(evs["events"].back()["type"], "capped");
+  EXPECT_EQ(evs["events"].back()["type"], "completed");
   const json tail = get_json(c, "/v1/jobs/" + id + "/events?after=2");
   EXPECT_EQ(tail["events"][0]["version"], 3);
   EXPECT_EQ(tail["events"].size() + 2, evs["events"].size());
 
   auto m = c.Get("/v1/metrics");
   ASSERT_TRUE(m);
-  EXPECT_NE(m->body.find("chute_jobs{status=\"capped\"} 1"), std::string::npos) << m->body;
+  EXPECT_NE(m->body.find("chute_jobs{status=\"completed\"} 1"), std::string::npos) << m->body;
   EXPECT_NE(m->body.find("chute_events_appended_total"), std::string::npos);
   EXPECT_EQ(d.stop(), 0);
 }

@@ -132,11 +132,13 @@ TEST_F(JobServiceTest, RunsAJobToItsPublishedResult) {
   EXPECT_EQ(j.threads, 1);
   EXPECT_EQ(j.progress.step, 1500u);
   EXPECT_GT(j.progress.ke_per_grain, 0.0);
+  // capped before it could sample: the run itself calls its measurement provisional
   const ResultDocument doc = svc->profiles(id);
-  EXPECT_FALSE(doc.provisional);
+  EXPECT_TRUE(doc.provisional);
   const json r = json::parse(doc.json);
   EXPECT_EQ(r["job"], id);
-  EXPECT_EQ(r["provisional"], false);
+  EXPECT_EQ(r["provisional"], true);
+  EXPECT_EQ(r["status"], "capped");
   EXPECT_EQ(r["steps"], 1500);
   const auto t = types(id);
   EXPECT_EQ(t.front(), ev::kSubmitted);
