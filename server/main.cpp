@@ -2,6 +2,7 @@
 #include <fcntl.h>
 #include <pthread.h>
 #include <sys/file.h>
+#include <sys/socket.h>
 #include <unistd.h>
 
 #include <atomic>
@@ -88,6 +89,15 @@ int main(int argc, char** argv) {
     const int http_threads = opt.http_threads;
     svr.new_task_queue = [http_threads] { return new httplib::ThreadPool(static_cast<std::size_t>(http_threads)); };
     install_api(svr, service, HttpOptions{opt.max_body, token});
+    // Debian's library listens with a backlog of 5, so a burst of new connections overflows
+    // it and waits a second for the SYN to be retried; keep the socket to raise the backlog.
+    // Only SO_REUSEADDR: the library's default SO_REUSEPORT would let a second daemon share the port.
+    int listen_fd = -1;
+    svr.set_socket_options([&listen_fd](int sock) {
+      const int yes = 1;
+      ::setsockopt(sock, SOL_SOCKET, SO_REUSEADDR, &yes, sizeof yes);
+      listen_fd = sock;
+    });
     int port = opt.port;
     if (port == 0) {
       port = svr.bind_to_any_port(opt.host);
@@ -99,6 +109,7 @@ int main(int argc, char** argv) {
       service.shutdown();
       return kExitFailure;
     }
+    if (listen_fd >= 0) ::listen(listen_fd, 256);  // on a listening socket, Linux updates the backlog
     std::fprintf(stderr, "chuted: listening on http://%s:%d\n", opt.host.c_str(), port);
 
     // the signal thread: stop() is lost if it comes before the server runs, so wait for that

@@ -469,3 +469,14 @@ TEST(Daemon, RefusesASecondDaemonOnTheSameDataDirectory) {
   EXPECT_NE(f.err.find("in use by another chuted"), std::string::npos) << f.err;
   EXPECT_EQ(d.stop(), 0);
 }
+
+TEST(Daemon, RefusesAPortAnotherDaemonListensOn) {
+  chute::test::TempDir dir;
+  Daemon d(dir.path() / "data");
+  d.start();
+  const auto f = chute::e2e::run_program(
+      CHUTED_BIN, {"--data", (dir.path() / "other").string(), "--listen", "127.0.0.1:" + std::to_string(d.port())});
+  EXPECT_EQ(f.exit_code, 1);
+  EXPECT_NE(f.err.find("cannot listen"), std::string::npos) << f.err;
+  EXPECT_EQ(d.stop(), 0);
+}
