@@ -423,9 +423,9 @@ Metrics JobService::metrics() const {
   {
     std::lock_guard lock(live_mu_);
     for (const auto& [id, l] : live_) m.steps_per_s += l.progress.steps_per_s;
-    m.busy_workers = static_cast<int>(live_.size());
   }
   m.events_appended = events_appended_.load();
+  m.busy_workers = busy_.load();
   m.workers = opt_.workers;
   return m;
 }
@@ -448,8 +448,10 @@ void JobService::worker_main(int worker) {
       job = *table_.find(id);
       running = running_.emplace(id, std::make_unique<Running>(worker)).first->second.get();
       if (job.status == JobStatus::cancelling) running->cancel = running->stop = true;
+      ++busy_;
     }
     run_job(worker, job, *running);
+    --busy_;
     {
       std::lock_guard lock(live_mu_);
       live_.erase(job.id);

@@ -168,6 +168,7 @@ class JobService {
   std::map<std::string, Live> live_;
 
   std::atomic<std::uint64_t> events_appended_{0};
+  std::atomic<int> busy_{0};  // workers holding a job
 };
 
 }  // namespace chute::server
