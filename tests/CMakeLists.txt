@@ -18,6 +18,7 @@ chute_add_test(engine_tests
   core/determinism_test.cpp
   core/spec_test.cpp
   core/chute_scene_test.cpp
+  core/stability_test.cpp
 )
 chute_add_test(no_allocation_tests core/no_allocation_test.cpp)
 

@@ -58,6 +58,11 @@ Run::Run(Spec spec) : spec_(std::move(spec)), dt_(time_step(spec_)) {
 
 Run::~Run() = default;
 
+namespace {
+constexpr double kUnstableOverlap = 0.5;  ///< deepest grain–grain overlap a run may reach [d]
+constexpr double kSoftOverlap = 0.01;     ///< mean overlap above which volume fractions are biased [d]
+}  // namespace
+
 // A state that cannot be right: non-finite energy, or a grain below the base or outside
 // the sidewalls (by more than half a radius). Sets the diagnostic and returns false.
 bool Run::health_check() {
@@ -66,6 +71,18 @@ bool Run::health_check() {
   if (!std::isfinite(series_.back().ke_per_grain)) {
     std::snprintf(buf, sizeof buf, "kinetic energy is not finite at t = %.4f (step %llu): the integration blew up",
                   sim_->time(), static_cast<unsigned long long>(sim_->step_count()));
+    diagnostic_ = buf;
+    return false;
+  }
+  // an overlap this deep is no granular contact: the springs are far too soft for the
+  // load, or the integration has gone unstable
+  const Simulation::OverlapStats ov = sim_->overlaps();
+  if (ov.max > kUnstableOverlap) {
+    std::snprintf(buf, sizeof buf,
+                  "grains %zu and %zu overlap by %.3g d (more than %.2g d) at t = %.4f (step %llu): unstable or far "
+                  "too soft; try numerics.dt_over_tc <= %.3g or a larger material.kn",
+                  ov.i, ov.j, ov.max, kUnstableOverlap, sim_->time(),
+                  static_cast<unsigned long long>(sim_->step_count()), 0.5 * spec_.numerics.dt_over_tc);
     diagnostic_ = buf;
     return false;
   }
@@ -249,6 +266,18 @@ std::string Run::result_json() const {
   j["steps"] = sim_->step_count();
   j["steady_at"] = steady_time_ >= 0 ? json(steady_time_) : json(nullptr);
   j["diagnostic"] = diagnostic_.empty() ? json(nullptr) : json(diagnostic_);
+  const Simulation::OverlapStats ov = sim_->overlaps();
+  j["overlap"] = {{"mean", ov.mean}, {"max", ov.max}, {"contacts", ov.contacts}};
+  json warnings = json::array();
+  if (ov.mean > kSoftOverlap) {
+    char w[256];
+    std::snprintf(w, sizeof w,
+                  "mean overlap %.3g d exceeds %.2g d: k_n = %.3g is too soft for this confining pressure, so volume "
+                  "fractions are biased high",
+                  ov.mean, kSoftOverlap, spec_.material.kn);
+    warnings.push_back(w);
+  }
+  j["warnings"] = warnings;
   json t = json::array(), ke = json::array(), out = json::array(), nc = json::array();
   for (const auto& s : series_) {
     t.push_back(s.t);

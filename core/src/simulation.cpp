@@ -296,6 +296,25 @@ double Simulation::kinetic_energy() const {
   return e;
 }
 
+Simulation::OverlapStats Simulation::overlaps() const {
+  OverlapStats st;
+  double sum = 0;
+  for (std::size_t i = 0; i < p_.n; ++i) {
+    for (std::uint32_t k = nl_.offset[i]; k < nl_.offset[i + 1]; ++k) {
+      const std::uint32_t j = nl_.partner[k];
+      const double dx = params_.box.wrap_dx(p_.x[i] - p_.x[j]);
+      const double dy = p_.y[i] - p_.y[j], dz = p_.z[i] - p_.z[j];
+      const double delta = p_.radius[i] + p_.radius[j] - std::sqrt(dx * dx + dy * dy + dz * dz);
+      if (delta <= 0) continue;
+      ++st.contacts;
+      sum += delta;
+      if (delta > st.max) { st.max = delta; st.i = i; st.j = j; }
+    }
+  }
+  st.mean = st.contacts ? sum / static_cast<double>(st.contacts) : 0.0;
+  return st;
+}
+
 double Simulation::outflow_mass() const {
   double m = 0;
   for (std::size_t i = p_.n_frozen; i < p_.n; ++i) m += p_.mass[i] * p_.image_x[i];

@@ -63,6 +63,13 @@ class Simulation {
   /// Number of grain–grain pairs in contact at the last force evaluation.
   std::size_t contacts() const { return contacts_; }
 
+  /// Overlap statistics of the grain–grain contacts now: deepest pair and mean overlap [d].
+  struct OverlapStats {
+    double max = 0, mean = 0;
+    std::size_t i = 0, j = 0, contacts = 0;
+  };
+  OverlapStats overlaps() const;
+
   /// Recomputes forces for the current state (after editing particles by hand).
   void refresh_forces();
 

@@ -1,0 +1,56 @@
+// Outcomes that are results, not errors: jammed, steady; and failures that must be loud.
+#include <gtest/gtest.h>
+
+#include <nlohmann/json.hpp>
+
+#include "chute/run.hpp"
+#include "chute/spec.hpp"
+
+using namespace chute;
+
+namespace {
+
+nlohmann::json run_spec(const std::string& text, Status expect) {
+  Run run(parse_spec(text));
+  EXPECT_EQ(run.execute(), expect) << run.diagnostic();
+  return nlohmann::json::parse(run.result_json());
+}
+
+}  // namespace
+
+TEST(Outcome, SoftPileAtLowAngleJams) {
+  const auto r = run_spec(R"({"geometry": {"W": 5, "Lx": 6, "N": 400}, "material": {"kn": 2e3},
+      "protocol": {"t_start": 2, "theta": 12, "t_transient_max": 60, "t_sample": 5, "jam_ke": 1e-5},
+      "numerics": {"threads": 1}})",
+                          Status::jammed);
+  EXPECT_EQ(r.at("status"), "jammed");
+  EXPECT_LT(r.at("series").at("ke_per_grain").back().get<double>(), 1e-5);
+}
+
+TEST(Outcome, SoftPileAtSixtyDegreesReachesSteadyFlow) {
+  const auto r = run_spec(R"({"geometry": {"W": 5, "Lx": 6, "N": 400}, "material": {"kn": 2e3},
+      "protocol": {"t_start": 2, "theta": 60, "t_transient_max": 80, "t_sample": 2, "steady_window": 4,
+                   "steady_tol": 0.1},
+      "numerics": {"threads": 1}})",
+                          Status::steady);
+  EXPECT_GT(r.at("steady_at").get<double>(), 0.0);
+  EXPECT_GT(r.at("scalars").at("Q_star").at("value").get<double>(), 0.0);
+}
+
+TEST(Outcome, TooSoftStiffnessIsWarnedAbout) {
+  const auto r = run_spec(R"({"geometry": {"W": 4, "Lx": 6, "N": 600}, "material": {"kn": 800},
+      "protocol": {"t_start": 1, "theta": 10, "t_transient_max": 20, "t_sample": 1},
+      "numerics": {"threads": 1}})",
+                          Status::not_steady);
+  ASSERT_FALSE(r.at("warnings").empty());
+  EXPECT_NE(r.at("warnings")[0].get<std::string>().find("too soft"), std::string::npos);
+  EXPECT_GT(r.at("overlap").at("mean").get<double>(), 0.01);
+}
+
+TEST(Outcome, StiffEnoughPileHasNoWarning) {
+  const auto r = run_spec(R"({"geometry": {"W": 4, "Lx": 6, "N": 300}, "material": {"kn": 5e4},
+      "protocol": {"t_start": 1, "theta": 30, "t_transient_max": 20, "t_sample": 1},
+      "numerics": {"threads": 1, "max_steps": 3000}})",
+                          Status::capped);
+  EXPECT_TRUE(r.at("warnings").empty());
+}
