@@ -1,4 +1,4 @@
-set(CHUTE_CLIENT_SOURCES main.cpp progress_bar.cpp)
+set(CHUTE_CLIENT_SOURCES main.cpp progress_bar.cpp run_output.cpp)
 foreach(area results remote checkpoint)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${area}.cmake)
     include(${CMAKE_CURRENT_SOURCE_DIR}/${area}.cmake)  # appends to CHUTE_CLIENT_SOURCES

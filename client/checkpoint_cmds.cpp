@@ -1,5 +1,7 @@
 #include "checkpoint_cmds.hpp"
 
+#include "run_output.hpp"
+
 #include <unistd.h>
 
 #include <csignal>
@@ -85,17 +87,7 @@ int cmd_resume(const std::vector<std::string>& args) {
   }
   bar.finish();
 
-  std::ofstream out(out_path, std::ios::binary);
-  out << run.result_json() << "\n";
-  out.close();
-  if (!out) {
-    std::fprintf(stderr, "chute resume: cannot write %s\n", out_path.c_str());
-    return kExitIo;
-  }
-  std::printf("%s: status %s after t = %.2f (%llu steps)\n  result written to %s\n", run.spec().name.c_str(),
-              to_string(status), run.simulation().time(),
-              static_cast<unsigned long long>(run.simulation().step_count()), out_path.c_str());
-  return kExitOk;
+  return write_result("chute resume", run, status, out_path);
 }
 
 int cmd_inspect(const std::vector<std::string>& args) {

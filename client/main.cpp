@@ -17,6 +17,7 @@
 #include "progress_bar.hpp"
 #include "remote_cmds.hpp"
 #include "results_cmds.hpp"
+#include "run_output.hpp"
 
 namespace {
 
@@ -40,14 +41,6 @@ const char* kUsage =
     "  profiles write the profiles of a result file as CSV\n"
     "  plot     draw the profiles of a result file as SVG\n";
 
-bool read_file(const std::string& path, std::string& out) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) return false;
-  std::ostringstream ss;
-  ss << in.rdbuf();
-  out = ss.str();
-  return true;
-}
 
 int cmd_run(const std::vector<std::string>& args) {
   std::string spec_path, out_path, checkpoint_dir;
@@ -61,7 +54,7 @@ int cmd_run(const std::vector<std::string>& args) {
   }
   if (spec_path.empty()) { std::fprintf(stderr, "%s", kUsage); return kExitUsage; }
   std::string text;
-  if (!read_file(spec_path, text)) {
+  if (!chute::cli::read_text_file(spec_path, text)) {
     std::fprintf(stderr, "chute run: cannot read %s: %s\n", spec_path.c_str(), std::strerror(errno));
     return kExitIo;
   }
@@ -89,27 +82,7 @@ int cmd_run(const std::vector<std::string>& args) {
   }
   bar.finish();
 
-  std::ofstream out(out_path, std::ios::binary);
-  out << run.result_json() << "\n";
-  out.close();
-  if (!out) {
-    std::fprintf(stderr, "chute run: cannot write %s\n", out_path.c_str());
-    return kExitIo;
-  }
-  const auto& p = run.simulation().particles();
-  const auto& series = run.series();
-  std::printf("%s: status %s after t = %.2f (%llu steps, %zu mobile + %zu base grains)\n", spec.name.c_str(),
-              chute::to_string(status), run.simulation().time(),
-              static_cast<unsigned long long>(run.simulation().step_count()), p.n - p.n_frozen, p.n_frozen);
-  if (!series.empty()) {
-    std::printf("  kinetic energy per grain %.4g mgd, %.2f contacts per grain\n", series.back().ke_per_grain,
-                series.back().contacts_per_grain);
-  }
-  std::printf("  %.3g particle-steps/s on %d thread(s), %.1f s wall\n",
-              run.wall_seconds() > 0 ? static_cast<double>(run.simulation().step_count()) * p.n / run.wall_seconds() : 0.0,
-              run.simulation().params().threads, run.wall_seconds());
-  std::printf("  result written to %s\n", out_path.c_str());
-  return kExitOk;
+  return chute::cli::write_result("chute run", run, status, out_path);
 }
 
 }  // namespace

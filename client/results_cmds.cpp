@@ -1,5 +1,7 @@
 #include "results_cmds.hpp"
 
+#include "run_output.hpp"
+
 #include <cerrno>
 #include <cstdio>
 #include <cstring>
@@ -21,14 +23,6 @@ constexpr int kNoProfiles = 5;
 const char* kProfilesUsage = "usage: chute profiles RESULT.json [--csv DIR]\n";
 const char* kPlotUsage = "usage: chute plot RESULT.json [-o DIR]\n";
 
-bool slurp(const std::string& path, std::string& out) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) return false;
-  std::ostringstream ss;
-  ss << in.rdbuf();
-  out = ss.str();
-  return true;
-}
 
 // RESULT.json plus one optional flag with a value; false on a usage error
 bool parse_args(const std::vector<std::string>& args, const std::string& flag, std::string& input,
@@ -76,7 +70,7 @@ int cmd_profiles(const std::vector<std::string>& args) {
     return kUsage;
   }
   std::string text;
-  if (!slurp(input, text)) {
+  if (!read_text_file(input, text)) {
     std::fprintf(stderr, "chute profiles: cannot read %s: %s\n", input.c_str(), std::strerror(errno));
     return kIo;
   }
@@ -102,7 +96,7 @@ int cmd_plot(const std::vector<std::string>& args) {
     return kUsage;
   }
   std::string text;
-  if (!slurp(input, text)) {
+  if (!read_text_file(input, text)) {
     std::fprintf(stderr, "chute plot: cannot read %s: %s\n", input.c_str(), std::strerror(errno));
     return kIo;
   }
