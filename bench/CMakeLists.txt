@@ -1,1 +1,9 @@
+# Benchmarks. chute_throughput: particle-steps per second on two fixed chute
+# states, for comparison with LAMMPS (bench/run_throughput.sh runs both).
+add_executable(chute_throughput throughput.cpp)
+target_link_libraries(chute_throughput PRIVATE chute::core)
+target_compile_definitions(chute_throughput PRIVATE
+  CHUTE_BENCH_CACHE="${CMAKE_CURRENT_BINARY_DIR}/throughput-cache")
 
+add_executable(chute_speed_accuracy speed_accuracy.cpp)
+target_link_libraries(chute_speed_accuracy PRIVATE chute::core)

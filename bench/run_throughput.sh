@@ -1,0 +1,130 @@
+#!/usr/bin/env bash
+# Throughput benchmark: our engine against LAMMPS on the same two chute states.
+#
+#   bench/run_throughput.sh [--steps S] [--repeat R] [--build DIR] [--cache DIR]
+#
+# Builds chute_throughput (if needed), prepares or reuses the cached states, times
+# S steps of each engine on each state, 1 and 2 threads (ours) and 1 and 2 MPI
+# ranks (LAMMPS), R times each, taking turns, and prints the best and the median
+# of the R runs as a table (the best is the least disturbed by other load).
+set -euo pipefail
+
+root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+steps=2000
+repeat=3
+build="$root/build-bench"
+cache=""
+while [ $# -gt 0 ]; do
+  case "$1" in
+    --steps) steps="$2"; shift 2 ;;
+    --repeat) repeat="$2"; shift 2 ;;
+    --build) build="$2"; shift 2 ;;
+    --cache) cache="$2"; shift 2 ;;
+    *) echo "usage: $0 [--steps S] [--repeat R] [--build DIR] [--cache DIR]" >&2; exit 2 ;;
+  esac
+done
+cache="${cache:-$build/bench/throughput-cache}"
+
+# tools: LAMMPS with GRANULAR, Open MPI for two ranks
+missing=()
+command -v lmp >/dev/null || missing+=(lammps)
+command -v mpirun >/dev/null || missing+=(openmpi-bin)
+command -v cmake >/dev/null || missing+=(cmake)
+command -v ninja >/dev/null || missing+=(ninja-build)
+if [ ${#missing[@]} -gt 0 ]; then
+  if [ "$(id -u)" -ne 0 ]; then echo "missing: ${missing[*]} (install them as root)" >&2; exit 1; fi
+  apt-get update -qq && apt-get install -y -qq "${missing[@]}" >/dev/null
+fi
+
+# build
+if [ ! -f "$build/build.ninja" ]; then
+  cmake -S "$root" -B "$build" -G Ninja -DCMAKE_BUILD_TYPE=Release -DCHUTE_BUILD_TESTS=OFF >/dev/null
+fi
+ninja -C "$build" -j2 chute_throughput >/dev/null
+exe="$build/bench/chute_throughput"
+
+mpi=(mpirun -np 2 --bind-to none)
+if [ "$(id -u)" -eq 0 ]; then mpi=(mpirun --allow-run-as-root -np 2 --bind-to none); fi
+lmp_version="$(lmp -h 2>/dev/null | sed -n 's/^Large-scale Atomic\/Molecular Massively Parallel Simulator - //p' | head -1)"
+
+echo "# chute throughput benchmark, $(date -u '+%Y-%m-%d %H:%M UTC')"
+echo "# machine: $(lscpu | sed -n 's/^Model name: *//p' | head -1), nproc $(nproc), $(uname -r)"
+echo "# load average before the runs: $(cut -d' ' -f1-3 /proc/loadavg)"
+echo "# chute $(git -C "$root" rev-parse --short HEAD 2>/dev/null || echo '?')$(git -C "$root" diff --quiet HEAD -- core 2>/dev/null || echo ' (core modified)'), $(c++ --version | head -1)"
+echo "# LAMMPS ${lmp_version:-?}, $(mpirun --version 2>/dev/null | head -1)"
+echo "# $steps steps per run, $repeat runs of each"
+
+# states (prepared once, then read from the cache)
+states="$("$exe" --cache "$cache" --prepare-only)"
+echo "$states" | sed 's/^/# /'
+
+results="$(mktemp)"
+trap 'rm -f "$results"' EXIT
+
+# LAMMPS: particle-steps/s from its "Loop time of T on P procs for S steps with N atoms"
+lammps_run() {  # state ranks repetition
+  local out
+  if [ "$2" -eq 1 ]; then
+    out="$(OMP_NUM_THREADS=1 lmp -log none -echo none -in "$root/bench/lammps/in.chute" \
+      -var params "$cache/$1.lmp" -var steps "$steps")"
+  else
+    out="$(OMP_NUM_THREADS=1 "${mpi[@]}" lmp -log none -echo none -in "$root/bench/lammps/in.chute" \
+      -var params "$cache/$1.lmp" -var steps "$steps")"
+  fi
+  echo "$out" | awk -v state="$1" -v ranks="$2" -v rep="$3" '
+    /^Loop time of/ { t = $4; s = $9; n = $12 }
+    /^Neighbor list builds/ { b = $NF }
+    END {
+      if (t == "") { print "LAMMPS run failed for " state > "/dev/stderr"; exit 1 }
+      printf "run state=%s engine=lammps threads=%d rep=%d particles=%d steps=%d seconds=%s psps=%.4e rebuilds=%s\n",
+             state, ranks, rep, n, s, t, n * s / t, b
+    }'
+}
+# the engines take turns, so that a burst of load from elsewhere hits both
+for ((r = 1; r <= repeat; r++)); do
+  for state in dilute dense; do
+    "$exe" --cache "$cache" --states "$state" --steps "$steps" --repeat 1 --threads 1,2 \
+      | grep '^run ' | sed "s/ rep=1 / rep=$r /" >>"$results"
+    for ranks in 1 2; do lammps_run "$state" "$ranks" "$r" >>"$results"; done
+  done
+done
+
+# table: best and median of the repeats; ratios (of the best) to LAMMPS on one
+# process and to the same engine on one thread
+echo
+awk '
+  function val(line, key,   i, n, kv) {
+    n = split(line, kv, " ")
+    for (i = 1; i <= n; i++) if (index(kv[i], key "=") == 1) return substr(kv[i], length(key) + 2)
+    return ""
+  }
+  function median(k,   m, i, j, v, x) {
+    m = count[k]
+    for (i = 1; i <= m; i++) v[i] = runs[k, i]
+    for (i = 2; i <= m; i++) { x = v[i]; for (j = i - 1; j >= 1 && v[j] > x; j--) v[j + 1] = v[j]; v[j + 1] = x }
+    return m % 2 ? v[(m + 1) / 2] : 0.5 * (v[m / 2] + v[m / 2 + 1])
+  }
+  /^run / {
+    k = val($0, "state") SUBSEP val($0, "engine") SUBSEP val($0, "threads")
+    p = val($0, "psps") + 0
+    runs[k, ++count[k]] = p
+    if (!(k in best) || p > best[k]) best[k] = p
+  }
+  END {
+    printf "%-7s %-7s %-13s %17s %17s %13s %16s\n", "state", "engine", "threads/ranks",
+           "particle-steps/s", "(median)", "vs LAMMPS x1", "vs own 1-thread"
+    ns = split("dilute dense", st, " ")
+    ne = split("chute lammps", en, " ")
+    for (a = 1; a <= ns; a++) for (b = 1; b <= ne; b++) for (t = 1; t <= 2; t++) {
+      k = st[a] SUBSEP en[b] SUBSEP t
+      if (!(k in best)) continue
+      ref = best[st[a] SUBSEP "lammps" SUBSEP 1]
+      own = best[st[a] SUBSEP en[b] SUBSEP 1]
+      r1 = (ref > 0) ? sprintf("%.2f", best[k] / ref) : "-"
+      r2 = (own > 0) ? sprintf("%.2f", best[k] / own) : "-"
+      printf "%-7s %-7s %-13d %17.3e %17.3e %13s %16s\n", st[a], en[b], t, best[k], median(k), r1, r2
+    }
+  }' "$results"
+echo
+echo "# all runs:"
+sed 's/^run /# /' "$results"

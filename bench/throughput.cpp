@@ -1,0 +1,509 @@
+// chute_throughput: particle-steps per second of the engine on two fixed states
+// of the paper's chute (W = 10, L_X = 25.3, N = 12000 mobile grains, k_n = 5.6e6,
+// dt = t_c/50 of the smallest pair, skin 0.1):
+//
+//   dilute  the initial lattice of build_chute, gravity at 70 degrees
+//   dense   a bed settled under vertical gravity, then tilted to 50 degrees
+//
+// Both states are cached as LAMMPS data files (atom_style sphere) together with
+// a LAMMPS include file of the matching parameters, so that LAMMPS runs on the
+// very same grains (bench/lammps/in.chute, driven by bench/run_throughput.sh).
+//
+// Output: one "state ..." line per state and one "run ..." line per timed run,
+// as key=value pairs for the driver script.
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+#include <optional>
+#include <sstream>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include "chute/material.hpp"
+#include "chute/particles.hpp"
+#include "chute/scene/chute.hpp"
+#include "chute/simulation.hpp"
+#include "chute/spec.hpp"
+
+namespace fs = std::filesystem;
+using chute::Particles;
+
+namespace {
+
+// cache format version: bump it when the preparation changes
+constexpr int kCacheVersion = 2;
+
+// dense-bed preparation (reduced units). Raising k_n on a deep bed lifts it: the
+// overlaps, about F/k_n, must shrink all the way up the column, the bed lags
+// behind and the ramp pumps (1/2) delta^2 dk_n into it. Every ramp we tried
+// (geometric over 2, t_c or 1/k_n linear over 4 time units, damping rates 2 to
+// 20) lifted the top by 0.2 to 0.4 d. So the ramp is short, and the bed then
+// settles again at the final stiffness, which is where it has to settle anyway.
+constexpr double kSoftKn = 2e4;          // settling stiffness [mg/d]
+constexpr double kPrepDtOverTc = 0.04;   // dt/t_c(k_n) while preparing
+constexpr double kFreeFall = 8.0;        // settling time before extra damping starts
+constexpr double kSettleMin = 12.0;      // shortest soft settling time
+constexpr double kSettleMax = 40.0;      // longest soft settling time
+constexpr double kSettleKe = 1e-5;       // settled: kinetic energy per grain below this [mgd]
+constexpr double kDampRate = 2.0;        // extra viscous damping of v and w [1/time]
+constexpr double kRampTime = 1.0;        // geometric k_n ramp, soft to paper stiffness
+constexpr double kFallBack = 1.6;        // at the final k_n: the lifted bed falls back, damped
+constexpr double kQuenchRate = 10.0;     // then stronger damping until settled
+constexpr double kQuenchMax = 2.0;       // longest quench
+constexpr double kRelaxFree = 0.02;      // last, at the benchmark dt, engine physics only
+constexpr double kDenseTheta = 50.0;     // tilt of the dense bed [deg]
+constexpr double kDiluteTheta = 70.0;    // spin-up angle of the lattice [deg]
+// LAMMPS damping is m_eff * gamma_n * v_n with one gamma_n per pair style: it is
+// set for e_n exactly for the reference pair (two grains of diameter 1) and for a
+// diameter-1 grain on a wall
+constexpr double kRefPairMeff = 0.5;
+constexpr double kRefWallMeff = 1.0;
+
+struct Options {
+  std::uint64_t steps = 2000;
+  int repeat = 3;
+  std::vector<int> threads{1, 2};
+  std::vector<std::string> states{"dilute", "dense"};
+  fs::path cache = CHUTE_BENCH_CACHE;
+  bool prepare_only = false;
+  bool refresh = false;
+  int prep_threads = 2;
+  std::int64_t n_mobile = 12000;
+  std::uint64_t seed = 1;
+};
+
+[[noreturn]] void usage(const std::string& why) {
+  std::cerr << "chute_throughput: " << why << "\n"
+            << "usage: chute_throughput [--steps S] [--repeat R] [--threads 1,2] [--states dilute,dense]\n"
+            << "                        [--cache DIR] [--prepare-only] [--refresh] [--prep-threads T]\n"
+            << "                        [--n N] [--seed SEED]\n";
+  std::exit(2);
+}
+
+std::vector<std::string> split(const std::string& s, char sep) {
+  std::vector<std::string> out;
+  std::stringstream in(s);
+  std::string item;
+  while (std::getline(in, item, sep)) {
+    if (!item.empty()) out.push_back(item);
+  }
+  return out;
+}
+
+Options parse_options(int argc, char** argv) {
+  Options o;
+  for (int a = 1; a < argc; ++a) {
+    const std::string arg = argv[a];
+    auto value = [&]() -> std::string {
+      if (a + 1 >= argc) usage(arg + " needs a value");
+      return argv[++a];
+    };
+    try {
+      if (arg == "--steps") o.steps = std::stoull(value());
+      else if (arg == "--repeat") o.repeat = std::stoi(value());
+      else if (arg == "--threads") {
+        o.threads.clear();
+        for (const auto& t : split(value(), ',')) o.threads.push_back(std::stoi(t));
+      } else if (arg == "--states") o.states = split(value(), ',');
+      else if (arg == "--cache") o.cache = value();
+      else if (arg == "--prepare-only") o.prepare_only = true;
+      else if (arg == "--refresh") o.refresh = true;
+      else if (arg == "--prep-threads") o.prep_threads = std::stoi(value());
+      else if (arg == "--n") o.n_mobile = std::stoll(value());
+      else if (arg == "--seed") o.seed = std::stoull(value());
+      else usage("unknown option " + arg);
+    } catch (const std::logic_error&) {
+      usage("bad value for " + arg);
+    }
+  }
+  if (o.steps < 1 || o.repeat < 1 || o.prep_threads < 1) usage("steps, repeat and prep-threads must be >= 1");
+  for (int t : o.threads) {
+    if (t < 1) usage("thread counts must be >= 1");
+  }
+  for (const auto& s : o.states) {
+    if (s != "dilute" && s != "dense") usage("unknown state " + s);
+  }
+  return o;
+}
+
+chute::Spec bench_spec(const Options& o) {
+  chute::Spec s;
+  s.name = "throughput";
+  s.seed = o.seed;
+  s.geometry.W = 10.0;
+  s.geometry.Lx = 25.3;
+  s.geometry.N = o.n_mobile;
+  s.numerics.skin = 0.1;
+  s.numerics.dt_over_tc = 0.02;
+  chute::validate(s);
+  return s;
+}
+
+chute::Box bench_box(const chute::Spec& s) {
+  return chute::Box{true, s.geometry.Lx, true, 0.5 * s.geometry.W};
+}
+
+chute::Material material_of(const chute::Spec& s) {
+  const auto& m = s.material;
+  return chute::Material{m.kn, m.kt_over_kn, m.en, m.mu_gg, m.mu_gw};
+}
+
+// FNV-1a over the initial scene, so that a change of the scene builder
+// (lattice, base, size draws, velocities) or of the floating-point code the
+// compiler makes of it invalidates the cache.
+std::uint64_t scene_hash(const chute::Spec& s) {
+  const Particles p = chute::build_chute(s).particles;
+  std::uint64_t h = 1469598103934665603ull;
+  auto mix = [&h](const std::vector<double>& a) {
+    for (double v : a) {
+      std::uint64_t bits = 0;
+      std::memcpy(&bits, &v, sizeof bits);
+      for (int b = 0; b < 8; ++b) {
+        h ^= (bits >> (8 * b)) & 0xffu;
+        h *= 1099511628211ull;
+      }
+    }
+  };
+  for (const auto* a : {&p.x, &p.y, &p.z, &p.vx, &p.vy, &p.vz, &p.radius}) mix(*a);
+  h ^= p.n_frozen;
+  h *= 1099511628211ull;
+  return h;
+}
+
+// The first line of a cached data file: a state is reused only if it matches.
+std::string cache_key(const std::string& state, const chute::Spec& s, const std::string& scene) {
+  std::ostringstream k;
+  k.precision(17);
+  k << "chute throughput state " << state << " v" << kCacheVersion << " N=" << *s.geometry.N
+    << " seed=" << s.seed << " W=" << s.geometry.W << " Lx=" << s.geometry.Lx
+    << " p=" << s.geometry.polydispersity << " kn=" << s.material.kn << " en=" << s.material.en
+    << " mu=" << s.material.mu_gg << "/" << s.material.mu_gw << " scene=" << scene;
+  return k.str();
+}
+
+// ---- LAMMPS data files (atom_style sphere) ----
+
+// Writes frozen grains as type 2 and mobile ones as type 1, ids in store order.
+void write_data(const fs::path& path, const std::string& title, const Particles& p,
+                const chute::Box& box) {
+  double ztop = 1.0;
+  for (std::size_t i = 0; i < p.n; ++i) ztop = std::max(ztop, p.z[i] + p.radius[i]);
+  const fs::path tmp = path.string() + ".tmp";
+  std::FILE* f = std::fopen(tmp.c_str(), "w");
+  if (!f) throw std::runtime_error("cannot write " + tmp.string());
+  std::fprintf(f, "%s\n\n%zu atoms\n2 atom types\n\n", title.c_str(), p.n);
+  std::fprintf(f, "%.17g %.17g xlo xhi\n", 0.0, box.lx);
+  std::fprintf(f, "%.17g %.17g ylo yhi\n", -box.half_w, box.half_w);
+  std::fprintf(f, "%.17g %.17g zlo zhi\n", 0.0, std::ceil(ztop + 1.0));
+  std::fprintf(f, "\nAtoms # sphere\n\n");
+  for (std::size_t i = 0; i < p.n; ++i) {
+    std::fprintf(f, "%zu %d %.17g %.17g %.17g %.17g %.17g\n", i + 1, i < p.n_frozen ? 2 : 1,
+                 2.0 * p.radius[i], chute::kGrainDensity, p.x[i], p.y[i], p.z[i]);
+  }
+  std::fprintf(f, "\nVelocities\n\n");
+  for (std::size_t i = 0; i < p.n; ++i) {
+    std::fprintf(f, "%zu %.17g %.17g %.17g %.17g %.17g %.17g\n", i + 1, p.vx[i], p.vy[i], p.vz[i],
+                 p.wx[i], p.wy[i], p.wz[i]);
+  }
+  const bool ok = std::fflush(f) == 0 && !std::ferror(f);
+  std::fclose(f);
+  if (!ok) throw std::runtime_error("cannot write " + tmp.string());
+  fs::rename(tmp, path);
+}
+
+// Reads a file written by write_data; nullopt if absent or of another key.
+std::optional<Particles> read_data(const fs::path& path, const std::string& key) {
+  std::ifstream in(path);
+  if (!in) return std::nullopt;
+  std::string line;
+  if (!std::getline(in, line) || line != key) return std::nullopt;
+
+  struct Grain { long id; int type; double d, x, y, z, v[6]; };
+  std::vector<Grain> grains;
+  std::size_t count = 0;
+  enum class Section { header, atoms, velocities } section = Section::header;
+  std::vector<long> slot_of;
+  while (std::getline(in, line)) {
+    const auto hash = line.find('#');
+    const std::string body = hash == std::string::npos ? line : line.substr(0, hash);
+    if (body.find_first_not_of(" \t\r") == std::string::npos) continue;
+    std::istringstream ls(body);
+    std::string first;
+    ls >> first;
+    if (first == "Atoms") { section = Section::atoms; continue; }
+    if (first == "Velocities") { section = Section::velocities; continue; }
+    ls.clear();
+    ls.seekg(0);
+    if (section == Section::header) {
+      std::size_t c = 0;
+      std::string word;
+      if ((ls >> c >> word) && word == "atoms") count = c;
+    } else if (section == Section::atoms) {
+      Grain g{};
+      double rho = 0;
+      if (!(ls >> g.id >> g.type >> g.d >> rho >> g.x >> g.y >> g.z)) return std::nullopt;
+      grains.push_back(g);
+    } else {
+      long id = 0;
+      double v[6];
+      if (!(ls >> id >> v[0] >> v[1] >> v[2] >> v[3] >> v[4] >> v[5])) return std::nullopt;
+      if (slot_of.empty()) {
+        long max_id = 0;
+        for (const auto& g : grains) max_id = std::max(max_id, g.id);
+        slot_of.assign(static_cast<std::size_t>(max_id) + 1, -1);
+        for (std::size_t k = 0; k < grains.size(); ++k) slot_of[static_cast<std::size_t>(grains[k].id)] = static_cast<long>(k);
+      }
+      if (id < 0 || static_cast<std::size_t>(id) >= slot_of.size() || slot_of[static_cast<std::size_t>(id)] < 0) return std::nullopt;
+      std::copy(v, v + 6, grains[static_cast<std::size_t>(slot_of[static_cast<std::size_t>(id)])].v);
+    }
+  }
+  if (count == 0 || grains.size() != count) return std::nullopt;
+
+  // frozen grains (type 2) first, each group in id order
+  std::stable_sort(grains.begin(), grains.end(), [](const Grain& a, const Grain& b) {
+    if ((a.type == 2) != (b.type == 2)) return a.type == 2;
+    return a.id < b.id;
+  });
+  Particles p;
+  for (const auto& g : grains) {
+    const std::size_t i = p.n;
+    p.add(g.x, g.y, g.z, 0.5 * g.d, g.type == 2);
+    p.vx[i] = g.v[0]; p.vy[i] = g.v[1]; p.vz[i] = g.v[2];
+    p.wx[i] = g.v[3]; p.wy[i] = g.v[4]; p.wz[i] = g.v[5];
+  }
+  return p;
+}
+
+// LAMMPS variables for bench/lammps/in.chute: the same state, material and step.
+void write_lammps_params(const fs::path& path, const fs::path& data, const chute::Spec& s,
+                         double theta) {
+  const auto& m = s.material;
+  const double zeta = chute::damping_ratio(m.en);
+  const chute::Vec3 g = chute::gravity_for(theta);
+  std::FILE* f = std::fopen(path.c_str(), "w");
+  if (!f) throw std::runtime_error("cannot write " + path.string());
+  std::fprintf(f, "# written by chute_throughput: parameters of %s\n", data.filename().c_str());
+  std::fprintf(f, "variable data string %s\n", fs::absolute(data).c_str());
+  std::fprintf(f, "variable dt string %.17g\n", chute::time_step(s));
+  std::fprintf(f, "variable kn string %.17g\n", m.kn);
+  std::fprintf(f, "variable kt string %.17g\n", m.kn * m.kt_over_kn);
+  std::fprintf(f, "variable gamman string %.17g\n", 2.0 * zeta * std::sqrt(m.kn / kRefPairMeff));
+  std::fprintf(f, "variable gamman_wall string %.17g\n", 2.0 * zeta * std::sqrt(m.kn / kRefWallMeff));
+  std::fprintf(f, "variable mu string %.17g\n", m.mu_gg);
+  std::fprintf(f, "variable mu_wall string %.17g\n", m.mu_gw);
+  std::fprintf(f, "variable ylo string %.17g\n", -0.5 * s.geometry.W);
+  std::fprintf(f, "variable yhi string %.17g\n", 0.5 * s.geometry.W);
+  std::fprintf(f, "variable skin string %.17g\n", s.numerics.skin);
+  std::fprintf(f, "variable gx string %.17g\n", g.x);
+  std::fprintf(f, "variable gz string %.17g\n", g.z);
+  std::fclose(f);
+}
+
+// ---- state preparation ----
+
+void scale_mobile_velocities(Particles& p, double f) {
+  for (std::size_t i = p.n_frozen; i < p.n; ++i) {
+    p.vx[i] *= f; p.vy[i] *= f; p.vz[i] *= f;
+    p.wx[i] *= f; p.wy[i] *= f; p.wz[i] *= f;
+  }
+}
+
+double ke_per_grain(const chute::Simulation& sim) {
+  const auto& p = sim.particles();
+  return sim.kinetic_energy() / static_cast<double>(p.n - p.n_frozen);
+}
+
+// Changes k_n keeping every tangential force: the springs shrink as k_t grows.
+void set_stiffness_keeping_friction(chute::Simulation& sim, double kn) {
+  const double scale = sim.params().material.kn / kn;
+  sim.set_stiffness(kn);
+  auto& nl = sim.neighbours();
+  for (auto* a : {&nl.xi_x, &nl.xi_y, &nl.xi_z}) {
+    for (double& v : *a) v *= scale;
+  }
+  auto& w = sim.wall_history();
+  for (auto* a : {&w.lo_x, &w.lo_y, &w.lo_z, &w.hi_x, &w.hi_y, &w.hi_z}) {
+    for (double& v : *a) v *= scale;
+  }
+}
+
+// Runs for `duration` with extra viscous damping at `rate` [1/time] (0: none).
+void advance(chute::Simulation& sim, double duration, double rate) {
+  const double end = sim.time() + duration;
+  while (sim.time() < end) {
+    sim.step();
+    if (rate > 0) scale_mobile_velocities(sim.particles(), std::exp(-rate * sim.params().dt));
+  }
+}
+
+// One line of preparation progress on stderr.
+void report(const chute::Simulation& sim, const char* phase) {
+  const auto& p = sim.particles();
+  std::fprintf(stderr, "dense: %-8s t = %7.3f  k_n = %9.3e  KE per grain = %9.3e  contacts per grain = %.3f\n",
+               phase, sim.time(), sim.params().material.kn, ke_per_grain(sim),
+               static_cast<double>(sim.contacts()) / static_cast<double>(p.n - p.n_frozen));
+}
+
+// Settles the lattice soft under vertical gravity, raises k_n geometrically to
+// the paper's value (dt following t_c), then settles the bed again at that stiffness.
+Particles prepare_dense(const chute::Spec& spec, int threads) {
+  chute::Spec soft = spec;
+  soft.material.kn = kSoftKn;
+  soft.numerics.dt_over_tc = kPrepDtOverTc;
+  chute::EngineParams ep;
+  ep.material = material_of(soft);
+  ep.box = bench_box(spec);
+  ep.gravity = {0.0, 0.0, -1.0};
+  ep.dt = chute::time_step(soft);
+  ep.skin = 0.2;
+  ep.threads = threads;
+  chute::Simulation sim(chute::build_chute(spec).particles, ep);
+
+  // soft: free fall first, then damped until the bed is at rest
+  advance(sim, kFreeFall, 0.0);
+  while (sim.time() < kSettleMax) {
+    advance(sim, 0.5, kDampRate);
+    if (sim.time() >= kSettleMin && ke_per_grain(sim) < kSettleKe) break;
+  }
+  report(sim, "settled");
+
+  // ramp
+  const double t0 = sim.time();
+  const double ratio = spec.material.kn / kSoftKn;
+  const double dt_soft = ep.dt;
+  while (sim.time() < t0 + kRampTime) {
+    const double kn = kSoftKn * std::pow(ratio, std::min(1.0, (sim.time() - t0) / kRampTime));
+    set_stiffness_keeping_friction(sim, kn);
+    sim.set_dt(dt_soft * std::sqrt(kSoftKn / kn));
+    sim.step();
+    scale_mobile_velocities(sim.particles(), std::exp(-kDampRate * sim.params().dt));
+  }
+  set_stiffness_keeping_friction(sim, spec.material.kn);
+  sim.set_dt(dt_soft * std::sqrt(kSoftKn / spec.material.kn));
+  report(sim, "ramped");
+
+  // settle again at the paper's stiffness
+  advance(sim, kFallBack, kDampRate);
+  report(sim, "fallen");
+  const double t1 = sim.time();
+  while (sim.time() < t1 + kQuenchMax) {
+    advance(sim, 0.05, kQuenchRate);
+    if (ke_per_grain(sim) < kSettleKe) break;
+  }
+  report(sim, "quenched");
+  sim.set_dt(chute::time_step(spec));
+  advance(sim, kRelaxFree, 0.0);
+  report(sim, "relaxed");
+  return sim.particles();
+}
+
+struct State {
+  std::string name;
+  double theta = 0;
+  fs::path data;
+  Particles particles;
+};
+
+// Cached as CACHE/STATE-SCENE.data, so that builds with different scenes keep
+// their own files; CACHE/STATE.lmp names the file of the latest run.
+State load_or_prepare(const std::string& name, const chute::Spec& spec, const Options& o,
+                      const std::string& scene) {
+  State st;
+  st.name = name;
+  st.theta = name == "dense" ? kDenseTheta : kDiluteTheta;
+  st.data = o.cache / (name + "-" + scene + ".data");
+  const std::string key = cache_key(name, spec, scene);
+  std::optional<Particles> cached;
+  if (!o.refresh) cached = read_data(st.data, key);
+  if (cached) {
+    st.particles = std::move(*cached);
+  } else {
+    const auto t0 = std::chrono::steady_clock::now();
+    st.particles = name == "dense" ? prepare_dense(spec, o.prep_threads) : chute::build_chute(spec).particles;
+    write_data(st.data, key, st.particles, bench_box(spec));
+    const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    std::cerr << name << ": prepared in " << s << " s, cached as " << st.data.string() << "\n";
+    // what the benchmark times is the state as read back from the file
+    cached = read_data(st.data, key);
+    if (!cached) throw std::runtime_error("cannot read back " + st.data.string());
+    st.particles = std::move(*cached);
+  }
+  write_lammps_params(o.cache / (name + ".lmp"), st.data, spec, st.theta);
+  return st;
+}
+
+chute::EngineParams engine_params(const chute::Spec& spec, const State& st, int threads) {
+  chute::EngineParams ep;
+  ep.material = material_of(spec);
+  ep.box = bench_box(spec);
+  ep.gravity = chute::gravity_for(st.theta);
+  ep.dt = chute::time_step(spec);
+  ep.skin = spec.numerics.skin;
+  ep.threads = threads;
+  return ep;
+}
+
+void describe(const State& st, const chute::Spec& spec) {
+  const Particles& p = st.particles;
+  chute::Simulation sim(p, engine_params(spec, st, 1));
+  const std::size_t mobile = p.n - p.n_frozen;
+  std::vector<double> z(p.z.begin() + static_cast<long>(p.n_frozen), p.z.end());
+  std::sort(z.begin(), z.end());
+  const double z99 = z[static_cast<std::size_t>(0.99 * static_cast<double>(z.size() - 1))];
+  std::printf(
+      "state name=%s particles=%zu mobile=%zu frozen=%zu theta=%g dt=%.6g skin=%g kn=%g "
+      "pairs=%zu contacts=%zu contacts_per_grain=%.3f coordination=%.3f ke_per_grain=%.3g z99=%.2f zmax=%.2f data=%s\n",
+      st.name.c_str(), p.n, mobile, p.n_frozen, st.theta, chute::time_step(spec), spec.numerics.skin,
+      spec.material.kn, sim.neighbours().pairs(), sim.contacts(),
+      static_cast<double>(sim.contacts()) / static_cast<double>(mobile),
+      2.0 * static_cast<double>(sim.contacts()) / static_cast<double>(mobile), ke_per_grain(sim), z99,
+      z.back(), st.data.string().c_str());
+}
+
+void time_runs(const State& st, const chute::Spec& spec, const Options& o) {
+  for (int threads : o.threads) {
+    for (int rep = 0; rep < o.repeat; ++rep) {
+      chute::Simulation sim(st.particles, engine_params(spec, st, threads));
+      const std::uint64_t builds0 = sim.neighbours().builds;
+      const auto t0 = std::chrono::steady_clock::now();
+      sim.run(o.steps);
+      const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+      const double psps = static_cast<double>(st.particles.n) * static_cast<double>(o.steps) / s;
+      std::printf("run state=%s engine=chute threads=%d rep=%d particles=%zu steps=%llu seconds=%.4f "
+                  "psps=%.4e rebuilds=%llu contacts=%zu\n",
+                  st.name.c_str(), threads, rep + 1, st.particles.n,
+                  static_cast<unsigned long long>(o.steps), s, psps,
+                  static_cast<unsigned long long>(sim.neighbours().builds - builds0), sim.contacts());
+      std::fflush(stdout);
+    }
+  }
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  const Options o = parse_options(argc, argv);
+  try {
+    const chute::Spec spec = bench_spec(o);
+    fs::create_directories(o.cache);
+    std::vector<State> states;
+    std::ostringstream scene;
+    scene << std::hex << scene_hash(spec);
+    for (const auto& name : o.states) states.push_back(load_or_prepare(name, spec, o, scene.str()));
+    for (const auto& st : states) describe(st, spec);
+    std::fflush(stdout);
+    if (o.prepare_only) return 0;
+    for (const auto& st : states) time_runs(st, spec, o);
+  } catch (const std::exception& e) {
+    std::cerr << "chute_throughput: " << e.what() << "\n";
+    return 1;
+  }
+  return 0;
+}
