@@ -40,7 +40,10 @@ fi
 if [ ! -f "$build/build.ninja" ]; then
   cmake -S "$root" -B "$build" -G Ninja -DCMAKE_BUILD_TYPE=Release -DCHUTE_BUILD_TESTS=OFF >/dev/null
 fi
-ninja -C "$build" -j2 chute_throughput >/dev/null
+if ! ninja -C "$build" -j2 chute_throughput >"$build/throughput-build.log" 2>&1; then
+  cat "$build/throughput-build.log" >&2
+  exit 1
+fi
 exe="$build/bench/chute_throughput"
 
 mpi=(mpirun -np 2 --bind-to none)
