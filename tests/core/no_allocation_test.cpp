@@ -1,24 +1,10 @@
 // The step loop allocates nothing once running (counts every operator new).
 #include <gtest/gtest.h>
 
-#include <atomic>
-#include <cstdlib>
-#include <new>
-
+#include "core/allocation_counter.hpp"
 #include "chute/run.hpp"
 #include "chute/spec.hpp"
 
-namespace {
-std::atomic<long> g_allocations{0};
-}
-
-void* operator new(std::size_t n) {
-  g_allocations.fetch_add(1, std::memory_order_relaxed);
-  if (void* p = std::malloc(n == 0 ? 1 : n)) return p;
-  throw std::bad_alloc();
-}
-void operator delete(void* p) noexcept { std::free(p); }
-void operator delete(void* p, std::size_t) noexcept { std::free(p); }
 
 TEST(NoAllocation, StepLoopDoesNotAllocateAfterWarmUp) {
   for (int threads : {1, 2}) {
