@@ -19,6 +19,7 @@ chute_add_test(engine_tests
   core/spec_test.cpp
   core/chute_scene_test.cpp
   core/stability_test.cpp
+  core/start_from_test.cpp
 )
 chute_add_test(no_allocation_tests core/no_allocation_test.cpp)
 

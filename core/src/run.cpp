@@ -194,7 +194,7 @@ Status Run::execute(const std::atomic<bool>* stop) {
   auto steps_for = [&](double t) { return static_cast<std::uint64_t>(std::llround(t / dt_)); };
   const std::uint64_t every = static_cast<std::uint64_t>(spec_.sampling.every);
 
-  if (sim_->step_count() == 0) {
+  if (sim_->step_count() == 0 && series_.empty()) {
     record_series();
     enter(Phase::spinup);
   }
@@ -215,6 +215,15 @@ Status Run::execute(const std::atomic<bool>* stop) {
     if (stop && stop->load(std::memory_order_relaxed)) {
       status_ = Status::interrupted;
       break;
+    }
+    if (ramp_time_ > 0) {
+      const double s = sim_->time() / ramp_time_;
+      if (s < 1.0) {
+        sim_->set_stiffness(ramp_kn0_ * std::pow(spec_.material.kn / ramp_kn0_, s));
+      } else {
+        sim_->set_stiffness(spec_.material.kn);
+        ramp_time_ = 0;
+      }
     }
     sim_->step();
     ++steps_run_;

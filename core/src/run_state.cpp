@@ -2,14 +2,19 @@
 #include "chute/run_state.hpp"
 
 #include <algorithm>
+#include <cmath>
 #include <stdexcept>
 #include <string>
 
+#include "chute/material.hpp"
 #include "chute/measure/profiles.hpp"
 
 namespace chute {
 
 RunState Run::export_state() const {
+  if (ramping()) {
+    throw std::logic_error("export_state: the run is inside the stiffness ramp begun by start_from");
+  }
   RunState s;
   const Simulation& sim = *sim_;
   s.particles = sim.particles();
@@ -115,6 +120,65 @@ void Run::import_state(const RunState& s) {
     *c.value = it->second;
   }
   sampler_->restored();
+}
+
+void Run::start_from(const RunState& s, double ramp_time) {
+  Simulation& sim = *sim_;
+  const Particles& mine = sim.particles();
+  auto refuse = [](const std::string& why) { throw std::invalid_argument("start_from: " + why); };
+  if (sim.step_count() != 0 || series_.size() > 0) refuse("this run has already started");
+  if (s.particles.n != mine.n || s.particles.n_frozen != mine.n_frozen) {
+    refuse("the state holds " + std::to_string(s.particles.n) + " grains (" + std::to_string(s.particles.n_frozen) +
+           " in the base), this run's spec " + std::to_string(mine.n) + " (" + std::to_string(mine.n_frozen) + ")");
+  }
+  if (s.particles.radius != mine.radius) refuse("the grains' radii differ from this run's (another seed or polydispersity)");
+  if (s.contacts.skin != spec_.numerics.skin) refuse("the state's neighbour skin differs from numerics.skin");
+  if (s.threads != sim.params().threads) refuse("the state was run with another thread count (partitions differ)");
+  if (s.contacts.part_begin.size() != static_cast<std::size_t>(s.threads) + 1) refuse("partitions do not match the thread count");
+  if (!(s.kn > 0)) refuse("the state's stiffness is not positive");
+  if (!(ramp_time >= 0)) refuse("ramp_time must be >= 0");
+  // the spec's time step must also be stable at the starting stiffness
+  Spec at_start = spec_;
+  at_start.material.kn = s.kn;
+  const double ratio = dt_ / smallest_contact_duration(at_start);
+  const double limit = 0.5 * verlet_stability_limit(spec_.material.en);
+  if (ratio > limit) {
+    refuse("this spec's time step is " + std::to_string(ratio) + " t_c at the state's k_n, above the safe " +
+           std::to_string(limit) + ": ramp in two stages");
+  }
+  // sidewall gap and periodic length: positions mean nothing in another box
+  const double extent_tol = 1e-12;
+  bool box_ok = true;
+  const double hw = sim.params().box.half_w, lx = sim.params().box.lx;
+  for (std::size_t i = 0; i < s.particles.n && box_ok; ++i) {
+    box_ok = s.particles.x[i] >= -extent_tol && s.particles.x[i] < lx + extent_tol &&
+             std::fabs(s.particles.y[i]) <= hw + extent_tol;
+  }
+  if (!box_ok) refuse("the state's grains lie outside this spec's box (another W or Lx)");
+
+  sim.particles() = s.particles;
+  std::fill(sim.particles().image_x.begin(), sim.particles().image_x.end(), 0);  // outflow from t = 0
+  NeighbourList& nl = sim.neighbours();
+  nl.offset = s.contacts.offset;
+  nl.partner = s.contacts.partner;
+  nl.xi_x = s.contacts.xi_x;
+  nl.xi_y = s.contacts.xi_y;
+  nl.xi_z = s.contacts.xi_z;
+  nl.ref_x = s.contacts.ref_x;
+  nl.ref_y = s.contacts.ref_y;
+  nl.ref_z = s.contacts.ref_z;
+  nl.part_begin = s.contacts.part_begin;
+  nl.builds = s.contacts.builds;
+  sim.wall_history() = s.walls;
+  sim.set_clock(0, 0.0);
+  sim.set_stiffness(s.kn);
+  sim.set_contact_count(s.touching);
+  ramp_kn0_ = s.kn;
+  ramp_time_ = (s.kn != spec_.material.kn) ? ramp_time : 0.0;
+  if (ramp_time_ == 0) sim.set_stiffness(spec_.material.kn);
+
+  record_series();
+  enter(Phase::transient);
 }
 
 void Run::clear_interrupt() {

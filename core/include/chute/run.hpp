@@ -101,6 +101,19 @@ class Run {
   /// After execute() returned Status::interrupted: the next execute() continues the run.
   void clear_interrupt();
 
+  /// Starts this run from the engine state of another run with the same grains (a steady
+  /// state, say): positions, velocities, spins, forces and contact history are taken
+  /// over; the clock, the series and the measurement start afresh at t = 0 in the
+  /// transient phase, at this spec's angle. The stiffness moves from the state's k_n to
+  /// this spec's geometrically over `ramp_time` (a jump in k_n at fixed overlaps launches
+  /// the bed). Throws std::invalid_argument when the grains, the sidewall gap, the periodic
+  /// length, the skin or the thread count differ, or when this spec's time step is not
+  /// stable at the state's stiffness. Not while executing. A run cannot be checkpointed
+  /// while its ramp lasts (export_state throws).
+  void start_from(const RunState& state, double ramp_time);
+  /// True while a stiffness ramp begun by start_from lasts.
+  bool ramping() const { return ramp_time_ > 0 && sim_->time() < ramp_time_; }
+
  private:
   void enter(Phase p);
   void record_series();
@@ -124,6 +137,8 @@ class Run {
   double wall_s_ = 0;
   std::uint64_t steps_run_ = 0;
   std::array<std::uint64_t, 4> rng_state_{};  // generator state after building the scene
+  double ramp_kn0_ = 0;     // stiffness at t = 0 of a run begun by start_from [mg/d]
+  double ramp_time_ = 0;    // duration of its stiffness ramp [sqrt(d/g)]; 0: no ramp
 };
 
 }  // namespace chute
