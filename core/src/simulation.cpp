@@ -2,7 +2,12 @@
 
 #include <omp.h>
 
+#if defined(__SSE2__)
+#include <emmintrin.h>
+#endif
+
 #include <algorithm>
+#include <bit>
 #include <cmath>
 #include <stdexcept>
 
@@ -124,59 +129,189 @@ void Simulation::kick_and_drift() {
 
 void Simulation::forces(bool kick) {
   const int parts = params_.threads;
-  const std::size_t n = p_.n;
-  const double h = 0.5 * params_.dt;
-  const Vec3 g = params_.gravity;
+  if (parts == 1) {
+    contacts_ = pair_forces(0, loads_[0].data(), true, kick);
+    return;
+  }
 #pragma omp parallel num_threads(parts)
   {
     const int tid = omp_get_thread_num();
     const int nth = omp_get_num_threads();
     for (int part = tid; part < parts; part += nth) {
-      Load* load = loads_[static_cast<std::size_t>(part)].data();
-      std::fill(load, load + n, Load{});
-      std::size_t c = 0;
-      pair_forces(part, load, c);
-      part_contacts_[static_cast<std::size_t>(part)] = c;
+      part_contacts_[static_cast<std::size_t>(part)] =
+          pair_forces(part, loads_[static_cast<std::size_t>(part)].data(), part == 0, kick);
     }
 #pragma omp barrier
-    // sum the partitions' buffers in partition order, add the sidewalls, close the kick
-#pragma omp for schedule(static)
-    for (long long ii = 0; ii < static_cast<long long>(n); ++ii) {
-      const std::size_t i = static_cast<std::size_t>(ii);
-      double f[6] = {0, 0, 0, 0, 0, 0};
-      for (int part = 0; part < parts; ++part) {
-        const Load& l = loads_[static_cast<std::size_t>(part)][i];
-        f[0] += l.fx; f[1] += l.fy; f[2] += l.fz;
-        f[3] += l.tx; f[4] += l.ty; f[5] += l.tz;
-      }
-      if (i >= p_.n_frozen) {
-        if (params_.box.walls) wall_force(i, f);
-        if (kick) {
-          const double im = p_.inv_mass[i];
-          const double iI = p_.inv_inertia[i];
-          p_.vx[i] += h * (f[0] * im + g.x);
-          p_.vy[i] += h * (f[1] * im + g.y);
-          p_.vz[i] += h * (f[2] * im + g.z);
-          p_.wx[i] += h * f[3] * iI;
-          p_.wy[i] += h * f[4] * iI;
-          p_.wz[i] += h * f[5] * iI;
+    // A grain of partition t gets loads only from partitions 0..t (the list holds
+    // partners j > i): sum those in partition order, resetting them, and finish it.
+    for (int part = tid; part < parts; part += nth) {
+      if (part == 0) continue;  // finished row by row
+      const std::size_t ib = nl_.part_begin[static_cast<std::size_t>(part)];
+      const std::size_t ie = nl_.part_begin[static_cast<std::size_t>(part) + 1];
+      for (std::size_t i = ib; i < ie; ++i) {
+        Load& l0 = loads_[0][i];
+        double f[6] = {l0.fx, l0.fy, l0.fz, l0.tx, l0.ty, l0.tz};
+        l0 = Load{};
+        for (int q = 1; q <= part; ++q) {
+          Load& l = loads_[static_cast<std::size_t>(q)][i];
+          f[0] += l.fx; f[1] += l.fy; f[2] += l.fz;
+          f[3] += l.tx; f[4] += l.ty; f[5] += l.tz;
+          l = Load{};
         }
+        finish_grain(i, f, kick);
       }
-      p_.fx[i] = f[0]; p_.fy[i] = f[1]; p_.fz[i] = f[2];
-      p_.tx[i] = f[3]; p_.ty[i] = f[4]; p_.tz[i] = f[5];
     }
   }
   contacts_ = 0;
   for (std::size_t c : part_contacts_) contacts_ += c;
 }
 
-void Simulation::pair_forces(int part, Load* load, std::size_t& contacts) {
+void Simulation::finish_grain(std::size_t i, double f[6], bool kick) {
+  if (i >= p_.n_frozen) {
+    if (params_.box.walls) wall_force(i, f);
+    if (kick) {
+      const double h = 0.5 * params_.dt;
+      const Vec3 g = params_.gravity;
+      const double im = p_.inv_mass[i];
+      const double iI = p_.inv_inertia[i];
+      p_.vx[i] += h * (f[0] * im + g.x);
+      p_.vy[i] += h * (f[1] * im + g.y);
+      p_.vz[i] += h * (f[2] * im + g.z);
+      p_.wx[i] += h * f[3] * iI;
+      p_.wy[i] += h * f[4] * iI;
+      p_.wz[i] += h * f[5] * iI;
+    }
+  }
+  p_.fx[i] = f[0]; p_.fy[i] = f[1]; p_.fz[i] = f[2];
+  p_.tx[i] = f[3]; p_.ty[i] = f[4]; p_.tz[i] = f[5];
+}
+
+namespace {
+
+// ---- the grain–grain contact law, one contact per lane ----
+//
+// contact::normal_force and contact::tangential_force written with selects instead of
+// branches, operation for operation in the same order, so that each lane gives the bits
+// the scalar law gives. V is double (one lane) or a pair of doubles (SSE2, which every
+// x86-64 has; packed IEEE arithmetic rounds each lane as scalar arithmetic does).
+
+inline double lane_sqrt(double x) { return std::sqrt(x); }
+inline double lane_abs(double x) { return std::fabs(x); }
+inline double lane_select(bool m, double a, double b) { return m ? a : b; }
+template <class V> V splat(double x);
+template <> inline double splat<double>(double x) { return x; }
+
+#if defined(__SSE2__)
+using Lane2 = __m128d;  // a GCC/Clang vector type: + - * / and comparisons work lane-wise
+inline Lane2 lane_sqrt(Lane2 x) { return _mm_sqrt_pd(x); }
+inline Lane2 lane_abs(Lane2 x) { return _mm_andnot_pd(_mm_set1_pd(-0.0), x); }
+template <class M>
+inline Lane2 lane_select(M m, Lane2 a, Lane2 b) {
+  const Lane2 mask = reinterpret_cast<Lane2>(m);
+  return _mm_or_pd(_mm_and_pd(mask, a), _mm_andnot_pd(mask, b));
+}
+template <> inline Lane2 splat<Lane2>(double x) { return _mm_set1_pd(x); }
+#endif
+
+struct PairLaw {
+  double kn, kt, mu, two_zeta_sqrt_kn, dt;
+};
+
+// One contact: separation d = r_i - r_j with |d|^2 = r2 < (ri + rj)^2, effective mass,
+// velocities, spring (advanced in place). Out: force on i (f), torques -ti_arm on i and
+// -tj_arm on j, as in the pair loop (li (n x F_t) and lj (n x F_t)).
+template <class V>
+struct ContactLanes {
+  V dx, dy, dz, r2, ri, rj, meff;
+  V vix, viy, viz, wix, wiy, wiz, vjx, vjy, vjz, wjx, wjy, wjz;
+  V sx, sy, sz;
+  V fx, fy, fz, tix, tiy, tiz, tjx, tjy, tjz;
+};
+
+template <class V>
+inline void contact_lanes(const PairLaw& law, ContactLanes<V>& c) {
+  const V one = splat<V>(1.0), half = splat<V>(0.5), zero = splat<V>(0.0);
+  // geometry and normal force
+  const V r = lane_sqrt(c.r2);
+  const V inv = one / r;
+  const V nx = inv * c.dx, ny = inv * c.dy, nz = inv * c.dz;
+  const V delta = (c.ri + c.rj) - r;
+  const V vijx = c.vix - c.vjx, vijy = c.viy - c.vjy, vijz = c.viz - c.vjz;
+  const V vn = vijx * nx + vijy * ny + vijz * nz;
+  const V fn = splat<V>(law.kn) * delta - (splat<V>(law.two_zeta_sqrt_kn) * lane_sqrt(c.meff)) * vn;
+  // slip velocity at the contact point (lever arms R - delta/2)
+  const V li = c.ri - half * delta;
+  const V lj = c.rj - half * delta;
+  const V rotx = li * c.wix + lj * c.wjx, roty = li * c.wiy + lj * c.wjy, rotz = li * c.wiz + lj * c.wjz;
+  const V vtx = (vijx - vn * nx) - (roty * nz - rotz * ny);
+  const V vty = (vijy - vn * ny) - (rotz * nx - rotx * nz);
+  const V vtz = (vijz - vn * nz) - (rotx * ny - roty * nx);
+  // spring turned into the tangent plane, keeping its length
+  V sx = c.sx, sy = c.sy, sz = c.sz;
+  const V along = sx * nx + sy * ny + sz * nz;
+  const V before = sx * sx + sy * sy + sz * sz;
+  V px = sx - along * nx, py = sy - along * ny, pz = sz - along * nz;
+  const V after = px * px + py * py + pz * pz;
+  const V keep = lane_sqrt(before / after);
+  const auto rescale = after > splat<V>(1e-300);
+  px = lane_select(rescale, px * keep, px);
+  py = lane_select(rescale, py * keep, py);
+  pz = lane_select(rescale, pz * keep, pz);
+  const auto turned = along != zero;
+  sx = lane_select(turned, px, sx);
+  sy = lane_select(turned, py, sy);
+  sz = lane_select(turned, pz, sz);
+  // stretch, then the Coulomb cap
+  sx = sx + splat<V>(law.dt) * vtx;
+  sy = sy + splat<V>(law.dt) * vty;
+  sz = sz + splat<V>(law.dt) * vtz;
+  const V mkt = splat<V>(-law.kt);
+  V ftx = mkt * sx, fty = mkt * sy, ftz = mkt * sz;
+  const V cap = splat<V>(law.mu) * lane_abs(fn);
+  const V ft2 = ftx * ftx + fty * fty + ftz * ftz;
+  const V shrink = cap / lane_sqrt(ft2);
+  const auto slide = ft2 > cap * cap;
+  sx = lane_select(slide, sx * shrink, sx);
+  sy = lane_select(slide, sy * shrink, sy);
+  sz = lane_select(slide, sz * shrink, sz);
+  ftx = lane_select(slide, ftx * shrink, ftx);
+  fty = lane_select(slide, fty * shrink, fty);
+  ftz = lane_select(slide, ftz * shrink, ftz);
+  c.sx = sx; c.sy = sy; c.sz = sz;
+  // force on i and the torque arms n x F_t
+  c.fx = fn * nx + ftx;
+  c.fy = fn * ny + fty;
+  c.fz = fn * nz + ftz;
+  const V cx = ny * ftz - nz * fty, cy = nz * ftx - nx * ftz, cz = nx * fty - ny * ftx;
+  c.tix = li * cx; c.tiy = li * cy; c.tiz = li * cz;
+  c.tjx = lj * cx; c.tjy = lj * cy; c.tjz = lj * cz;
+}
+
+inline bool nonzero(double a, double b, double c) {
+  return (std::bit_cast<std::uint64_t>(a) | std::bit_cast<std::uint64_t>(b) |
+          std::bit_cast<std::uint64_t>(c)) != 0;
+}
+
+// Touching pairs of one stretch of the list, gathered before the contact law runs on them
+// two at a time; one spare entry pads an odd count.
+constexpr std::size_t kBatch = 256;
+struct Batch {
+  alignas(16) double dx[kBatch + 1], dy[kBatch + 1], dz[kBatch + 1], r2[kBatch + 1];
+  alignas(16) double ri[kBatch + 1], rj[kBatch + 1];
+  alignas(16) double out[9][kBatch + 1];
+  std::uint32_t k[kBatch + 1], i[kBatch + 1], j[kBatch + 1];
+};
+
+}  // namespace
+
+// The list is read in stretches: (1) the distance test on each listed pair, which
+// collects the touching ones (and clears the spring of a pair that has separated);
+// (2) the contact law on the collected pairs; (3) the loads, added in list order exactly
+// as a single pass over the list would add them.
+std::size_t Simulation::pair_forces(int part, Load* load, bool finish_rows, bool kick) {
   const Box box = params_.box;
-  const double kn = params_.material.kn;
-  const double kt = kt_;
-  const double mu = params_.material.mu_gg;
-  const double two_zeta_sqrt_kn = 2.0 * zeta_ * std::sqrt(kn);
-  const double dt = params_.dt;
+  const PairLaw law{params_.material.kn, kt_, params_.material.mu_gg,
+                    2.0 * zeta_ * std::sqrt(params_.material.kn), params_.dt};
   const std::size_t nf = p_.n_frozen;
   const std::size_t ib = nl_.part_begin[static_cast<std::size_t>(part)];
   const std::size_t ie = nl_.part_begin[static_cast<std::size_t>(part) + 1];
@@ -188,56 +323,117 @@ void Simulation::pair_forces(int part, Load* load, std::size_t& contacts) {
   double* sy = nl_.xi_y.data();
   double* sz = nl_.xi_z.data();
   std::size_t touching = 0;
+  Batch b;
 
-  for (std::size_t i = ib; i < ie; ++i) {
-    const PosRad pi = pos[i];
-    const Motion& mi_ = mot[i];
-    const Vec3 vi{mi_.vx, mi_.vy, mi_.vz};
-    const Vec3 wi{mi_.wx, mi_.wy, mi_.wz};
-    const double mi = mi_.m;
-    const bool i_frozen = i < nf;
-    Vec3 fi{}, ti{};
-    for (std::uint32_t k = off[i]; k < off[i + 1]; ++k) {
-      const std::uint32_t j = partner[k];
-      const PosRad pj = pos[j];
-      const Vec3 d{box.wrap_dx(pi.x - pj.x), pi.y - pj.y, pi.z - pj.z};
-      const double rsum = pi.r + pj.r;
-      const double r2 = norm2(d);
-      if (r2 >= rsum * rsum) {
-        if (sx[k] != 0.0 || sy[k] != 0.0 || sz[k] != 0.0) sx[k] = sy[k] = sz[k] = 0.0;
-        continue;
-      }
-      ++touching;
-      const Motion& mj_ = mot[j];
-      const double r = std::sqrt(r2);
-      const Vec3 n = (1.0 / r) * d;
-      const double delta = rsum - r;
-      const double mj = mj_.m;
-      const double meff = i_frozen ? mj : mi * mj / (mi + mj);
-      const Vec3 vij = vi - Vec3{mj_.vx, mj_.vy, mj_.vz};
-      const double vn = dot(vij, n);
-      const double fn = contact::normal_force(kn, two_zeta_sqrt_kn * std::sqrt(meff), delta, vn);
-      // lever arms reach the contact point, so that they add up to |r_ij|
-      const double li = pi.r - 0.5 * delta;
-      const double lj = pj.r - 0.5 * delta;
-      const Vec3 rot = li * wi + lj * Vec3{mj_.wx, mj_.wy, mj_.wz};
-      const Vec3 vt = vij - vn * n - cross(rot, n);
-      Vec3 spring{sx[k], sy[k], sz[k]};
-      const Vec3 ft = contact::tangential_force(spring, n, vt, kt, mu, std::fabs(fn), dt);
-      sx[k] = spring.x; sy[k] = spring.y; sz[k] = spring.z;
-      const Vec3 f = fn * n + ft;
-      const Vec3 nxft = cross(n, ft);
-      fi += f;
-      ti -= li * nxft;
-      Load& lj_ = load[j];
-      lj_.fx -= f.x; lj_.fy -= f.y; lj_.fz -= f.z;
-      lj_.tx -= lj * nxft.x; lj_.ty -= lj * nxft.y; lj_.tz -= lj * nxft.z;
+  // running sums of the row being added up, and the first row not yet added
+  double fi[3] = {0, 0, 0}, ti[3] = {0, 0, 0};
+  std::size_t row = ib;
+  auto close_row = [&]() {
+    Load& l = load[row];
+    l.fx += fi[0]; l.fy += fi[1]; l.fz += fi[2];
+    l.tx += ti[0]; l.ty += ti[1]; l.tz += ti[2];
+    fi[0] = fi[1] = fi[2] = ti[0] = ti[1] = ti[2] = 0.0;
+    if (finish_rows) {
+      double f[6] = {l.fx, l.fy, l.fz, l.tx, l.ty, l.tz};
+      l = Load{};
+      finish_grain(row, f, kick);
     }
-    Load& l = load[i];
-    l.fx += fi.x; l.fy += fi.y; l.fz += fi.z;
-    l.tx += ti.x; l.ty += ti.y; l.tz += ti.z;
+    ++row;
+  };
+
+  std::size_t i = ib;
+  std::size_t k = ib < ie ? off[ib] : 0;
+  while (i < ie) {
+    // (1) distance tests until the batch is full
+    std::size_t m = 0;
+    while (i < ie) {
+      const PosRad pi = pos[i];
+      const std::size_t kend = off[i + 1];
+      for (; k < kend && m < kBatch; ++k) {
+        const std::uint32_t j = partner[k];
+        const PosRad pj = pos[j];
+        const double dx = box.wrap_dx(pi.x - pj.x);
+        const double dy = pi.y - pj.y;
+        const double dz = pi.z - pj.z;
+        const double rsum = pi.r + pj.r;
+        const double r2 = dx * dx + dy * dy + dz * dz;
+        if (r2 >= rsum * rsum) {
+          if (nonzero(sx[k], sy[k], sz[k])) sx[k] = sy[k] = sz[k] = 0.0;
+          continue;
+        }
+        b.dx[m] = dx; b.dy[m] = dy; b.dz[m] = dz; b.r2[m] = r2;
+        b.ri[m] = pi.r; b.rj[m] = pj.r;
+        b.k[m] = static_cast<std::uint32_t>(k);
+        b.i[m] = static_cast<std::uint32_t>(i);
+        b.j[m] = j;
+        ++m;
+      }
+      if (k < kend) break;  // batch full inside row i
+      ++i;
+    }
+    touching += m;
+
+    // (2) the contact law
+#if defined(__SSE2__)
+    if (m & 1) {
+      b.dx[m] = b.dx[m - 1]; b.dy[m] = b.dy[m - 1]; b.dz[m] = b.dz[m - 1]; b.r2[m] = b.r2[m - 1];
+      b.ri[m] = b.ri[m - 1]; b.rj[m] = b.rj[m - 1];
+      b.k[m] = b.k[m - 1]; b.i[m] = b.i[m - 1]; b.j[m] = b.j[m - 1];
+    }
+    for (std::size_t c = 0; c < m; c += 2) {
+      const std::uint32_t ka = b.k[c], kb = b.k[c + 1];
+      const Motion& ma = mot[b.i[c]];
+      const Motion& mb = mot[b.i[c + 1]];
+      const Motion& na = mot[b.j[c]];
+      const Motion& nb = mot[b.j[c + 1]];
+      ContactLanes<Lane2> cl;
+      cl.dx = _mm_load_pd(b.dx + c); cl.dy = _mm_load_pd(b.dy + c); cl.dz = _mm_load_pd(b.dz + c);
+      cl.r2 = _mm_load_pd(b.r2 + c); cl.ri = _mm_load_pd(b.ri + c); cl.rj = _mm_load_pd(b.rj + c);
+      const Lane2 mi = _mm_set_pd(mb.m, ma.m), mj = _mm_set_pd(nb.m, na.m);
+      const auto i_frozen = _mm_castsi128_pd(_mm_set_epi64x(b.i[c + 1] < nf ? -1 : 0, b.i[c] < nf ? -1 : 0));
+      cl.meff = lane_select(i_frozen, mj, (mi * mj) / (mi + mj));
+      cl.vix = _mm_set_pd(mb.vx, ma.vx); cl.viy = _mm_set_pd(mb.vy, ma.vy); cl.viz = _mm_set_pd(mb.vz, ma.vz);
+      cl.wix = _mm_set_pd(mb.wx, ma.wx); cl.wiy = _mm_set_pd(mb.wy, ma.wy); cl.wiz = _mm_set_pd(mb.wz, ma.wz);
+      cl.vjx = _mm_set_pd(nb.vx, na.vx); cl.vjy = _mm_set_pd(nb.vy, na.vy); cl.vjz = _mm_set_pd(nb.vz, na.vz);
+      cl.wjx = _mm_set_pd(nb.wx, na.wx); cl.wjy = _mm_set_pd(nb.wy, na.wy); cl.wjz = _mm_set_pd(nb.wz, na.wz);
+      cl.sx = _mm_set_pd(sx[kb], sx[ka]); cl.sy = _mm_set_pd(sy[kb], sy[ka]); cl.sz = _mm_set_pd(sz[kb], sz[ka]);
+      contact_lanes(law, cl);
+      _mm_storeh_pd(sx + kb, cl.sx); _mm_storeh_pd(sy + kb, cl.sy); _mm_storeh_pd(sz + kb, cl.sz);
+      _mm_storel_pd(sx + ka, cl.sx); _mm_storel_pd(sy + ka, cl.sy); _mm_storel_pd(sz + ka, cl.sz);
+      _mm_store_pd(b.out[0] + c, cl.fx); _mm_store_pd(b.out[1] + c, cl.fy); _mm_store_pd(b.out[2] + c, cl.fz);
+      _mm_store_pd(b.out[3] + c, cl.tix); _mm_store_pd(b.out[4] + c, cl.tiy); _mm_store_pd(b.out[5] + c, cl.tiz);
+      _mm_store_pd(b.out[6] + c, cl.tjx); _mm_store_pd(b.out[7] + c, cl.tjy); _mm_store_pd(b.out[8] + c, cl.tjz);
+    }
+#else
+    for (std::size_t c = 0; c < m; ++c) {
+      const std::uint32_t kc = b.k[c];
+      const Motion& mi = mot[b.i[c]];
+      const Motion& mj = mot[b.j[c]];
+      ContactLanes<double> cl;
+      cl.dx = b.dx[c]; cl.dy = b.dy[c]; cl.dz = b.dz[c]; cl.r2 = b.r2[c]; cl.ri = b.ri[c]; cl.rj = b.rj[c];
+      cl.meff = b.i[c] < nf ? mj.m : mi.m * mj.m / (mi.m + mj.m);
+      cl.vix = mi.vx; cl.viy = mi.vy; cl.viz = mi.vz; cl.wix = mi.wx; cl.wiy = mi.wy; cl.wiz = mi.wz;
+      cl.vjx = mj.vx; cl.vjy = mj.vy; cl.vjz = mj.vz; cl.wjx = mj.wx; cl.wjy = mj.wy; cl.wjz = mj.wz;
+      cl.sx = sx[kc]; cl.sy = sy[kc]; cl.sz = sz[kc];
+      contact_lanes(law, cl);
+      sx[kc] = cl.sx; sy[kc] = cl.sy; sz[kc] = cl.sz;
+      const double out[9] = {cl.fx, cl.fy, cl.fz, cl.tix, cl.tiy, cl.tiz, cl.tjx, cl.tjy, cl.tjz};
+      for (int q = 0; q < 9; ++q) b.out[q][c] = out[q];
+    }
+#endif
+
+    // (3) loads in list order; rows before i are complete
+    for (std::size_t c = 0; c < m; ++c) {
+      while (row < b.i[c]) close_row();
+      fi[0] += b.out[0][c]; fi[1] += b.out[1][c]; fi[2] += b.out[2][c];
+      ti[0] -= b.out[3][c]; ti[1] -= b.out[4][c]; ti[2] -= b.out[5][c];
+      Load& lj = load[b.j[c]];
+      lj.fx -= b.out[0][c]; lj.fy -= b.out[1][c]; lj.fz -= b.out[2][c];
+      lj.tx -= b.out[6][c]; lj.ty -= b.out[7][c]; lj.tz -= b.out[8][c];
+    }
+    while (row < i) close_row();
   }
-  contacts = touching;
+  return touching;
 }
 
 // Both sidewalls on mobile grain i, added to f = (force, torque); uses the
@@ -249,10 +445,10 @@ void Simulation::wall_force(std::size_t i, double f[6]) {
   const double y = p.y[i];
   if (hw - std::fabs(y) >= ri) {
     // touches neither wall: forget any spring left from a contact that just ended
-    if (wall_.lo_x[i] != 0.0 || wall_.lo_y[i] != 0.0 || wall_.lo_z[i] != 0.0) {
+    if (nonzero(wall_.lo_x[i], wall_.lo_y[i], wall_.lo_z[i])) {
       wall_.lo_x[i] = wall_.lo_y[i] = wall_.lo_z[i] = 0.0;
     }
-    if (wall_.hi_x[i] != 0.0 || wall_.hi_y[i] != 0.0 || wall_.hi_z[i] != 0.0) {
+    if (nonzero(wall_.hi_x[i], wall_.hi_y[i], wall_.hi_z[i])) {
       wall_.hi_x[i] = wall_.hi_y[i] = wall_.hi_z[i] = 0.0;
     }
     return;
@@ -266,7 +462,7 @@ void Simulation::wall_force(std::size_t i, double f[6]) {
     double& hy = side == 0 ? wall_.lo_y[i] : wall_.hi_y[i];
     double& hz = side == 0 ? wall_.lo_z[i] : wall_.hi_z[i];
     if (gap >= ri) {
-      if (hx != 0.0 || hy != 0.0 || hz != 0.0) hx = hy = hz = 0.0;
+      if (nonzero(hx, hy, hz)) hx = hy = hz = 0.0;
       continue;
     }
     const Vec3 n{0.0, side == 0 ? 1.0 : -1.0, 0.0};  // from the wall towards the grain

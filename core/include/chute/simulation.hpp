@@ -83,6 +83,7 @@ class Simulation {
  private:
   // Packed copies of what the pair loop reads of a partner j (one cache line each),
   // refreshed from the particle arrays every step, and per-partition force buffers.
+  // Between force evaluations every buffer is all zero: whoever sums an entry resets it.
   struct alignas(32) PosRad { double x, y, z, r; };
   struct alignas(64) Motion { double vx, vy, vz, wx, wy, wz, m, pad; };
   struct alignas(64) Load { double fx, fy, fz, tx, ty, tz, pad0, pad1; };
@@ -91,7 +92,13 @@ class Simulation {
   void kick_and_drift();
   /// Forces for the current positions; with `kick`, also the closing half kick.
   void forces(bool kick);
-  void pair_forces(int part, Load* load, std::size_t& contacts);
+  /// Grain–grain contacts of partition `part`, added into its buffer `load`. With
+  /// `finish_rows` (partition 0, which no other partition adds to), each grain is
+  /// finished as soon as its row is done.
+  std::size_t pair_forces(int part, Load* load, bool finish_rows, bool kick);
+  /// Sidewalls, closing half kick (with `kick`) and the stored force of grain i, whose
+  /// summed pair load is f = (force, torque).
+  void finish_grain(std::size_t i, double f[6], bool kick);
   void wall_force(std::size_t i, double f[6]);
 
   Particles p_;
