@@ -7,3 +7,7 @@ target_compile_definitions(chute_throughput PRIVATE
 
 add_executable(chute_speed_accuracy speed_accuracy.cpp)
 target_link_libraries(chute_speed_accuracy PRIVATE chute::core)
+
+# The macroscopic speed–accuracy sweep (issue 6): bench/macro_sweep.sh runs it.
+add_executable(chute_macro_sweep macro_sweep.cpp)
+target_link_libraries(chute_macro_sweep PRIVATE chute::core)
