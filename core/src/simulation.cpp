@@ -2,8 +2,12 @@
 
 #include <omp.h>
 
-#if defined(__SSE2__)
+// the pair loop runs two contacts at a time where SSE2 is there (every x86-64)
+#if defined(__SSE2__) && !defined(CHUTE_SCALAR_PAIRS)
+#define CHUTE_PAIR_LANES 1
 #include <emmintrin.h>
+#else
+#define CHUTE_PAIR_LANES 0
 #endif
 
 #include <algorithm>
@@ -127,65 +131,6 @@ void Simulation::kick_and_drift() {
   max_disp2_ = worst;
 }
 
-void Simulation::forces(bool kick) {
-  const int parts = params_.threads;
-  if (parts == 1) {
-    contacts_ = pair_forces(0, loads_[0].data(), true, kick);
-    return;
-  }
-#pragma omp parallel num_threads(parts)
-  {
-    const int tid = omp_get_thread_num();
-    const int nth = omp_get_num_threads();
-    for (int part = tid; part < parts; part += nth) {
-      part_contacts_[static_cast<std::size_t>(part)] =
-          pair_forces(part, loads_[static_cast<std::size_t>(part)].data(), part == 0, kick);
-    }
-#pragma omp barrier
-    // A grain of partition t gets loads only from partitions 0..t (the list holds
-    // partners j > i): sum those in partition order, resetting them, and finish it.
-    for (int part = tid; part < parts; part += nth) {
-      if (part == 0) continue;  // finished row by row
-      const std::size_t ib = nl_.part_begin[static_cast<std::size_t>(part)];
-      const std::size_t ie = nl_.part_begin[static_cast<std::size_t>(part) + 1];
-      for (std::size_t i = ib; i < ie; ++i) {
-        Load& l0 = loads_[0][i];
-        double f[6] = {l0.fx, l0.fy, l0.fz, l0.tx, l0.ty, l0.tz};
-        l0 = Load{};
-        for (int q = 1; q <= part; ++q) {
-          Load& l = loads_[static_cast<std::size_t>(q)][i];
-          f[0] += l.fx; f[1] += l.fy; f[2] += l.fz;
-          f[3] += l.tx; f[4] += l.ty; f[5] += l.tz;
-          l = Load{};
-        }
-        finish_grain(i, f, kick);
-      }
-    }
-  }
-  contacts_ = 0;
-  for (std::size_t c : part_contacts_) contacts_ += c;
-}
-
-void Simulation::finish_grain(std::size_t i, double f[6], bool kick) {
-  if (i >= p_.n_frozen) {
-    if (params_.box.walls) wall_force(i, f);
-    if (kick) {
-      const double h = 0.5 * params_.dt;
-      const Vec3 g = params_.gravity;
-      const double im = p_.inv_mass[i];
-      const double iI = p_.inv_inertia[i];
-      p_.vx[i] += h * (f[0] * im + g.x);
-      p_.vy[i] += h * (f[1] * im + g.y);
-      p_.vz[i] += h * (f[2] * im + g.z);
-      p_.wx[i] += h * f[3] * iI;
-      p_.wy[i] += h * f[4] * iI;
-      p_.wz[i] += h * f[5] * iI;
-    }
-  }
-  p_.fx[i] = f[0]; p_.fy[i] = f[1]; p_.fz[i] = f[2];
-  p_.tx[i] = f[3]; p_.ty[i] = f[4]; p_.tz[i] = f[5];
-}
-
 namespace {
 
 // ---- the grain–grain contact law, one contact per lane ----
@@ -201,8 +146,8 @@ inline double lane_select(bool m, double a, double b) { return m ? a : b; }
 template <class V> V splat(double x);
 template <> inline double splat<double>(double x) { return x; }
 
-#if defined(__SSE2__)
-using Lane2 = __m128d;  // a GCC/Clang vector type: + - * / and comparisons work lane-wise
+#if CHUTE_PAIR_LANES
+using Lane2 = double __attribute__((vector_size(16)));  // + - * / and comparisons work lane-wise
 inline Lane2 lane_sqrt(Lane2 x) { return _mm_sqrt_pd(x); }
 inline Lane2 lane_abs(Lane2 x) { return _mm_andnot_pd(_mm_set1_pd(-0.0), x); }
 template <class M>
@@ -252,15 +197,12 @@ inline void contact_lanes(const PairLaw& law, ContactLanes<V>& c) {
   const V before = sx * sx + sy * sy + sz * sz;
   V px = sx - along * nx, py = sy - along * ny, pz = sz - along * nz;
   const V after = px * px + py * py + pz * pz;
-  const V keep = lane_sqrt(before / after);
-  const auto rescale = after > splat<V>(1e-300);
-  px = lane_select(rescale, px * keep, px);
-  py = lane_select(rescale, py * keep, py);
-  pz = lane_select(rescale, pz * keep, pz);
+  // (x * 1 is x: a lane that keeps its spring multiplies by one)
+  const V keep = lane_select(after > splat<V>(1e-300), lane_sqrt(before / after), one);
   const auto turned = along != zero;
-  sx = lane_select(turned, px, sx);
-  sy = lane_select(turned, py, sy);
-  sz = lane_select(turned, pz, sz);
+  sx = lane_select(turned, px * keep, sx);
+  sy = lane_select(turned, py * keep, sy);
+  sz = lane_select(turned, pz * keep, sz);
   // stretch, then the Coulomb cap
   sx = sx + splat<V>(law.dt) * vtx;
   sy = sy + splat<V>(law.dt) * vty;
@@ -269,14 +211,9 @@ inline void contact_lanes(const PairLaw& law, ContactLanes<V>& c) {
   V ftx = mkt * sx, fty = mkt * sy, ftz = mkt * sz;
   const V cap = splat<V>(law.mu) * lane_abs(fn);
   const V ft2 = ftx * ftx + fty * fty + ftz * ftz;
-  const V shrink = cap / lane_sqrt(ft2);
-  const auto slide = ft2 > cap * cap;
-  sx = lane_select(slide, sx * shrink, sx);
-  sy = lane_select(slide, sy * shrink, sy);
-  sz = lane_select(slide, sz * shrink, sz);
-  ftx = lane_select(slide, ftx * shrink, ftx);
-  fty = lane_select(slide, fty * shrink, fty);
-  ftz = lane_select(slide, ftz * shrink, ftz);
+  const V shrink = lane_select(ft2 > cap * cap, cap / lane_sqrt(ft2), one);
+  sx = sx * shrink; sy = sy * shrink; sz = sz * shrink;
+  ftx = ftx * shrink; fty = fty * shrink; ftz = ftz * shrink;
   c.sx = sx; c.sy = sy; c.sz = sz;
   // force on i and the torque arms n x F_t
   c.fx = fn * nx + ftx;
@@ -304,12 +241,76 @@ struct Batch {
 
 }  // namespace
 
+// Sidewalls, closing half kick and the stored force and torque of a grain, with the
+// particle arrays read once into raw pointers.
+struct Simulation::GrainEnd {
+  Simulation& sim;
+  std::size_t nf;
+  bool walls, kick;
+  double hw, h;
+  Vec3 g;
+  const double *y, *radius, *inv_mass, *inv_inertia;
+  double *vx, *vy, *vz, *wx, *wy, *wz, *fx, *fy, *fz, *tx, *ty, *tz;
+  double *lo_x, *lo_y, *lo_z, *hi_x, *hi_y, *hi_z;
+
+  GrainEnd(Simulation& s, bool with_kick)
+      : sim(s), nf(s.p_.n_frozen), walls(s.params_.box.walls), kick(with_kick),
+        hw(s.params_.box.half_w), h(0.5 * s.params_.dt), g(s.params_.gravity),
+        y(s.p_.y.data()), radius(s.p_.radius.data()), inv_mass(s.p_.inv_mass.data()),
+        inv_inertia(s.p_.inv_inertia.data()), vx(s.p_.vx.data()), vy(s.p_.vy.data()),
+        vz(s.p_.vz.data()), wx(s.p_.wx.data()), wy(s.p_.wy.data()), wz(s.p_.wz.data()),
+        fx(s.p_.fx.data()), fy(s.p_.fy.data()), fz(s.p_.fz.data()), tx(s.p_.tx.data()),
+        ty(s.p_.ty.data()), tz(s.p_.tz.data()), lo_x(s.wall_.lo_x.data()), lo_y(s.wall_.lo_y.data()),
+        lo_z(s.wall_.lo_z.data()), hi_x(s.wall_.hi_x.data()), hi_y(s.wall_.hi_y.data()),
+        hi_z(s.wall_.hi_z.data()) {}
+
+  [[gnu::always_inline]] void operator()(std::size_t i, double f[6]) const {
+    if (i >= nf) {
+      if (walls) {
+        if (hw - std::fabs(y[i]) >= radius[i]) {
+          // touches neither wall: forget any spring left from a contact that just ended
+          if (nonzero(lo_x[i], lo_y[i], lo_z[i])) lo_x[i] = lo_y[i] = lo_z[i] = 0.0;
+          if (nonzero(hi_x[i], hi_y[i], hi_z[i])) hi_x[i] = hi_y[i] = hi_z[i] = 0.0;
+        } else {
+          sim.wall_force(i, f);
+        }
+      }
+      if (kick) {
+        const double im = inv_mass[i];
+        const double iI = inv_inertia[i];
+        vx[i] += h * (f[0] * im + g.x);
+        vy[i] += h * (f[1] * im + g.y);
+        vz[i] += h * (f[2] * im + g.z);
+        wx[i] += h * f[3] * iI;
+        wy[i] += h * f[4] * iI;
+        wz[i] += h * f[5] * iI;
+      }
+    }
+    fx[i] = f[0]; fy[i] = f[1]; fz[i] = f[2];
+    tx[i] = f[3]; ty[i] = f[4]; tz[i] = f[5];
+  }
+
+  // adds row i's own sums to its load and, with `finish`, finishes grain i
+  [[gnu::always_inline]] void close_row(Load& l, std::size_t i, double acc[6], bool finish) const {
+    l.fx += acc[0]; l.fy += acc[1]; l.fz += acc[2];
+    l.tx += acc[3]; l.ty += acc[4]; l.tz += acc[5];
+    acc[0] = acc[1] = acc[2] = acc[3] = acc[4] = acc[5] = 0.0;
+    if (finish) {
+      double f[6] = {l.fx, l.fy, l.fz, l.tx, l.ty, l.tz};
+      l = Load{};
+      (*this)(i, f);
+    }
+  }
+};
+
 // The list is read in stretches: (1) the distance test on each listed pair, which
 // collects the touching ones (and clears the spring of a pair that has separated);
 // (2) the contact law on the collected pairs; (3) the loads, added in list order exactly
 // as a single pass over the list would add them.
 std::size_t Simulation::pair_forces(int part, Load* load, bool finish_rows, bool kick) {
-  const Box box = params_.box;
+  const bool periodic = params_.box.periodic_x;
+  const double lx = params_.box.lx;
+  const double half_lx = 0.5 * lx;
   const PairLaw law{params_.material.kn, kt_, params_.material.mu_gg,
                     2.0 * zeta_ * std::sqrt(params_.material.kn), params_.dt};
   const std::size_t nf = p_.n_frozen;
@@ -325,21 +326,10 @@ std::size_t Simulation::pair_forces(int part, Load* load, bool finish_rows, bool
   std::size_t touching = 0;
   Batch b;
 
-  // running sums of the row being added up, and the first row not yet added
-  double fi[3] = {0, 0, 0}, ti[3] = {0, 0, 0};
+  // running sums of the row being added up (force, then torque), and the first row not yet added
+  double acc[6] = {0, 0, 0, 0, 0, 0};
   std::size_t row = ib;
-  auto close_row = [&]() {
-    Load& l = load[row];
-    l.fx += fi[0]; l.fy += fi[1]; l.fz += fi[2];
-    l.tx += ti[0]; l.ty += ti[1]; l.tz += ti[2];
-    fi[0] = fi[1] = fi[2] = ti[0] = ti[1] = ti[2] = 0.0;
-    if (finish_rows) {
-      double f[6] = {l.fx, l.fy, l.fz, l.tx, l.ty, l.tz};
-      l = Load{};
-      finish_grain(row, f, kick);
-    }
-    ++row;
-  };
+  const GrainEnd end(*this, kick);
 
   std::size_t i = ib;
   std::size_t k = ib < ie ? off[ib] : 0;
@@ -352,7 +342,8 @@ std::size_t Simulation::pair_forces(int part, Load* load, bool finish_rows, bool
       for (; k < kend && m < kBatch; ++k) {
         const std::uint32_t j = partner[k];
         const PosRad pj = pos[j];
-        const double dx = box.wrap_dx(pi.x - pj.x);
+        double dx = pi.x - pj.x;
+        if (periodic) dx = dx > half_lx ? dx - lx : (dx < -half_lx ? dx + lx : dx);
         const double dy = pi.y - pj.y;
         const double dz = pi.z - pj.z;
         const double rsum = pi.r + pj.r;
@@ -374,7 +365,7 @@ std::size_t Simulation::pair_forces(int part, Load* load, bool finish_rows, bool
     touching += m;
 
     // (2) the contact law
-#if defined(__SSE2__)
+#if CHUTE_PAIR_LANES
     if (m & 1) {
       b.dx[m] = b.dx[m - 1]; b.dy[m] = b.dy[m - 1]; b.dz[m] = b.dz[m - 1]; b.r2[m] = b.r2[m - 1];
       b.ri[m] = b.ri[m - 1]; b.rj[m] = b.rj[m - 1];
@@ -422,18 +413,59 @@ std::size_t Simulation::pair_forces(int part, Load* load, bool finish_rows, bool
     }
 #endif
 
-    // (3) loads in list order; rows before i are complete
+    // (3) loads in list order
     for (std::size_t c = 0; c < m; ++c) {
-      while (row < b.i[c]) close_row();
-      fi[0] += b.out[0][c]; fi[1] += b.out[1][c]; fi[2] += b.out[2][c];
-      ti[0] -= b.out[3][c]; ti[1] -= b.out[4][c]; ti[2] -= b.out[5][c];
+      for (; row < b.i[c]; ++row) end.close_row(load[row], row, acc, finish_rows);
+      acc[0] += b.out[0][c]; acc[1] += b.out[1][c]; acc[2] += b.out[2][c];
+      acc[3] -= b.out[3][c]; acc[4] -= b.out[4][c]; acc[5] -= b.out[5][c];
       Load& lj = load[b.j[c]];
       lj.fx -= b.out[0][c]; lj.fy -= b.out[1][c]; lj.fz -= b.out[2][c];
       lj.tx -= b.out[6][c]; lj.ty -= b.out[7][c]; lj.tz -= b.out[8][c];
     }
-    while (row < i) close_row();
+    // rows before i are complete
+    for (; row < i; ++row) end.close_row(load[row], row, acc, finish_rows);
   }
   return touching;
+}
+
+void Simulation::forces(bool kick) {
+  const int parts = params_.threads;
+  if (parts == 1) {
+    contacts_ = pair_forces(0, loads_[0].data(), true, kick);
+    return;
+  }
+#pragma omp parallel num_threads(parts)
+  {
+    const int tid = omp_get_thread_num();
+    const int nth = omp_get_num_threads();
+    for (int part = tid; part < parts; part += nth) {
+      part_contacts_[static_cast<std::size_t>(part)] =
+          pair_forces(part, loads_[static_cast<std::size_t>(part)].data(), part == 0, kick);
+    }
+#pragma omp barrier
+    // A grain of partition t gets loads only from partitions 0..t (the list holds
+    // partners j > i): sum those in partition order, resetting them, and finish it.
+    const GrainEnd end(*this, kick);
+    for (int part = tid; part < parts; part += nth) {
+      if (part == 0) continue;  // finished row by row
+      const std::size_t ib = nl_.part_begin[static_cast<std::size_t>(part)];
+      const std::size_t ie = nl_.part_begin[static_cast<std::size_t>(part) + 1];
+      for (std::size_t i = ib; i < ie; ++i) {
+        Load& l0 = loads_[0][i];
+        double f[6] = {l0.fx, l0.fy, l0.fz, l0.tx, l0.ty, l0.tz};
+        l0 = Load{};
+        for (int q = 1; q <= part; ++q) {
+          Load& l = loads_[static_cast<std::size_t>(q)][i];
+          f[0] += l.fx; f[1] += l.fy; f[2] += l.fz;
+          f[3] += l.tx; f[4] += l.ty; f[5] += l.tz;
+          l = Load{};
+        }
+        end(i, f);
+      }
+    }
+  }
+  contacts_ = 0;
+  for (std::size_t c : part_contacts_) contacts_ += c;
 }
 
 // Both sidewalls on mobile grain i, added to f = (force, torque); uses the

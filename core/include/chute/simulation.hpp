@@ -96,9 +96,9 @@ class Simulation {
   /// `finish_rows` (partition 0, which no other partition adds to), each grain is
   /// finished as soon as its row is done.
   std::size_t pair_forces(int part, Load* load, bool finish_rows, bool kick);
-  /// Sidewalls, closing half kick (with `kick`) and the stored force of grain i, whose
-  /// summed pair load is f = (force, torque).
-  void finish_grain(std::size_t i, double f[6], bool kick);
+  /// Finishes a grain whose pair load f = (force, torque) is summed: sidewalls, closing
+  /// half kick, stored force and torque.
+  struct GrainEnd;
   void wall_force(std::size_t i, double f[6]);
 
   Particles p_;
