@@ -78,59 +78,6 @@ void Simulation::pack_all() {
   }
 }
 
-// first half kick and drift, fused; refreshes the packed copies and tracks the
-// largest displacement since the last neighbour build
-void Simulation::kick_and_drift() {
-  const double h = 0.5 * params_.dt;
-  const double dt = params_.dt;
-  const Vec3 g = params_.gravity;
-  const Box box = params_.box;
-  Particles& p = p_;
-  const NeighbourList& nl = nl_;
-  PosRad* pos = pos_.data();
-  Motion* mot = motion_.data();
-  for (std::size_t i = 0; i < p.n_frozen; ++i) {
-    pos[i] = {p.x[i], p.y[i], p.z[i], p.radius[i]};
-    mot[i] = {p.vx[i], p.vy[i], p.vz[i], p.wx[i], p.wy[i], p.wz[i], p.mass[i], 0.0};
-  }
-  const long long begin = static_cast<long long>(p.n_frozen);
-  const long long end = static_cast<long long>(p.n);
-  double worst = 0;
-#pragma omp parallel for schedule(static) num_threads(params_.threads) reduction(max : worst)
-  for (long long ii = begin; ii < end; ++ii) {
-    const std::size_t i = static_cast<std::size_t>(ii);
-    const double im = p.inv_mass[i];
-    const double iI = p.inv_inertia[i];
-    const double vx = p.vx[i] + h * (p.fx[i] * im + g.x);
-    const double vy = p.vy[i] + h * (p.fy[i] * im + g.y);
-    const double vz = p.vz[i] + h * (p.fz[i] * im + g.z);
-    const double wx = p.wx[i] + h * p.tx[i] * iI;
-    const double wy = p.wy[i] + h * p.ty[i] * iI;
-    const double wz = p.wz[i] + h * p.tz[i] * iI;
-    p.vx[i] = vx; p.vy[i] = vy; p.vz[i] = vz;
-    p.wx[i] = wx; p.wy[i] = wy; p.wz[i] = wz;
-    double x = p.x[i] + dt * vx;
-    if (box.periodic_x) {
-      if (x >= box.lx) { x -= box.lx; ++p.image_x[i]; }
-      else if (x < 0.0) {
-        x += box.lx;
-        --p.image_x[i];
-        if (x >= box.lx) x = 0.0;  // x was -0 or a tiny negative: stay inside [0, lx)
-      }
-    }
-    const double y = p.y[i] + dt * vy;
-    const double z = p.z[i] + dt * vz;
-    p.x[i] = x; p.y[i] = y; p.z[i] = z;
-    pos[i] = {x, y, z, p.radius[i]};
-    mot[i] = {vx, vy, vz, wx, wy, wz, p.mass[i], 0.0};
-    const double dx = box.wrap_dx(x - nl.ref_x[i]);
-    const double dy = y - nl.ref_y[i];
-    const double dz = z - nl.ref_z[i];
-    worst = std::max(worst, dx * dx + dy * dy + dz * dz);
-  }
-  max_disp2_ = worst;
-}
-
 namespace {
 
 // ---- the grain–grain contact law, one contact per lane ----
@@ -224,10 +171,10 @@ inline void contact_lanes(const PairLaw& law, ContactLanes<V>& c) {
   c.tjx = lj * cx; c.tjy = lj * cy; c.tjz = lj * cz;
 }
 
-inline bool nonzero(double a, double b, double c) {
-  return (std::bit_cast<std::uint64_t>(a) | std::bit_cast<std::uint64_t>(b) |
-          std::bit_cast<std::uint64_t>(c)) != 0;
+inline std::uint64_t spring_bits(double a, double b, double c) {
+  return std::bit_cast<std::uint64_t>(a) | std::bit_cast<std::uint64_t>(b) | std::bit_cast<std::uint64_t>(c);
 }
+inline bool nonzero(double a, double b, double c) { return spring_bits(a, b, c) != 0; }
 
 // Touching pairs of one stretch of the list, gathered before the contact law runs on them
 // two at a time; one spare entry pads an odd count.
@@ -240,6 +187,136 @@ struct Batch {
 };
 
 }  // namespace
+
+// first half kick and drift of mobile grain i, with the packed copies refreshed;
+// returns its squared displacement since the last neighbour build
+[[gnu::always_inline]] inline double Simulation::kick_drift_one(std::size_t i) {
+  const double h = 0.5 * params_.dt;
+  const double dt = params_.dt;
+  const Vec3 g = params_.gravity;
+  const Box& box = params_.box;
+  Particles& p = p_;
+  const double im = p.inv_mass[i];
+  const double iI = p.inv_inertia[i];
+  const double vx = p.vx[i] + h * (p.fx[i] * im + g.x);
+  const double vy = p.vy[i] + h * (p.fy[i] * im + g.y);
+  const double vz = p.vz[i] + h * (p.fz[i] * im + g.z);
+  const double wx = p.wx[i] + h * p.tx[i] * iI;
+  const double wy = p.wy[i] + h * p.ty[i] * iI;
+  const double wz = p.wz[i] + h * p.tz[i] * iI;
+  p.vx[i] = vx; p.vy[i] = vy; p.vz[i] = vz;
+  p.wx[i] = wx; p.wy[i] = wy; p.wz[i] = wz;
+  double x = p.x[i] + dt * vx;
+  if (box.periodic_x) {
+    if (x >= box.lx) { x -= box.lx; ++p.image_x[i]; }
+    else if (x < 0.0) {
+      x += box.lx;
+      --p.image_x[i];
+      if (x >= box.lx) x = 0.0;  // x was -0 or a tiny negative: stay inside [0, lx)
+    }
+  }
+  const double y = p.y[i] + dt * vy;
+  const double z = p.z[i] + dt * vz;
+  p.x[i] = x; p.y[i] = y; p.z[i] = z;
+  pos_[i] = {x, y, z, p.radius[i]};
+  motion_[i] = {vx, vy, vz, wx, wy, wz, p.mass[i], 0.0};
+  const double dx = box.wrap_dx(x - nl_.ref_x[i]);
+  const double dy = y - nl_.ref_y[i];
+  const double dz = z - nl_.ref_z[i];
+  return dx * dx + dy * dy + dz * dz;
+}
+
+// first half kick and drift, fused; refreshes the packed copies and tracks the
+// largest displacement since the last neighbour build. With SSE2, two grains at a
+// time, lane for lane the arithmetic of kick_drift_one; a pair in which a grain
+// crosses the periodic boundary is redone one grain at a time.
+void Simulation::kick_and_drift() {
+  Particles& p = p_;
+  PosRad* pos = pos_.data();
+  Motion* mot = motion_.data();
+  for (std::size_t i = 0; i < p.n_frozen; ++i) {
+    pos[i] = {p.x[i], p.y[i], p.z[i], p.radius[i]};
+    mot[i] = {p.vx[i], p.vy[i], p.vz[i], p.wx[i], p.wy[i], p.wz[i], p.mass[i], 0.0};
+  }
+  const std::size_t begin = p.n_frozen;
+  double worst = 0;
+#if CHUTE_PAIR_LANES
+  const std::size_t mobile = p.n - p.n_frozen;
+  const long long pairs = static_cast<long long>(mobile / 2);
+  const Lane2 h = _mm_set1_pd(0.5 * params_.dt);
+  const Lane2 dt = _mm_set1_pd(params_.dt);
+  const Lane2 gx = _mm_set1_pd(params_.gravity.x), gy = _mm_set1_pd(params_.gravity.y),
+              gz = _mm_set1_pd(params_.gravity.z);
+  const bool periodic = params_.box.periodic_x;
+  const Lane2 lx = _mm_set1_pd(params_.box.lx);
+  const Lane2 half_lx = _mm_set1_pd(0.5 * params_.box.lx);
+  const Lane2 zero = _mm_setzero_pd();
+  // the arrays as raw pointers: stores through SSE2 types may alias anything
+  const struct {
+    double *x, *y, *z, *vx, *vy, *vz, *wx, *wy, *wz;
+    const double *fx, *fy, *fz, *tx, *ty, *tz, *inv_mass, *inv_inertia, *radius, *mass, *ref_x, *ref_y, *ref_z;
+  } arrays{p.x.data(), p.y.data(), p.z.data(), p.vx.data(), p.vy.data(), p.vz.data(), p.wx.data(), p.wy.data(),
+      p.wz.data(), p.fx.data(), p.fy.data(), p.fz.data(), p.tx.data(), p.ty.data(), p.tz.data(),
+      p.inv_mass.data(), p.inv_inertia.data(), p.radius.data(), p.mass.data(), nl_.ref_x.data(),
+      nl_.ref_y.data(), nl_.ref_z.data()};
+#pragma omp parallel num_threads(params_.threads) if (params_.threads > 1) reduction(max : worst)
+  {
+    const auto a = arrays;  // a private copy, which no store can reach
+    Lane2 w2 = _mm_setzero_pd();
+    double w1 = 0;
+#pragma omp for schedule(static)
+    for (long long q = 0; q < pairs; ++q) {
+      const std::size_t i = begin + 2 * static_cast<std::size_t>(q);
+      auto ld = [i](const double* a) { return _mm_loadu_pd(a + i); };
+      auto st = [i](double* a, Lane2 v) { _mm_storeu_pd(a + i, v); };
+      const Lane2 x = ld(a.x) + dt * (ld(a.vx) + h * (ld(a.fx) * ld(a.inv_mass) + gx));
+      if (periodic && _mm_movemask_pd(_mm_or_pd(x >= lx, x < zero)) != 0) {
+        w1 = std::max(w1, kick_drift_one(i));
+        w1 = std::max(w1, kick_drift_one(i + 1));
+        continue;
+      }
+      const Lane2 im = ld(a.inv_mass), iI = ld(a.inv_inertia);
+      const Lane2 vx = ld(a.vx) + h * (ld(a.fx) * im + gx);
+      const Lane2 vy = ld(a.vy) + h * (ld(a.fy) * im + gy);
+      const Lane2 vz = ld(a.vz) + h * (ld(a.fz) * im + gz);
+      const Lane2 wx = ld(a.wx) + h * ld(a.tx) * iI;
+      const Lane2 wy = ld(a.wy) + h * ld(a.ty) * iI;
+      const Lane2 wz = ld(a.wz) + h * ld(a.tz) * iI;
+      st(a.vx, vx); st(a.vy, vy); st(a.vz, vz);
+      st(a.wx, wx); st(a.wy, wy); st(a.wz, wz);
+      const Lane2 y = ld(a.y) + dt * vy;
+      const Lane2 z = ld(a.z) + dt * vz;
+      st(a.x, x); st(a.y, y); st(a.z, z);
+      const Lane2 r = ld(a.radius), m = ld(a.mass);
+      double* pa = &pos[i].x;
+      double* pb = &pos[i + 1].x;
+      _mm_store_pd(pa, _mm_unpacklo_pd(x, y)); _mm_store_pd(pa + 2, _mm_unpacklo_pd(z, r));
+      _mm_store_pd(pb, _mm_unpackhi_pd(x, y)); _mm_store_pd(pb + 2, _mm_unpackhi_pd(z, r));
+      double* ma = &mot[i].vx;
+      double* mb = &mot[i + 1].vx;
+      _mm_store_pd(ma, _mm_unpacklo_pd(vx, vy)); _mm_store_pd(ma + 2, _mm_unpacklo_pd(vz, wx));
+      _mm_store_pd(ma + 4, _mm_unpacklo_pd(wy, wz)); _mm_store_pd(ma + 6, _mm_unpacklo_pd(m, zero));
+      _mm_store_pd(mb, _mm_unpackhi_pd(vx, vy)); _mm_store_pd(mb + 2, _mm_unpackhi_pd(vz, wx));
+      _mm_store_pd(mb + 4, _mm_unpackhi_pd(wy, wz)); _mm_store_pd(mb + 6, _mm_unpackhi_pd(m, zero));
+      Lane2 dx = x - ld(a.ref_x);
+      if (periodic) {
+        dx = lane_select(dx > half_lx, dx - lx, lane_select(dx < -half_lx, dx + lx, dx));
+      }
+      const Lane2 dy = y - ld(a.ref_y);
+      const Lane2 dz = z - ld(a.ref_z);
+      w2 = _mm_max_pd(dx * dx + dy * dy + dz * dz, w2);
+    }
+    worst = std::max({worst, w1, w2[0], w2[1]});
+  }
+  if (mobile % 2 != 0) worst = std::max(worst, kick_drift_one(p.n - 1));
+#else
+  const long long lb = static_cast<long long>(begin);
+  const long long le = static_cast<long long>(p.n);
+#pragma omp parallel for schedule(static) num_threads(params_.threads) reduction(max : worst)
+  for (long long ii = lb; ii < le; ++ii) worst = std::max(worst, kick_drift_one(static_cast<std::size_t>(ii)));
+#endif
+  max_disp2_ = worst;
+}
 
 // Sidewalls, closing half kick and the stored force and torque of a grain, with the
 // particle arrays read once into raw pointers.
@@ -339,7 +416,10 @@ std::size_t Simulation::pair_forces(int part, Load* load, bool finish_rows, bool
     while (i < ie) {
       const PosRad pi = pos[i];
       const std::size_t kend = off[i + 1];
-      for (; k < kend && m < kBatch; ++k) {
+      const std::size_t kstop = std::min(kend, k + (kBatch - m));
+      for (; k < kstop; ++k) {
+        // every pair is written to the batch, which counts only the touching ones:
+        // no branch on the contact test, which goes either way about half the time
         const std::uint32_t j = partner[k];
         const PosRad pj = pos[j];
         double dx = pi.x - pj.x;
@@ -348,16 +428,16 @@ std::size_t Simulation::pair_forces(int part, Load* load, bool finish_rows, bool
         const double dz = pi.z - pj.z;
         const double rsum = pi.r + pj.r;
         const double r2 = dx * dx + dy * dy + dz * dz;
-        if (r2 >= rsum * rsum) {
-          if (nonzero(sx[k], sy[k], sz[k])) sx[k] = sy[k] = sz[k] = 0.0;
-          continue;
-        }
         b.dx[m] = dx; b.dy[m] = dy; b.dz[m] = dz; b.r2[m] = r2;
         b.ri[m] = pi.r; b.rj[m] = pj.r;
         b.k[m] = static_cast<std::uint32_t>(k);
         b.i[m] = static_cast<std::uint32_t>(i);
         b.j[m] = j;
-        ++m;
+        const bool touch = !(r2 >= rsum * rsum);
+        m += touch;
+        // a pair that has separated forgets its spring
+        const std::uint64_t apart = static_cast<std::uint64_t>(touch) - 1;  // all ones when apart
+        if ((spring_bits(sx[k], sy[k], sz[k]) & apart) != 0) sx[k] = sy[k] = sz[k] = 0.0;
       }
       if (k < kend) break;  // batch full inside row i
       ++i;

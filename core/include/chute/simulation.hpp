@@ -90,6 +90,9 @@ class Simulation {
 
   void pack_all();
   void kick_and_drift();
+  /// Opening half kick and drift of mobile grain i alone; returns its squared
+  /// displacement since the last neighbour build.
+  double kick_drift_one(std::size_t i);
   /// Forces for the current positions; with `kick`, also the closing half kick.
   void forces(bool kick);
   /// Grain–grain contacts of partition `part`, added into its buffer `load`. With
