@@ -57,6 +57,7 @@ struct Point {
   double dt_over_tc = 0.05;
   double Lx = 10;
   double depth = 40;     ///< bed depth in d (the grain count scales with it)
+  double skin = 0.2;     ///< Verlet skin [d]: cost only, never accuracy
   std::string reference; ///< the point it is compared with (empty for preparations)
   std::string baseline;  ///< the point whose settings it varies (empty for preparations)
 };
@@ -74,13 +75,14 @@ bool is_prep(const Point& p) { return p.from.empty(); }
 std::vector<Point> points() {
   std::vector<Point> p;
   auto prep = [&](std::string name, double theta, double lx, double depth) {
-    p.push_back(Point{std::move(name), "prep", "", theta, 2e5, 0.05, lx, depth, "", ""});
+    p.push_back(Point{std::move(name), "prep", "", theta, 2e5, 0.05, lx, depth, 0.2, "", ""});
   };
   auto add = [&](std::string name, std::string factor, std::string from, double theta, double kn, double dt,
-                 double lx, double depth) {
+                 double lx, double depth, double skin = 0.2) {
     const bool t45 = theta == 45;
-    p.push_back(Point{std::move(name), std::move(factor), std::move(from), theta, kn, dt, lx, depth,
-                      t45 ? "paper45" : "ref55", t45 ? "base45" : "base55"});
+    const bool around_cheap = factor == "skin";
+    p.push_back(Point{std::move(name), std::move(factor), std::move(from), theta, kn, dt, lx, depth, skin,
+                      t45 ? "paper45" : "ref55", around_cheap ? "cheap55" : t45 ? "base45" : "base55"});
   };
   prep("prep55", 55, 10, 40);
   prep("prepLx6", 55, 6, 40);
@@ -105,6 +107,9 @@ std::vector<Point> points() {
   add("depth20", "depth", "prepDepth20", 55, 2e5, 0.05, 10, 20);
   add("depth60", "depth", "prepDepth60", 55, 2e5, 0.05, 10, 60);
   add("cheap55", "cheap", "prep55", 55, 1e5, 0.1, 10, 40);
+  // the skin changes the cost only (the list is exact): fewer rebuilds against longer lists
+  add("skin0.4", "skin", "prep55", 55, 1e5, 0.1, 10, 40, 0.4);
+  add("skin0.8", "skin", "prep55", 55, 1e5, 0.1, 10, 40, 0.8);
   // theta = 45 (regime I/II boundary): the baseline and the paper's stiffness
   add("base45", "baseline", "prep45", 45, 2e5, 0.05, 10, 40);
   add("paper45", "reference", "prep45", 45, 5.6e6, 0.05, 10, 40);
@@ -130,6 +135,7 @@ Spec spec_for(const Point& pt) {
   s.material.kn = pt.kn;
   s.numerics.dt_over_tc = pt.dt_over_tc;
   s.numerics.threads = 1;
+  s.numerics.skin = pt.skin;
   s.protocol.theta = pt.theta;
   if (is_prep(pt)) {
     s.protocol.theta_start = 70;
@@ -230,6 +236,7 @@ int run_point(const fs::path& dir, const Point& pt) {
                 {"dt_over_tc", pt.dt_over_tc},
                 {"Lx", pt.Lx},
                 {"depth", pt.depth},
+                {"skin", pt.skin},
                 {"N", *spec.geometry.N},
                 {"status", to_string(status)},
                 {"cpu_s_total", cpu_total},
@@ -276,8 +283,8 @@ int cmd_run(const fs::path& dir, std::vector<std::string> names) {
 int cmd_list() {
   for (const Point& p : points()) {
     const Spec s = spec_for(p);
-    std::printf("%-8s %-9s theta %2.0f  kn %-7.3g dt/tc %-5.3g Lx %-5.3g depth %2.0f  N %5lld  from %s\n",
-                p.name.c_str(), p.factor.c_str(), p.theta, p.kn, p.dt_over_tc, p.Lx, p.depth,
+    std::printf("%-11s %-9s theta %2.0f  kn %-7.3g dt/tc %-5.3g Lx %-5.3g depth %2.0f skin %-4.2g N %5lld  from %s\n",
+                p.name.c_str(), p.factor.c_str(), p.theta, p.kn, p.dt_over_tc, p.Lx, p.depth, p.skin,
                 static_cast<long long>(*s.geometry.N), p.from.empty() ? "scratch" : p.from.c_str());
   }
   return 0;
@@ -387,6 +394,7 @@ std::string colour_of(const std::string& factor) {
   if (factor == "baseline") return "black";
   if (factor == "paper") return "#ff7f0e";
   if (factor == "cheap") return "#e377c2";
+  if (factor == "skin") return "#17becf";
   return "#7f7f7f";
 }
 
@@ -394,7 +402,7 @@ std::string csv_number(double v) { return std::isfinite(v) ? svg::fmt(v, 6) : ""
 
 void write_csv(const fs::path& file, const std::vector<Outcome>& all, const std::map<std::string, Outcome>& by_name) {
   std::ofstream o(file);
-  o << "name,factor,theta,kn,dt_over_tc,Lx,depth,N,from,status,cpu_s_per_time,particle_steps_per_time,"
+  o << "name,factor,theta,kn,dt_over_tc,Lx,depth,skin,N,from,status,cpu_s_per_time,particle_steps_per_time,"
        "speedup_vs_reference";
   for (const std::string& q : kQuantities) {
     o << "," << q << "," << q << "_unc," << q << "_err," << q << "_err_unc," << q << "_vs_base," << q << "_vs_base_unc";
@@ -404,7 +412,7 @@ void write_csv(const fs::path& file, const std::vector<Outcome>& all, const std:
     const Outcome& ref = by_name.at(a.pt.reference);
     const Outcome* base = by_name.count(a.pt.baseline) ? &by_name.at(a.pt.baseline) : nullptr;
     o << a.pt.name << "," << a.pt.factor << "," << a.pt.theta << "," << a.pt.kn << "," << a.pt.dt_over_tc << ","
-      << a.pt.Lx << "," << a.pt.depth << "," << *spec_for(a.pt).geometry.N << "," << (a.pt.from.empty() ? "scratch" : a.pt.from)
+      << a.pt.Lx << "," << a.pt.depth << "," << a.pt.skin << "," << *spec_for(a.pt).geometry.N << "," << (a.pt.from.empty() ? "scratch" : a.pt.from)
       << "," << a.status << "," << csv_number(a.cost) << "," << csv_number(a.particle_steps) << ","
       << csv_number(ref.cost / a.cost);
     for (const std::string& q : kQuantities) {
@@ -480,10 +488,10 @@ void write_pareto(const fs::path& file, const std::vector<Outcome>& all, const s
   }
   // legend
   double lx = ml, ly = mt + 2 * ph + gapy + 50;
-  for (const std::string f : {"baseline", "repeat", "kn", "dt", "Lx", "depth", "paper", "cheap"}) {
+  for (const std::string f : {"baseline", "repeat", "kn", "dt", "Lx", "depth", "paper", "cheap", "skin"}) {
     doc.circle(lx + 5, ly - 4, 4, colour_of(f));
     doc.text(lx + 14, ly, f == "kn" ? "k_n" : f == "dt" ? "dt/t_c" : f == "Lx" ? "L_X" : f == "depth" ? "bed depth" : f, "start", 12);
-    lx += 100;
+    lx += 95;
   }
   doc.text(ml, ly + 22,
            "bars: +- one standard error of the difference (block averages of both runs); errors below 0.1 % drawn at 0.1 %; "

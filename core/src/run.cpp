@@ -34,6 +34,20 @@ const char* to_string(Status s) {
   return "?";
 }
 
+namespace {
+constexpr double kUnstableOverlap = 0.5;  ///< deepest grain–grain overlap a run may reach [d]
+constexpr double kSoftOverlap = 0.01;     ///< mean overlap above which volume fractions are biased [d]
+// Energy guard: the kinetic energy is checked every kGuardTime of simulated time (at
+// most every kGuardMaxSteps steps). Above kGuardFloor per grain it cannot physically
+// double that fast (gravity raises ln KE by at most 2 g / v per unit time, 14 at the
+// floor's speed 0.14 sqrt(gd), a factor 1.15 over kGuardTime); an unstable integration
+// grows geometrically, by a fixed factor every step.
+constexpr double kGuardTime = 0.01;       ///< [sqrt(d/g)]
+constexpr std::uint64_t kGuardMaxSteps = 10;
+constexpr double kGuardFloor = 1e-2;      ///< [mgd] per grain
+constexpr double kGuardGrowth = 2.0;
+}  // namespace
+
 Run::Run(Spec spec) : spec_(std::move(spec)), dt_(time_step(spec_)) {
   validate(spec_);
   ChuteScene scene = build_chute(spec_);
@@ -51,6 +65,7 @@ Run::Run(Spec spec) : spec_(std::move(spec)), dt_(time_step(spec_)) {
   observers_.push_back(sampler_.get());
   // diagnostics every 0.5 time units (at least every step)
   diag_steps_ = std::max<std::uint64_t>(1, static_cast<std::uint64_t>(std::llround(0.5 / dt_)));
+  guard_steps_ = std::clamp<std::uint64_t>(static_cast<std::uint64_t>(kGuardTime / dt_), 1, kGuardMaxSteps);
   const auto& pr = spec_.protocol;
   const double t_total = pr.t_start + pr.t_transient_max + pr.t_sample;
   series_.reserve(static_cast<std::size_t>(t_total / diag_interval()) + 16);
@@ -58,10 +73,33 @@ Run::Run(Spec spec) : spec_(std::move(spec)), dt_(time_step(spec_)) {
 
 Run::~Run() = default;
 
-namespace {
-constexpr double kUnstableOverlap = 0.5;  ///< deepest grain–grain overlap a run may reach [d]
-constexpr double kSoftOverlap = 0.01;     ///< mean overlap above which volume fractions are biased [d]
-}  // namespace
+
+// Runs every guard interval: non-finite or geometrically growing kinetic energy fails
+// the run within a few steps of the blow-up, with the cause, the step, the deepest pair
+// and a time step to try.
+bool Run::energy_guard() {
+  const double mobile = static_cast<double>(sim_->particles().n - sim_->particles().n_frozen);
+  const double ke = sim_->kinetic_energy() / mobile;
+  const double before = guard_ke_;
+  guard_ke_ = ke;
+  const bool blown = !std::isfinite(ke);
+  const bool growing = before > 0 && ke > kGuardFloor && ke > kGuardGrowth * before;
+  if (!blown && !growing) return true;
+  const Simulation::OverlapStats ov = sim_->overlaps();
+  char buf[400];
+  std::snprintf(buf, sizeof buf,
+                "%s at t = %.4f (step %llu): the integration is unstable; deepest pair: grains %zu and %zu, overlap "
+                "%.3g d; try numerics.dt_over_tc <= %.3g",
+                blown ? "kinetic energy is not finite" : "kinetic energy per grain more than doubled within 0.01 time units",
+                sim_->time(), static_cast<unsigned long long>(sim_->step_count()), ov.i, ov.j, ov.max,
+                0.5 * spec_.numerics.dt_over_tc);
+  diagnostic_ = buf;
+  if (growing) {
+    std::snprintf(buf, sizeof buf, " (%.3g -> %.3g mgd per grain)", before, ke);
+    diagnostic_ += buf;
+  }
+  return false;
+}
 
 // A state that cannot be right: non-finite energy, or a grain below the base or outside
 // the sidewalls (by more than half a radius). Sets the diagnostic and returns false.
@@ -228,6 +266,11 @@ Status Run::execute(const std::atomic<bool>* stop) {
     sim_->step();
     ++steps_run_;
     const std::uint64_t in_phase = sim_->step_count() - phase_start_step_;
+    if (sim_->step_count() % guard_steps_ == 0 && !energy_guard()) {
+      record_series();
+      status_ = Status::failed;
+      break;
+    }
     if (sim_->step_count() % diag_steps_ == 0) {
       record_series();
       if (!health_check()) {

@@ -132,7 +132,6 @@ void Run::start_from(const RunState& s, double ramp_time) {
            " in the base), this run's spec " + std::to_string(mine.n) + " (" + std::to_string(mine.n_frozen) + ")");
   }
   if (s.particles.radius != mine.radius) refuse("the grains' radii differ from this run's (another seed or polydispersity)");
-  if (s.contacts.skin != spec_.numerics.skin) refuse("the state's neighbour skin differs from numerics.skin");
   if (s.threads != sim.params().threads) refuse("the state was run with another thread count (partitions differ)");
   if (s.contacts.part_begin.size() != static_cast<std::size_t>(s.threads) + 1) refuse("partitions do not match the thread count");
   if (!(s.kn > 0)) refuse("the state's stiffness is not positive");
@@ -169,6 +168,12 @@ void Run::start_from(const RunState& s, double ramp_time) {
   nl.ref_z = s.contacts.ref_z;
   nl.part_begin = s.contacts.part_begin;
   nl.builds = s.contacts.builds;
+  nl.skin = s.contacts.skin;
+  if (s.contacts.skin != spec_.numerics.skin) {
+    // the list covers the state's skin only: moving its reference positions away makes
+    // the first step rebuild it with this spec's skin (the springs carry over as always)
+    for (double& z : nl.ref_z) z += 1e3;
+  }
   sim.wall_history() = s.walls;
   sim.set_clock(0, 0.0);
   sim.set_stiffness(s.kn);

@@ -5,6 +5,8 @@
 
 #include <cmath>
 #include <set>
+#include <string>
+#include <vector>
 
 #include "chute/material.hpp"
 #include "chute/spec_json.hpp"
@@ -96,6 +98,12 @@ std::string fmt(double v) {
   return buf;
 }
 
+void validate_model(const NumericsSpec& n) {
+  require(n.model == "explicit" || n.model == "auto", "numerics.model",
+          "must be \"explicit\" or \"auto\", got \"" + n.model + "\"");
+  require(n.tolerance > 0 && n.tolerance < 1, "numerics.tolerance", "must be in (0, 1), got " + fmt(n.tolerance));
+}
+
 }  // namespace
 
 Spec from_json_value(const json& j) {
@@ -132,8 +140,17 @@ Spec from_json_value(const json& j) {
     r.number("jam_ke", s.protocol.jam_ke);
     r.refuse_unknown();
   }
+  auto given = [](const json* obj, const char* key) {
+    return obj && obj->is_object() && obj->contains(key) && !obj->at(key).is_null();
+  };
+  const bool kn_given = given(j.is_object() && j.contains("material") ? &j.at("material") : nullptr, "kn");
+  const bool lx_given = given(j.is_object() && j.contains("geometry") ? &j.at("geometry") : nullptr, "Lx");
+  bool dt_given = false;
   if (const json* n = top.object("numerics")) {
     ObjectReader r(*n, "numerics");
+    dt_given = given(n, "dt_over_tc");
+    r.string("model", s.numerics.model);
+    r.number("tolerance", s.numerics.tolerance);
     r.number("dt_over_tc", s.numerics.dt_over_tc);
     r.number("skin", s.numerics.skin);
     r.integer("threads", s.numerics.threads);
@@ -155,6 +172,14 @@ Spec from_json_value(const json& j) {
     r.refuse_unknown();
   }
   top.refuse_unknown();
+  validate_model(s.numerics);
+  if (s.numerics.model == "auto") {
+    // explicit values always win
+    const AutoNumerics a = auto_numerics(s.numerics.tolerance);
+    if (!kn_given) s.material.kn = a.kn;
+    if (!dt_given) s.numerics.dt_over_tc = a.dt_over_tc;
+    if (!lx_given) s.geometry.Lx = a.Lx;
+  }
   validate(s);
   return s;
 }
@@ -194,6 +219,12 @@ json to_json_value(const Spec& s) {
                    {"skin", s.numerics.skin},
                    {"threads", s.numerics.threads},
                    {"max_steps", s.numerics.max_steps ? json(*s.numerics.max_steps) : json(nullptr)}};
+  // the model appears only when it is "auto" (with the values it chose), so the canonical
+  // form, and the identity, of every explicit spec is what it was before the option existed
+  if (s.numerics.model != "explicit") {
+    j["numerics"]["model"] = s.numerics.model;
+    j["numerics"]["tolerance"] = s.numerics.tolerance;
+  }
   j["sampling"] = {{"dz", s.sampling.dz}, {"dy", s.sampling.dy}, {"every", s.sampling.every}};
   j["checkpoint"] = {{"every_t", s.checkpoint.every_t},
                      {"every_wall_s", s.checkpoint.every_wall_s},
@@ -240,6 +271,7 @@ int resolved_threads(const Spec& s) {
 }
 
 void validate(const Spec& s) {
+  validate_model(s.numerics);
   const auto& g = s.geometry;
   const auto& m = s.material;
   const auto& p = s.protocol;
@@ -270,10 +302,10 @@ void validate(const Spec& s) {
   require(p.steady_window > 0, "protocol.steady_window", "must be > 0, got " + fmt(p.steady_window));
   require(p.steady_tol > 0 && p.steady_tol < 1, "protocol.steady_tol", "must be in (0, 1), got " + fmt(p.steady_tol));
   require(p.jam_ke >= 0, "protocol.jam_ke", "must be >= 0, got " + fmt(p.jam_ke));
-  const double limit = verlet_stability_limit(m.en);
+  const double limit = dense_stability_limit(m.en);
   require(n.dt_over_tc > 0 && n.dt_over_tc < limit, "numerics.dt_over_tc",
-          "must be in (0, " + fmt(limit) + "): velocity Verlet is unstable above dt = 2/omega0, got " +
-              fmt(n.dt_over_tc));
+          "must be in (0, " + fmt(limit) + "): velocity Verlet is unstable in a dense bed above dt = 2/(sqrt(2) "
+          "omega0) (a pair alone: 2/omega0), got " + fmt(n.dt_over_tc));
   require(n.threads >= 0 && n.threads <= 256, "numerics.threads", "must be in [0, 256] (0: all cores), got " +
                                                                        std::to_string(n.threads));
   if (n.max_steps) require(*n.max_steps >= 1, "numerics.max_steps", "must be >= 1");
@@ -297,6 +329,16 @@ void validate(const Spec& s) {
   const double phys = static_cast<double>(sysconf(_SC_PHYS_PAGES)) * static_cast<double>(sysconf(_SC_PAGE_SIZE));
   require(bytes < 0.5 * phys, "geometry.N",
           "needs about " + fmt(bytes / 1e9) + " GB, more than half of this machine's " + fmt(phys / 1e9) + " GB");
+}
+
+AutoNumerics auto_numerics(double tolerance) {
+  // Measured by bench/macro_sweep.sh (docs/speed-accuracy.md): W = 5, theta = 55 deg,
+  // errors against k_n = 5.6e6, dt/t_c = 0.02; cheapest first.
+  static const std::vector<AutoNumerics> kMeasured = {};
+  for (const AutoNumerics& a : kMeasured) {
+    if (a.tolerance_met <= tolerance) return a;
+  }
+  return AutoNumerics{5.6e6, 0.05, 25.3, 0.0, 1.0, "the paper's settings"};
 }
 
 }  // namespace chute

@@ -83,10 +83,45 @@ TEST(Spec, RefusesUnknownFieldsAndWrongTypes) {
   EXPECT_EQ(refused_field(R"({"geometry":)"), "spec");  // malformed JSON
 }
 
-TEST(Spec, StabilityBoundIsTwoOverOmegaZero) {
-  // dt < 2/omega0 with t_c = pi / (omega0 sqrt(1 - zeta^2))
+TEST(Spec, StabilityBoundIsThatOfADenseBed) {
+  // a pair: dt < 2/omega0 with t_c = pi / (omega0 sqrt(1 - zeta^2)); a dense bed: 1/sqrt(2) of it
   const double zeta = damping_ratio(0.88);
   EXPECT_NEAR(verlet_stability_limit(0.88), 2.0 * std::sqrt(1 - zeta * zeta) / kPi, 1e-15);
-  EXPECT_EQ(refused_field(R"({"numerics":{"dt_over_tc":0.6}})"), "");
-  EXPECT_EQ(refused_field(R"({"numerics":{"dt_over_tc":0.64}})"), "numerics.dt_over_tc");
+  EXPECT_NEAR(dense_stability_limit(0.88), std::sqrt(2.0) * std::sqrt(1 - zeta * zeta) / kPi, 1e-15);
+  EXPECT_EQ(refused_field(R"({"numerics":{"dt_over_tc":0.44}})"), "");
+  EXPECT_EQ(refused_field(R"({"numerics":{"dt_over_tc":0.46}})"), "numerics.dt_over_tc");
+  EXPECT_EQ(refused_field(R"({"numerics":{"dt_over_tc":0.6}})"), "numerics.dt_over_tc");
+}
+
+TEST(Spec, AutoModelFillsOnlyWhatTheSpecLeavesOut) {
+  const AutoNumerics a = auto_numerics(0.05);
+  const Spec s = parse_spec(R"({"numerics": {"model": "auto"}})");
+  EXPECT_EQ(s.material.kn, a.kn);
+  EXPECT_EQ(s.numerics.dt_over_tc, a.dt_over_tc);
+  EXPECT_EQ(s.geometry.Lx, a.Lx);
+  EXPECT_LE(a.tolerance_met, 0.05);
+  // explicit values always win
+  const Spec e = parse_spec(R"({"material": {"kn": 3e6}, "geometry": {"Lx": 12}, "numerics": {"model": "auto"}})");
+  EXPECT_EQ(e.material.kn, 3e6);
+  EXPECT_EQ(e.geometry.Lx, 12.0);
+  EXPECT_EQ(e.numerics.dt_over_tc, a.dt_over_tc);
+  // a tolerance no measured cheap point meets: the paper's settings
+  const Spec tight = parse_spec(R"({"numerics": {"model": "auto", "tolerance": 1e-4}})");
+  EXPECT_EQ(tight.material.kn, 5.6e6);
+  EXPECT_EQ(tight.numerics.dt_over_tc, 0.05);
+  EXPECT_EQ(tight.geometry.Lx, 25.3);
+  // the canonical form holds the chosen values, so it parses back to the same spec
+  const Spec back = parse_spec(spec_to_json(s));
+  EXPECT_EQ(spec_to_json(back), spec_to_json(s));
+  // explicit model: the paper's defaults untouched
+  const Spec plain = parse_spec("{}");
+  EXPECT_EQ(plain.numerics.model, "explicit");
+  EXPECT_EQ(plain.material.kn, 5.6e6);
+}
+
+TEST(Spec, AutoModelOptionsAreValidated) {
+  EXPECT_EQ(refused_field(R"({"numerics": {"model": "fast"}})"), "numerics.model");
+  EXPECT_EQ(refused_field(R"({"numerics": {"model": 3}})"), "numerics.model");
+  EXPECT_EQ(refused_field(R"({"numerics": {"model": "auto", "tolerance": 0}})"), "numerics.tolerance");
+  EXPECT_EQ(refused_field(R"({"numerics": {"model": "auto", "tolerance": 1.5}})"), "numerics.tolerance");
 }

@@ -4,6 +4,7 @@
 #include <nlohmann/json.hpp>
 
 #include "chute/run.hpp"
+#include "chute/run_state.hpp"
 #include "chute/spec.hpp"
 
 using namespace chute;
@@ -53,4 +54,30 @@ TEST(Outcome, StiffEnoughPileHasNoWarning) {
       "numerics": {"threads": 1, "max_steps": 3000}})",
                           Status::capped);
   EXPECT_TRUE(r.at("warnings").empty());
+}
+
+// A state whose engine time step is beyond the stable bound (a hand-edited checkpoint,
+// say) blows up geometrically; the energy guard stops the run within a few steps and
+// names the cause, the step, the deepest pair and a time step to try.
+TEST(Outcome, UnstableIntegrationFailsWithinAFewSteps) {
+  Spec spec = parse_spec(R"({"geometry": {"W": 5, "Lx": 6, "N": 400}, "material": {"kn": 2e4},
+      "protocol": {"t_start": 2, "theta": 12, "t_transient_max": 20, "t_sample": 1},
+      "numerics": {"threads": 1}})");
+  spec.numerics.max_steps = static_cast<std::uint64_t>(3.0 / time_step(spec));
+  chute::Run settle(spec);
+  ASSERT_EQ(settle.execute(), Status::capped) << settle.diagnostic();
+  RunState state = settle.export_state();
+  state.engine_dt = smallest_contact_duration(spec);  // dt = t_c: beyond 2/omega0
+  const std::uint64_t at = state.step;
+
+  spec.numerics.max_steps = at + 1000;
+  chute::Run run(spec);
+  run.import_state(state);
+  EXPECT_EQ(run.execute(), Status::failed);
+  EXPECT_LE(run.simulation().step_count() - at, 30u);
+  const std::string& why = run.diagnostic();
+  EXPECT_NE(why.find("unstable"), std::string::npos) << why;
+  EXPECT_NE(why.find("step"), std::string::npos) << why;
+  EXPECT_NE(why.find("grains"), std::string::npos) << why;
+  EXPECT_NE(why.find("numerics.dt_over_tc"), std::string::npos) << why;
 }

@@ -84,9 +84,6 @@ TEST(StartFrom, RefusesAStateOfOtherGrainsOrNumerics) {
   Spec more = settled_spec();
   more.geometry.N = 401;
   EXPECT_NE(refusal(more).find("grains"), std::string::npos);
-  Spec skin = settled_spec();
-  skin.numerics.skin = 0.3;
-  EXPECT_NE(refusal(skin).find("skin"), std::string::npos);
   Spec threads = settled_spec();
   threads.numerics.threads = 2;
   EXPECT_NE(refusal(threads).find("thread"), std::string::npos);
@@ -95,6 +92,18 @@ TEST(StartFrom, RefusesAStateOfOtherGrainsOrNumerics) {
   coarse.material.kn = 2e2;
   coarse.numerics.dt_over_tc = 0.2;
   EXPECT_NE(refusal(coarse).find("time step"), std::string::npos);
+}
+
+TEST(StartFrom, AnotherSkinTakesEffectAtTheFirstStep) {
+  Spec s = settled_spec();
+  s.numerics.skin = 0.5;
+  s.numerics.max_steps = 1;
+  chute::Run run(s);
+  run.start_from(settled_state(), 1.0);
+  const std::uint64_t builds = settled_state().contacts.builds;
+  run.execute();
+  EXPECT_EQ(run.simulation().neighbours().skin, 0.5);
+  EXPECT_EQ(run.simulation().neighbours().builds, builds + 1);
 }
 
 TEST(StartFrom, NoCheckpointInsideTheRamp) {

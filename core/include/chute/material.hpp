@@ -38,6 +38,12 @@ inline double verlet_stability_limit(double en) {
   return 2.0 * std::sqrt(1.0 - zeta * zeta) / kPi;
 }
 
+/// Largest dt/t_c a dense bed runs stably at: in a chain of equal grains the fastest mode
+/// has omega_max = sqrt(2) omega0 of a pair, so Verlet needs dt < 2/omega_max, 1/sqrt(2) of
+/// the binary limit (0.449 at e_n = 0.88). Measured (docs/speed-accuracy.md): a soft pile at
+/// 12 deg comes to rest at dt/t_c <= 0.4 and is kept stirred by the integrator at 0.5 and 0.6.
+inline double dense_stability_limit(double en) { return verlet_stability_limit(en) / std::sqrt(2.0); }
+
 inline double grain_mass(double radius) { return (4.0 / 3.0) * kPi * radius * radius * radius * (6.0 / kPi); }
 
 }  // namespace chute

@@ -106,8 +106,9 @@ class Run {
   /// over; the clock, the series and the measurement start afresh at t = 0 in the
   /// transient phase, at this spec's angle. The stiffness moves from the state's k_n to
   /// this spec's geometrically over `ramp_time` (a jump in k_n at fixed overlaps launches
-  /// the bed). Throws std::invalid_argument when the grains, the sidewall gap, the periodic
-  /// length, the skin or the thread count differ, or when this spec's time step is not
+  /// the bed); another skin takes effect at the first step's neighbour rebuild. Throws
+  /// std::invalid_argument when the grains, the sidewall gap, the periodic length or the
+  /// thread count differ, or when this spec's time step is not
   /// stable at the state's stiffness. Not while executing. A run cannot be checkpointed
   /// while its ramp lasts (export_state throws).
   void start_from(const RunState& state, double ramp_time);
@@ -119,6 +120,7 @@ class Run {
   void record_series();
   bool transient_decision();  // true when the transient phase is over
   bool health_check();
+  bool energy_guard();
   Progress progress(double steps_per_s) const;
 
   Spec spec_;
@@ -130,6 +132,8 @@ class Run {
   Status status_ = Status::running;
   std::uint64_t phase_start_step_ = 0;
   std::uint64_t diag_steps_ = 1;
+  std::uint64_t guard_steps_ = 1;   // steps between energy-guard checks
+  double guard_ke_ = -1;            // kinetic energy per grain at the last guard check (not state: re-armed on restart)
   std::vector<SeriesPoint> series_;
   double steady_time_ = -1;
   std::string diagnostic_;

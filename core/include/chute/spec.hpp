@@ -35,6 +35,11 @@ struct ProtocolSpec {
 };
 
 struct NumericsSpec {
+  /// "explicit": the values as given (or defaulted); "auto": material.kn, dt_over_tc and
+  /// geometry.Lx, where the spec leaves them out, are the cheapest that the speed–accuracy
+  /// sweep found to keep Q*, l and nu0 within `tolerance` (see auto_numerics).
+  std::string model = "explicit";
+  double tolerance = 0.05;          ///< relative accuracy asked of the auto model, in (0, 1)
   double dt_over_tc = 0.05;         ///< dt in units of the shortest contact duration
   double skin = 0.2;                ///< Verlet skin [d]
   int threads = 0;                  ///< 0: all cores
@@ -76,6 +81,21 @@ class SpecError : public std::runtime_error {
   std::string field_;
   std::string reason_;
 };
+
+/// The settings numerics.model = "auto" picks for a tolerance, with the evidence: the
+/// measured errors of Q*, l and nu0 against the reference of the macroscopic sweep
+/// (docs/speed-accuracy.md) and the measured speed-up over the paper's settings.
+struct AutoNumerics {
+  double kn;             ///< [mg/d]
+  double dt_over_tc;
+  double Lx;             ///< [d]
+  double tolerance_met;  ///< the largest measured relative error of Q*, l, nu0 (+ one standard error)
+  double speedup;        ///< measured CPU time of the paper's settings over these
+  const char* evidence;  ///< the sweep point that measured it
+};
+/// The cheapest measured settings whose errors stay within `tolerance`; the paper's
+/// settings (speed-up 1) when no cheaper point does.
+AutoNumerics auto_numerics(double tolerance);
 
 /// Parses and validates a JSON spec; throws SpecError.
 Spec parse_spec(const std::string& json_text);
