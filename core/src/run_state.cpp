@@ -11,6 +11,22 @@
 
 namespace chute {
 
+namespace {
+void restore_contacts(NeighbourList& nl, const ContactState& c) {
+  nl.offset = c.offset;
+  nl.partner = c.partner;
+  nl.xi_x = c.xi_x;
+  nl.xi_y = c.xi_y;
+  nl.xi_z = c.xi_z;
+  nl.ref_x = c.ref_x;
+  nl.ref_y = c.ref_y;
+  nl.ref_z = c.ref_z;
+  nl.part_begin = c.part_begin;
+  nl.skin = c.skin;
+  nl.builds = c.builds;
+}
+}  // namespace
+
 RunState Run::export_state() const {
   if (ramping()) {
     throw std::logic_error("export_state: the run is inside the stiffness ramp begun by start_from");
@@ -73,18 +89,7 @@ void Run::import_state(const RunState& s) {
   }
   if (s.threads != sim.params().threads) sim.set_threads(s.threads);
   sim.particles() = s.particles;
-  NeighbourList& nl = sim.neighbours();
-  nl.offset = s.contacts.offset;
-  nl.partner = s.contacts.partner;
-  nl.xi_x = s.contacts.xi_x;
-  nl.xi_y = s.contacts.xi_y;
-  nl.xi_z = s.contacts.xi_z;
-  nl.ref_x = s.contacts.ref_x;
-  nl.ref_y = s.contacts.ref_y;
-  nl.ref_z = s.contacts.ref_z;
-  nl.part_begin = s.contacts.part_begin;
-  nl.skin = s.contacts.skin;
-  nl.builds = s.contacts.builds;
+  restore_contacts(sim.neighbours(), s.contacts);
   sim.wall_history() = s.walls;
   sim.set_clock(s.step, s.time);
   sim.set_gravity(s.gravity);
@@ -158,17 +163,7 @@ void Run::start_from(const RunState& s, double ramp_time) {
   sim.particles() = s.particles;
   std::fill(sim.particles().image_x.begin(), sim.particles().image_x.end(), 0);  // outflow from t = 0
   NeighbourList& nl = sim.neighbours();
-  nl.offset = s.contacts.offset;
-  nl.partner = s.contacts.partner;
-  nl.xi_x = s.contacts.xi_x;
-  nl.xi_y = s.contacts.xi_y;
-  nl.xi_z = s.contacts.xi_z;
-  nl.ref_x = s.contacts.ref_x;
-  nl.ref_y = s.contacts.ref_y;
-  nl.ref_z = s.contacts.ref_z;
-  nl.part_begin = s.contacts.part_begin;
-  nl.builds = s.contacts.builds;
-  nl.skin = s.contacts.skin;
+  restore_contacts(nl, s.contacts);
   if (s.contacts.skin != spec_.numerics.skin) {
     // the list covers the state's skin only: moving its reference positions away makes
     // the first step rebuild it with this spec's skin (the springs carry over as always)
