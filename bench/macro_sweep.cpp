@@ -94,6 +94,7 @@ std::vector<Point> points() {
   add("base55", "baseline", "prep55", 55, 2e5, 0.05, 10, 40);
   add("repeat55", "repeat", "base55", 55, 2e5, 0.05, 10, 40);  // the baseline again, 60 time units later
   add("ref55", "reference", "prep55", 55, 5.6e6, 0.02, 10, 40);
+  add("ref55b", "reference", "ref55", 55, 5.6e6, 0.02, 10, 40);  // the reference's next 60 time units
   add("paper55", "paper", "prepLx25.3", 55, 5.6e6, 0.05, 25.3, 40);
   add("kn5.6e6", "kn", "prep55", 55, 5.6e6, 0.05, 10, 40);
   add("kn1e6", "kn", "prep55", 55, 1e6, 0.05, 10, 40);
@@ -459,9 +460,11 @@ void write_pareto(const fs::path& file, const std::vector<Outcome>& all, const s
     for (const Outcome& a : all) {
       if (a.pt.theta != theta) continue;
       const Outcome& ref = by_name.at(a.pt.reference);
-      if (&ref == &by_name.at(a.pt.name)) {
-        doc.line(ax.map(a.cost), y0, ax.map(a.cost), y0 + ph, "#999", 1, "2,2");
-        doc.text(ax.map(a.cost) - 3, y0 + 12, "reference", "end", 10, "#555");
+      if (a.pt.factor == "reference") {
+        if (a.pt.name == a.pt.reference) {
+          doc.line(ax.map(a.cost), y0, ax.map(a.cost), y0 + ph, "#999", 1, "2,2");
+          doc.text(ax.map(a.cost) - 3, y0 + 12, "reference", "end", 10, "#555");
+        }
         continue;
       }
       const Measured e = relative(a.q.at(q), ref.q.at(q));
@@ -546,6 +549,7 @@ void write_profiles(const fs::path& file, const std::map<std::string, Outcome>& 
 int report(const fs::path& dir, const fs::path& docs) {
   std::vector<Outcome> all;
   std::map<std::string, Outcome> by_name;
+  fs::create_directories(docs);
   for (const Point& p : points()) {
     if (is_prep(p)) continue;
     auto o = load(dir, p);
@@ -560,6 +564,47 @@ int report(const fs::path& dir, const fs::path& docs) {
     by_name[p.name] = *o;
     all.push_back(*o);
   }
+  // Run-to-run scatter: the same settings over two consecutive sampling periods. Block
+  // errors miss fluctuations slower than a block; these pairs measure them. The
+  // reference becomes the mean of its two periods, with the larger of the two estimates
+  // of its uncertainty.
+  std::ofstream scatter(docs / "scatter.csv");
+  scatter << "first,second,quantity,first_value,second_value,relative_scatter_per_run,block_estimate\n";
+  for (const auto& [a_name, b_name] : std::vector<std::pair<std::string, std::string>>{{"base55", "repeat55"}, {"ref55", "ref55b"}}) {
+    if (!by_name.count(a_name) || !by_name.count(b_name)) continue;
+    const Outcome& a = by_name.at(a_name);
+    const Outcome& b = by_name.at(b_name);
+    for (const std::string& q : kQuantities) {
+      const Measured& x = a.q.at(q);
+      const Measured& y = b.q.at(q);
+      const double mean = 0.5 * (x.value + y.value);
+      scatter << a_name << "," << b_name << "," << q << "," << csv_number(x.value) << "," << csv_number(y.value) << ","
+              << csv_number(std::fabs(x.value - y.value) / std::sqrt(2.0) / mean) << ","
+              << csv_number(std::hypot(x.unc, y.unc) / std::sqrt(2.0) / mean) << "\n";
+    }
+  }
+  if (by_name.count("ref55") && by_name.count("ref55b")) {
+    Outcome& r = by_name.at("ref55");
+    const Outcome& b = by_name.at("ref55b");
+    for (const std::string& q : kQuantities) {
+      Measured& x = r.q.at(q);
+      const Measured& y = b.q.at(q);
+      const double spread = 0.5 * std::fabs(x.value - y.value);
+      x.unc = std::max(0.5 * std::hypot(x.unc, y.unc), spread);
+      x.value = 0.5 * (x.value + y.value);
+    }
+    if (r.depth.size() == b.depth.size()) {
+      for (std::size_t k = 0; k < r.depth.size(); ++k) {
+        r.depth[k] = 0.5 * (r.depth[k] + b.depth[k]);
+        r.nu[k] = 0.5 * (r.nu[k] + b.nu[k]);
+        r.vx[k] = 0.5 * (r.vx[k] + b.vx[k]);
+      }
+    }
+    r.cost = 0.5 * (r.cost + b.cost);
+    for (Outcome& o : all) {
+      if (o.pt.name == "ref55") o = r;
+    }
+  }
   std::vector<Outcome> usable;
   for (const Outcome& o : all) {
     if (by_name.count(o.pt.reference)) usable.push_back(o);
@@ -569,7 +614,6 @@ int report(const fs::path& dir, const fs::path& docs) {
     std::cerr << "report: nothing to report\n";
     return 1;
   }
-  fs::create_directories(docs);
   write_csv(docs / "macroscopic.csv", usable, by_name);
   for (double theta : {55.0, 45.0}) {
     const bool any = std::any_of(usable.begin(), usable.end(), [&](const Outcome& o) { return o.pt.theta == theta; });

@@ -7,7 +7,7 @@
 #
 #   bench/macro_sweep.sh [DIR] [BUILD_DIR]   (defaults: sweep-data, build)
 #
-# About 2 CPU-hours in all on the machine of docs/speed-accuracy.md (about 70 min on
+# About 2.5 CPU-hours in all on the machine of docs/speed-accuracy.md (about 80 min on
 # two cores); every point's CPU time is measured.
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
@@ -32,6 +32,6 @@ workers() {
 # preparation: the scenes from scratch, to steady flow
 workers "prep55 prepLx6 prepDepth20 prepDepth60 prep45" "prepLx25.3"
 # measured points, the two lists about equally long
-workers "ref55 kn5.6e6 kn1e6 dt0.02 kn1e5 kn1e4 dt0.1 dt0.2 cheap55" \
+workers "ref55 kn5.6e6 kn1e6 dt0.02 kn1e5 kn1e4 dt0.1 dt0.2 cheap55 skin0.4 skin0.8 ref55b" \
         "paper55 Lx25.3 base55 repeat55 Lx6 depth20 depth60 base45 paper45 cheap45"
 "$bin" report "$dir" docs/speed-accuracy
