@@ -513,8 +513,9 @@ void write_profiles(const fs::path& file, const std::map<std::string, Outcome>& 
   double vmax = 0;
   for (const auto& n : shown) {
     if (!by_name.count(n)) continue;
-    for (double v : by_name.at(n).vx) {
-      if (std::isfinite(v)) vmax = std::max(vmax, v);
+    const Outcome& o = by_name.at(n);
+    for (std::size_t k = 0; k < o.vx.size(); ++k) {
+      if (std::isfinite(o.vx[k]) && std::isfinite(o.depth[k]) && o.depth[k] >= -5) vmax = std::max(vmax, o.vx[k]);
     }
   }
   const svg::Axis ynu{-5, 30, false, mt, mt + ph};

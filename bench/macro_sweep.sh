@@ -7,7 +7,7 @@
 #
 #   bench/macro_sweep.sh [DIR] [BUILD_DIR]   (defaults: sweep-data, build)
 #
-# About 2.5 CPU-hours in all on the machine of docs/speed-accuracy.md (about 80 min on
+# About 2.2 CPU-hours in all on the machine of docs/speed-accuracy.md (about 100 min on
 # two cores); every point's CPU time is measured.
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"

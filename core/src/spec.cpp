@@ -3,6 +3,7 @@
 #include <omp.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cmath>
 #include <set>
 #include <string>
@@ -145,10 +146,11 @@ Spec from_json_value(const json& j) {
   };
   const bool kn_given = given(j.is_object() && j.contains("material") ? &j.at("material") : nullptr, "kn");
   const bool lx_given = given(j.is_object() && j.contains("geometry") ? &j.at("geometry") : nullptr, "Lx");
-  bool dt_given = false;
+  bool dt_given = false, skin_given = false;
   if (const json* n = top.object("numerics")) {
     ObjectReader r(*n, "numerics");
     dt_given = given(n, "dt_over_tc");
+    skin_given = given(n, "skin");
     r.string("model", s.numerics.model);
     r.number("tolerance", s.numerics.tolerance);
     r.number("dt_over_tc", s.numerics.dt_over_tc);
@@ -178,7 +180,8 @@ Spec from_json_value(const json& j) {
     const AutoNumerics a = auto_numerics(s.numerics.tolerance);
     if (!kn_given) s.material.kn = a.kn;
     if (!dt_given) s.numerics.dt_over_tc = a.dt_over_tc;
-    if (!lx_given) s.geometry.Lx = a.Lx;
+    if (!lx_given) s.geometry.Lx = a.Lx(s.geometry.W);
+    if (!skin_given) s.numerics.skin = a.skin;
   }
   validate(s);
   return s;
@@ -332,13 +335,20 @@ void validate(const Spec& s) {
 }
 
 AutoNumerics auto_numerics(double tolerance) {
-  // Measured by bench/macro_sweep.sh (docs/speed-accuracy.md): W = 5, theta = 55 deg,
-  // errors against k_n = 5.6e6, dt/t_c = 0.02; cheapest first.
-  static const std::vector<AutoNumerics> kMeasured = {};
+  // Measured by bench/macro_sweep.sh (docs/speed-accuracy.md): W = 5, theta = 55 deg against
+  // k_n = 5.6e6, dt/t_c = 0.02 (two 60-unit periods), theta = 45 deg against k_n = 5.6e6,
+  // dt/t_c = 0.05. k_n = 1e5, dt/t_c = 0.1, L_X = 2W: Q* +1.8 +- 0.8 %, l +0.4 +- 2.2 %,
+  // nu0 -0.1 +- 0.1 % at 55 deg; +0.8, +0.8, 0.0 % at 45 deg; the run-to-run scatter of a
+  // 60-unit average is up to 3.7 % (Q*) and 2.9 % (l), so 4 % is what the sweep can vouch
+  // for. Skin 0.4 is the cheapest of 0.2, 0.4, 0.8 (same results, 0.77 s per time unit
+  // against 0.95 and 0.85); the paper's settings cost 19.5 s per time unit there.
+  static const std::vector<AutoNumerics> kMeasured = {
+      {1e5, 0.1, 2.0, 0.4, 0.04, 25.4, "sweep points skin0.4 (theta 55) and cheap45"},
+  };
   for (const AutoNumerics& a : kMeasured) {
     if (a.tolerance_met <= tolerance) return a;
   }
-  return AutoNumerics{5.6e6, 0.05, 25.3, 0.0, 1.0, "the paper's settings"};
+  return AutoNumerics{5.6e6, 0.05, 0.0, 0.2, 0.0, 1.0, "the paper's settings"};
 }
 
 }  // namespace chute

@@ -98,13 +98,17 @@ TEST(Spec, AutoModelFillsOnlyWhatTheSpecLeavesOut) {
   const Spec s = parse_spec(R"({"numerics": {"model": "auto"}})");
   EXPECT_EQ(s.material.kn, a.kn);
   EXPECT_EQ(s.numerics.dt_over_tc, a.dt_over_tc);
-  EXPECT_EQ(s.geometry.Lx, a.Lx);
+  EXPECT_EQ(s.geometry.Lx, a.Lx(s.geometry.W));
+  EXPECT_EQ(s.numerics.skin, a.skin);
   EXPECT_LE(a.tolerance_met, 0.05);
+  EXPECT_GT(a.speedup, 1.0);  // the default tolerance buys a cheaper model than the paper's
   // explicit values always win
   const Spec e = parse_spec(R"({"material": {"kn": 3e6}, "geometry": {"Lx": 12}, "numerics": {"model": "auto"}})");
   EXPECT_EQ(e.material.kn, 3e6);
   EXPECT_EQ(e.geometry.Lx, 12.0);
   EXPECT_EQ(e.numerics.dt_over_tc, a.dt_over_tc);
+  const Spec narrow = parse_spec(R"({"geometry": {"W": 5}, "numerics": {"model": "auto"}})");
+  EXPECT_EQ(narrow.geometry.Lx, 10.0);  // 2 W, the shortest length the sweep measured free
   // a tolerance no measured cheap point meets: the paper's settings
   const Spec tight = parse_spec(R"({"numerics": {"model": "auto", "tolerance": 1e-4}})");
   EXPECT_EQ(tight.material.kn, 5.6e6);

@@ -1,6 +1,7 @@
 #pragma once
 // The job spec: one chute flow. Every field is optional; defaults are the paper's set-up.
 // JSON field names are part of the public interface (see docs/spec.md).
+#include <algorithm>
 #include <cstdint>
 #include <optional>
 #include <stdexcept>
@@ -83,18 +84,21 @@ class SpecError : public std::runtime_error {
 };
 
 /// The settings numerics.model = "auto" picks for a tolerance, with the evidence: the
-/// measured errors of Q*, l and nu0 against the reference of the macroscopic sweep
-/// (docs/speed-accuracy.md) and the measured speed-up over the paper's settings.
+/// errors of Q*, l and nu0 the macroscopic sweep measured for them against its reference
+/// (docs/speed-accuracy.md), and the measured speed-up over the paper's settings.
 struct AutoNumerics {
   double kn;             ///< [mg/d]
   double dt_over_tc;
-  double Lx;             ///< [d]
-  double tolerance_met;  ///< the largest measured relative error of Q*, l, nu0 (+ one standard error)
-  double speedup;        ///< measured CPU time of the paper's settings over these
-  const char* evidence;  ///< the sweep point that measured it
+  double Lx_over_W;      ///< L_X = Lx_over_W x W, kept within [10, 25.3] d; 0: the paper's 25.3
+  double skin;           ///< [d]: cost only (the neighbour list is exact at any skin)
+  double tolerance_met;  ///< the accuracy the sweep can vouch for: the larger of the measured
+                         ///< error (+ one standard error) and the run-to-run scatter
+  double speedup;        ///< CPU time per simulated time of the paper's settings over these
+  const char* evidence;  ///< the sweep point that measured them
+  double Lx(double W) const { return Lx_over_W > 0 ? std::clamp(Lx_over_W * W, 10.0, 25.3) : 25.3; }
 };
-/// The cheapest measured settings whose errors stay within `tolerance`; the paper's
-/// settings (speed-up 1) when no cheaper point does.
+/// The cheapest measured settings that meet `tolerance`; the paper's settings (speed-up
+/// 1) when none does.
 AutoNumerics auto_numerics(double tolerance);
 
 /// Parses and validates a JSON spec; throws SpecError.
