@@ -131,8 +131,7 @@ Spec spec_for(const Point& pt) {
   s.seed = 1;
   s.geometry.W = kW;
   s.geometry.Lx = pt.Lx;
-  GeometrySpec deep = s.geometry;
-  s.geometry.N = static_cast<std::int64_t>(std::llround(default_grain_count(deep) * pt.depth / 40.0));
+  s.geometry.N = static_cast<std::int64_t>(std::llround(default_grain_count(s.geometry) * pt.depth / 40.0));
   s.material.kn = pt.kn;
   s.numerics.dt_over_tc = pt.dt_over_tc;
   s.numerics.threads = 1;

@@ -24,6 +24,7 @@
 #include "chute/material.hpp"
 #include "chute/particles.hpp"
 #include "chute/simulation.hpp"
+#include "svg_chart.hpp"
 
 namespace fs = std::filesystem;
 using namespace chute;
@@ -251,24 +252,11 @@ struct Series {
   std::string key, label, colour;
 };
 
-class LogChart {
- public:
-  LogChart(double x0, double x1, double y0, double y1) : x0_(x0), x1_(x1), y0_(y0), y1_(y1) {}
-  double px(double x) const { return kLeft + (std::log10(x) - std::log10(x0_)) / (std::log10(x1_) - std::log10(x0_)) * kPlotW; }
-  double py(double y) const { return kTop + kPlotH - (std::log10(y) - std::log10(y0_)) / (std::log10(y1_) - std::log10(y0_)) * kPlotH; }
-  static constexpr double kLeft = 90, kTop = 50, kPlotW = 620, kPlotH = 440;
-  static constexpr double kWidth = 960, kHeight = 580;
+// chart layout [px]
+constexpr double kLeft = 90, kTop = 50, kPlotW = 620, kPlotH = 440;
+constexpr double kWidth = 960, kHeight = 580;
 
- private:
-  double x0_, x1_, y0_, y1_;
-};
-
-std::string fmt(double v, int prec = 4) {
-  std::ostringstream s;
-  s.precision(prec);
-  s << v;
-  return s.str();
-}
+using svg::fmt;
 
 void write_svg(const fs::path& file, const std::vector<Row>& rows, const std::vector<double>& dts,
                double limit) {
@@ -295,12 +283,13 @@ void write_svg(const fs::path& file, const std::vector<Row>& rows, const std::ve
   }
   const double y1 = std::pow(10.0, std::ceil(std::log10(ymax)));
   const double y0 = floor_err;
-  const LogChart c(1.0, 300.0, y0, y1);
+  const svg::Axis cx{1.0, 300.0, true, kLeft, kLeft + kPlotW};
+  const svg::Axis cy{y0, y1, true, kTop + kPlotH, kTop};
   std::ofstream o(file);
-  o << "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"" << LogChart::kWidth << "\" height=\"" << LogChart::kHeight
+  o << "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"" << kWidth << "\" height=\"" << kHeight
     << "\" font-family=\"sans-serif\" font-size=\"13\">\n";
   o << "<rect width=\"100%\" height=\"100%\" fill=\"white\"/>\n";
-  const double L = LogChart::kLeft, T = LogChart::kTop, W = LogChart::kPlotW, H = LogChart::kPlotH;
+  const double L = kLeft, T = kTop, W = kPlotW, H = kPlotH;
   o << "<text x=\"" << L + W / 2 << "\" y=\"28\" text-anchor=\"middle\" font-size=\"15\">"
     << "Microscopic accuracy of velocity Verlet (k_n = 1e5, e_n = 0.88, mu = 0.5, R = 0.4 and 0.6)</text>\n";
   // decade grid and tick labels
@@ -308,35 +297,35 @@ void write_svg(const fs::path& file, const std::vector<Row>& rows, const std::ve
     for (int m = 1; m < 10; ++m) {
       const double x = m * std::pow(10.0, e);
       if (x > 300.0) break;
-      o << "<line x1=\"" << c.px(x) << "\" y1=\"" << T << "\" x2=\"" << c.px(x) << "\" y2=\"" << T + H
+      o << "<line x1=\"" << cx.map(x) << "\" y1=\"" << T << "\" x2=\"" << cx.map(x) << "\" y2=\"" << T + H
         << "\" stroke=\"" << (m == 1 ? "#bbb" : "#eee") << "\"/>\n";
     }
-    o << "<text x=\"" << c.px(std::pow(10.0, e)) << "\" y=\"" << T + H + 18 << "\" text-anchor=\"middle\">"
+    o << "<text x=\"" << cx.map(std::pow(10.0, e)) << "\" y=\"" << T + H + 18 << "\" text-anchor=\"middle\">"
       << fmt(std::pow(10.0, e)) << "</text>\n";
   }
   for (int e = static_cast<int>(std::lround(std::log10(y0))); e <= std::lround(std::log10(y1)); ++e) {
     const double y = std::pow(10.0, e);
-    o << "<line x1=\"" << L << "\" y1=\"" << c.py(y) << "\" x2=\"" << L + W << "\" y2=\"" << c.py(y)
+    o << "<line x1=\"" << L << "\" y1=\"" << cy.map(y) << "\" x2=\"" << L + W << "\" y2=\"" << cy.map(y)
       << "\" stroke=\"#bbb\"/>\n";
-    o << "<text x=\"" << L - 8 << "\" y=\"" << c.py(y) + 4 << "\" text-anchor=\"end\">10<tspan dy=\"-6\" font-size=\"10\">"
+    o << "<text x=\"" << L - 8 << "\" y=\"" << cy.map(y) + 4 << "\" text-anchor=\"end\">10<tspan dy=\"-6\" font-size=\"10\">"
       << e << "</tspan></text>\n";
   }
   // 1% and 0.5% tolerance lines
   for (double tol : {1e-2, 5e-3}) {
-    o << "<line x1=\"" << L << "\" y1=\"" << c.py(tol) << "\" x2=\"" << L + W << "\" y2=\"" << c.py(tol)
+    o << "<line x1=\"" << L << "\" y1=\"" << cy.map(tol) << "\" x2=\"" << L + W << "\" y2=\"" << cy.map(tol)
       << "\" stroke=\"#555\" stroke-dasharray=\"2,3\"/>\n";
-    o << "<text x=\"" << L + W - 4 << "\" y=\"" << c.py(tol) - 4 << "\" text-anchor=\"end\" font-size=\"11\" fill=\"#555\">"
+    o << "<text x=\"" << L + W - 4 << "\" y=\"" << cy.map(tol) - 4 << "\" text-anchor=\"end\" font-size=\"11\" fill=\"#555\">"
       << fmt(100 * tol) << "%</text>\n";
   }
   // stability limit
   const double xs = 1.0 / limit;
-  o << "<rect x=\"" << L << "\" y=\"" << T << "\" width=\"" << c.px(xs) - L << "\" height=\"" << H
+  o << "<rect x=\"" << L << "\" y=\"" << T << "\" width=\"" << cx.map(xs) - L << "\" height=\"" << H
     << "\" fill=\"#f4cccc\" fill-opacity=\"0.6\"/>\n";
-  o << "<line x1=\"" << c.px(xs) << "\" y1=\"" << T << "\" x2=\"" << c.px(xs) << "\" y2=\"" << T + H
+  o << "<line x1=\"" << cx.map(xs) << "\" y1=\"" << T << "\" x2=\"" << cx.map(xs) << "\" y2=\"" << T + H
     << "\" stroke=\"black\" stroke-width=\"2\" stroke-dasharray=\"6,4\"/>\n";
-  o << "<text x=\"" << c.px(xs) + 6 << "\" y=\"" << T + 16 << "\" font-size=\"12\">Verlet limit dt/t_c = "
+  o << "<text x=\"" << cx.map(xs) + 6 << "\" y=\"" << T + 16 << "\" font-size=\"12\">Verlet limit dt/t_c = "
     << fmt(limit, 3) << "</text>\n";
-  o << "<text x=\"" << c.px(xs) + 6 << "\" y=\"" << T + 31 << "\" font-size=\"12\">(" << fmt(xs, 3)
+  o << "<text x=\"" << cx.map(xs) + 6 << "\" y=\"" << T + 31 << "\" font-size=\"12\">(" << fmt(xs, 3)
     << " steps per contact); unstable left of it</text>\n";
   for (const Series& s : series) {
     for (bool use_max : {true, false}) {
@@ -345,10 +334,10 @@ void write_svg(const fs::path& file, const std::vector<Row>& rows, const std::ve
       for (double d : dts) {
         const double v = value(s.key, d, use_max);
         if (v < 0) continue;
-        path << (first ? "M" : " L") << c.px(1.0 / d) << "," << c.py(v);
+        path << (first ? "M" : " L") << cx.map(1.0 / d) << "," << cy.map(v);
         first = false;
         if (!use_max) {
-          o << "<circle cx=\"" << c.px(1.0 / d) << "\" cy=\"" << c.py(v) << "\" r=\"3\" fill=\"" << s.colour << "\"/>\n";
+          o << "<circle cx=\"" << cx.map(1.0 / d) << "\" cy=\"" << cy.map(v) << "\" r=\"3\" fill=\"" << s.colour << "\"/>\n";
         }
       }
       o << "<path d=\"" << path.str() << "\" fill=\"none\" stroke=\"" << s.colour << "\" stroke-width=\""
