@@ -21,13 +21,8 @@ while [ $# -gt 0 ]; do
   esac
 done
 
-if [ ! -f "$build/build.ninja" ]; then
-  cmake -S "$root" -B "$build" -G Ninja -DCMAKE_BUILD_TYPE=Release -DCHUTE_BUILD_TESTS=OFF >/dev/null
-fi
-if ! ninja -C "$build" -j2 chute_throughput >"$build/throughput-build.log" 2>&1; then
-  cat "$build/throughput-build.log" >&2
-  exit 1
-fi
+. "$root/bench/lib.sh"
+build_target "$build" chute_throughput
 exe="$build/bench/chute_throughput"
 run=("$exe" --states "$state" --threads "$threads" --repeat 1 --steps "$steps")
 "$exe" --states "$state" --prepare-only >/dev/null  # keep the preparation out of the profile

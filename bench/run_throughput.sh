@@ -37,13 +37,8 @@ if [ ${#missing[@]} -gt 0 ]; then
 fi
 
 # build
-if [ ! -f "$build/build.ninja" ]; then
-  cmake -S "$root" -B "$build" -G Ninja -DCMAKE_BUILD_TYPE=Release -DCHUTE_BUILD_TESTS=OFF >/dev/null
-fi
-if ! ninja -C "$build" -j2 chute_throughput >"$build/throughput-build.log" 2>&1; then
-  cat "$build/throughput-build.log" >&2
-  exit 1
-fi
+. "$root/bench/lib.sh"
+build_target "$build" chute_throughput
 exe="$build/bench/chute_throughput"
 
 mpi=(mpirun -np 2 --bind-to none)
