@@ -12,6 +12,7 @@
 // Output: one "state ..." line per state and one "run ..." line per timed run,
 // as key=value pairs for the driver script.
 #include <algorithm>
+#include <bit>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -467,6 +468,28 @@ void describe(const State& st, const chute::Spec& spec) {
       z.back(), st.data.string().c_str());
 }
 
+// FNV-1a over the bits of the whole dynamic state (grains, springs, wall history): equal
+// digests after the same steps mean an engine change kept the trajectory bit for bit
+std::uint64_t state_digest(const chute::Simulation& sim) {
+  std::uint64_t h = 1469598103934665603ull;
+  auto add = [&h](const std::vector<double>& a) {
+    for (double v : a) {
+      const auto bits = std::bit_cast<std::uint64_t>(v);
+      for (int b = 0; b < 64; b += 8) h = (h ^ ((bits >> b) & 0xff)) * 1099511628211ull;
+    }
+  };
+  const chute::Particles& p = sim.particles();
+  for (const auto* a : {&p.x, &p.y, &p.z, &p.vx, &p.vy, &p.vz, &p.wx, &p.wy, &p.wz, &p.fx, &p.fy, &p.fz, &p.tx,
+                        &p.ty, &p.tz}) {
+    add(*a);
+  }
+  const chute::NeighbourList& nl = sim.neighbours();
+  for (const auto* a : {&nl.xi_x, &nl.xi_y, &nl.xi_z}) add(*a);
+  const chute::WallHistory& w = sim.wall_history();
+  for (const auto* a : {&w.lo_x, &w.lo_y, &w.lo_z, &w.hi_x, &w.hi_y, &w.hi_z}) add(*a);
+  return h;
+}
+
 void time_runs(const State& st, const chute::Spec& spec, const Options& o) {
   for (int threads : o.threads) {
     for (int rep = 0; rep < o.repeat; ++rep) {
@@ -477,10 +500,11 @@ void time_runs(const State& st, const chute::Spec& spec, const Options& o) {
       const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
       const double psps = static_cast<double>(st.particles.n) * static_cast<double>(o.steps) / s;
       std::printf("run state=%s engine=chute threads=%d rep=%d particles=%zu steps=%llu seconds=%.4f "
-                  "psps=%.4e rebuilds=%llu contacts=%zu\n",
+                  "psps=%.4e rebuilds=%llu contacts=%zu digest=%016llx\n",
                   st.name.c_str(), threads, rep + 1, st.particles.n,
                   static_cast<unsigned long long>(o.steps), s, psps,
-                  static_cast<unsigned long long>(sim.neighbours().builds - builds0), sim.contacts());
+                  static_cast<unsigned long long>(sim.neighbours().builds - builds0), sim.contacts(),
+                  static_cast<unsigned long long>(state_digest(sim)));
       std::fflush(stdout);
     }
   }

@@ -185,7 +185,34 @@ void NeighbourList::build(const Particles& p, const Box& box, double skin_length
     part_begin[t] = i;
   }
   part_begin[partitions] = n;
+  index_partitions();
   ++builds;
+}
+
+// A grain whose loads all come from rows of its own partition can be finished as soon as
+// its own row is summed; the others (listed by a row of an earlier partition) wait until
+// every partition is done.
+void NeighbourList::index_partitions() {
+  const std::size_t n = offset.empty() ? 0 : offset.size() - 1;
+  const std::size_t parts = part_begin.size() - 1;
+  shared.assign(n, 0);
+  for (std::size_t t = 0; t + 1 < parts; ++t) {
+    const std::size_t next = part_begin[t + 1];
+    for (std::size_t i = part_begin[t]; i < next; ++i) {
+      for (std::uint32_t k = offset[i]; k < offset[i + 1]; ++k) {
+        if (partner[k] >= next) shared[partner[k]] = 1;
+      }
+    }
+  }
+  if (shared_rows.capacity() < n) shared_rows.reserve(n);
+  shared_rows.clear();
+  shared_begin.assign(parts + 1, 0);
+  for (std::size_t t = 0; t < parts; ++t) {
+    for (std::size_t i = part_begin[t]; i < part_begin[t + 1]; ++i) {
+      if (shared[i]) shared_rows.push_back(static_cast<std::uint32_t>(i));
+    }
+    shared_begin[t + 1] = shared_rows.size();
+  }
 }
 
 double NeighbourList::max_displacement2(const Particles& p, const Box& box) const {

@@ -24,6 +24,7 @@ void restore_contacts(NeighbourList& nl, const ContactState& c) {
   nl.part_begin = c.part_begin;
   nl.skin = c.skin;
   nl.builds = c.builds;
+  nl.index_partitions();
 }
 }  // namespace
 

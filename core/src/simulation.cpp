@@ -384,7 +384,7 @@ struct Simulation::GrainEnd {
 // collects the touching ones (and clears the spring of a pair that has separated);
 // (2) the contact law on the collected pairs; (3) the loads, added in list order exactly
 // as a single pass over the list would add them.
-std::size_t Simulation::pair_forces(int part, Load* load, bool finish_rows, bool kick) {
+std::size_t Simulation::pair_forces(int part, Load* load, bool kick) {
   const bool periodic = params_.box.periodic_x;
   const double lx = params_.box.lx;
   const double half_lx = 0.5 * lx;
@@ -400,6 +400,7 @@ std::size_t Simulation::pair_forces(int part, Load* load, bool finish_rows, bool
   double* sx = nl_.xi_x.data();
   double* sy = nl_.xi_y.data();
   double* sz = nl_.xi_z.data();
+  const std::uint8_t* shared = nl_.shared.data();
   std::size_t touching = 0;
   Batch b;
 
@@ -495,7 +496,7 @@ std::size_t Simulation::pair_forces(int part, Load* load, bool finish_rows, bool
 
     // (3) loads in list order
     for (std::size_t c = 0; c < m; ++c) {
-      for (; row < b.i[c]; ++row) end.close_row(load[row], row, acc, finish_rows);
+      for (; row < b.i[c]; ++row) end.close_row(load[row], row, acc, shared[row] == 0);
       acc[0] += b.out[0][c]; acc[1] += b.out[1][c]; acc[2] += b.out[2][c];
       acc[3] -= b.out[3][c]; acc[4] -= b.out[4][c]; acc[5] -= b.out[5][c];
       Load& lj = load[b.j[c]];
@@ -503,7 +504,7 @@ std::size_t Simulation::pair_forces(int part, Load* load, bool finish_rows, bool
       lj.tx -= b.out[6][c]; lj.ty -= b.out[7][c]; lj.tz -= b.out[8][c];
     }
     // rows before i are complete
-    for (; row < i; ++row) end.close_row(load[row], row, acc, finish_rows);
+    for (; row < i; ++row) end.close_row(load[row], row, acc, shared[row] == 0);
   }
   return touching;
 }
@@ -511,8 +512,11 @@ std::size_t Simulation::pair_forces(int part, Load* load, bool finish_rows, bool
 void Simulation::forces(bool kick) {
   const int parts = params_.threads;
   if (parts == 1) {
-    contacts_ = pair_forces(0, loads_[0].data(), true, kick);
+    contacts_ = pair_forces(0, loads_[0].data(), kick);
     return;
+  }
+  if (nl_.shared.size() != p_.n || nl_.shared_begin.size() != static_cast<std::size_t>(parts) + 1) {
+    throw std::logic_error("Simulation: the neighbour list's partitions are not indexed (index_partitions)");
   }
 #pragma omp parallel num_threads(parts)
   {
@@ -520,17 +524,18 @@ void Simulation::forces(bool kick) {
     const int nth = omp_get_num_threads();
     for (int part = tid; part < parts; part += nth) {
       part_contacts_[static_cast<std::size_t>(part)] =
-          pair_forces(part, loads_[static_cast<std::size_t>(part)].data(), part == 0, kick);
+          pair_forces(part, loads_[static_cast<std::size_t>(part)].data(), kick);
     }
 #pragma omp barrier
-    // A grain of partition t gets loads only from partitions 0..t (the list holds
-    // partners j > i): sum those in partition order, resetting them, and finish it.
+    // A grain that a row of an earlier partition lists gets loads from partitions 0..t
+    // (the list holds partners j > i): sum those in partition order, resetting them, and
+    // finish it. Every other grain was finished with its own row.
     const GrainEnd end(*this, kick);
     for (int part = tid; part < parts; part += nth) {
-      if (part == 0) continue;  // finished row by row
-      const std::size_t ib = nl_.part_begin[static_cast<std::size_t>(part)];
-      const std::size_t ie = nl_.part_begin[static_cast<std::size_t>(part) + 1];
-      for (std::size_t i = ib; i < ie; ++i) {
+      const std::size_t sb = nl_.shared_begin[static_cast<std::size_t>(part)];
+      const std::size_t se = nl_.shared_begin[static_cast<std::size_t>(part) + 1];
+      for (std::size_t s = sb; s < se; ++s) {
+        const std::size_t i = nl_.shared_rows[s];
         Load& l0 = loads_[0][i];
         double f[6] = {l0.fx, l0.fy, l0.fz, l0.tx, l0.ty, l0.tz};
         l0 = Load{};

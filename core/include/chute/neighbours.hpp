@@ -26,6 +26,13 @@ class NeighbourList {
   double skin = 0.2;
   std::uint64_t builds = 0;
 
+  // Derived from offset, partner and part_begin by index_partitions(), which build() calls;
+  // whoever sets those three by hand (restoring a checkpoint) calls it too.
+  std::vector<std::uint8_t> shared;          // n: 1 where a row of an earlier partition lists the grain
+  std::vector<std::uint32_t> shared_rows;    // those grains, partition by partition, ascending
+  std::vector<std::size_t> shared_begin;     // partitions + 1: partition t's in [shared_begin[t], [t+1])
+  void index_partitions();
+
   std::size_t pairs() const { return partner.size(); }
 
   /// Rebuilds the list for the current positions, carrying springs over, and

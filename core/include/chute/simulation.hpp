@@ -95,10 +95,9 @@ class Simulation {
   double kick_drift_one(std::size_t i);
   /// Forces for the current positions; with `kick`, also the closing half kick.
   void forces(bool kick);
-  /// Grain–grain contacts of partition `part`, added into its buffer `load`. With
-  /// `finish_rows` (partition 0, which no other partition adds to), each grain is
-  /// finished as soon as its row is done.
-  std::size_t pair_forces(int part, Load* load, bool finish_rows, bool kick);
+  /// Grain–grain contacts of partition `part`, added into its buffer `load`. A grain
+  /// that no earlier partition adds to is finished as soon as its row is done.
+  std::size_t pair_forces(int part, Load* load, bool kick);
   /// Finishes a grain whose pair load f = (force, torque) is summed: sidewalls, closing
   /// half kick, stored force and torque.
   struct GrainEnd;
