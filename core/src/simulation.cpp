@@ -369,13 +369,15 @@ struct Simulation::GrainEnd {
 
   // adds row i's own sums to its load and, with `finish`, finishes grain i
   [[gnu::always_inline]] void close_row(Load& l, std::size_t i, double acc[6], bool finish) const {
-    l.fx += acc[0]; l.fy += acc[1]; l.fz += acc[2];
-    l.tx += acc[3]; l.ty += acc[4]; l.tz += acc[5];
-    acc[0] = acc[1] = acc[2] = acc[3] = acc[4] = acc[5] = 0.0;
     if (finish) {
-      double f[6] = {l.fx, l.fy, l.fz, l.tx, l.ty, l.tz};
+      double f[6] = {l.fx + acc[0], l.fy + acc[1], l.fz + acc[2], l.tx + acc[3], l.ty + acc[4], l.tz + acc[5]};
       l = Load{};
+      acc[0] = acc[1] = acc[2] = acc[3] = acc[4] = acc[5] = 0.0;
       (*this)(i, f);
+    } else {
+      l.fx += acc[0]; l.fy += acc[1]; l.fz += acc[2];
+      l.tx += acc[3]; l.ty += acc[4]; l.tz += acc[5];
+      acc[0] = acc[1] = acc[2] = acc[3] = acc[4] = acc[5] = 0.0;
     }
   }
 };
@@ -422,6 +424,8 @@ std::size_t Simulation::pair_forces(int part, Load* load, bool kick) {
         // every pair is written to the batch, which counts only the touching ones:
         // no branch on the contact test, which goes either way about half the time
         const std::uint32_t j = partner[k];
+        // the partner's load is first touched in (3), after the batch: fetch it now
+        __builtin_prefetch(load + j, 1);
         const PosRad pj = pos[j];
         double dx = pi.x - pj.x;
         if (periodic) dx = dx > half_lx ? dx - lx : (dx < -half_lx ? dx + lx : dx);
