@@ -1,6 +1,8 @@
 // The Verlet list against brute force, across the periodic boundary and many rebuilds.
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <cmath>
 #include <set>
 #include <utility>
 
@@ -105,4 +107,61 @@ TEST(NeighbourList, ContactHistoryIsCarriedAcrossRebuilds) {
     for (std::uint32_t k = nl.offset[i]; k < nl.offset[i + 1]; ++k)
       if (nl.xi_x[k] != 0.0) after.emplace(i, nl.partner[k], nl.xi_x[k]);
   EXPECT_EQ(before, after);
+}
+
+// The grains a partition cannot finish on its own row: exactly those that a row of an
+// earlier partition lists (here grains in random index order, so there are many).
+TEST(NeighbourList, SharedGrainsAreExactlyThoseListedByAnEarlierPartition) {
+  Simulation sim = gas(3);
+  sim.run(500);
+  const NeighbourList& nl = sim.neighbours();
+  const std::size_t n = sim.particles().n;
+  ASSERT_EQ(nl.part_begin.size(), 4u);
+  auto part_of = [&](std::size_t i) {
+    std::size_t t = 0;
+    while (i >= nl.part_begin[t + 1]) ++t;
+    return t;
+  };
+  std::vector<std::uint8_t> expect(n, 0);
+  for (std::size_t i = 0; i < n; ++i) {
+    for (std::uint32_t k = nl.offset[i]; k < nl.offset[i + 1]; ++k) {
+      if (part_of(nl.partner[k]) > part_of(i)) expect[nl.partner[k]] = 1;
+    }
+  }
+  EXPECT_EQ(nl.shared, expect);
+  std::size_t count = 0;
+  for (std::size_t t = 0; t < 3; ++t) {
+    for (std::size_t s = nl.shared_begin[t]; s < nl.shared_begin[t + 1]; ++s) {
+      const std::uint32_t i = nl.shared_rows[s];
+      EXPECT_EQ(part_of(i), t);
+      EXPECT_TRUE(expect[i]);
+      if (s > nl.shared_begin[t]) {
+        EXPECT_LT(nl.shared_rows[s - 1], i);
+      }
+    }
+    count += nl.shared_begin[t + 1] - nl.shared_begin[t];
+  }
+  EXPECT_EQ(count, static_cast<std::size_t>(std::count(expect.begin(), expect.end(), 1)));
+  EXPECT_GT(count, 50u) << "the test must exercise grains shared between partitions";
+}
+
+// With many shared grains, 2 and 3 partitions give the one-thread trajectory to round-off.
+TEST(NeighbourList, PartitionsSharingManyGrainsAgreeWithOneThread) {
+  Simulation one = gas(1);
+  one.run(1500);
+  for (int threads : {2, 3}) {
+    Simulation more = gas(threads);
+    more.run(1500);
+    ASSERT_GT(more.neighbours().shared_rows.size(), 50u);
+    const Particles& p = one.particles();
+    const Particles& q = more.particles();
+    double dx = 0, dv = 0;
+    for (std::size_t i = 0; i < p.n; ++i) {
+      dx = std::max({dx, std::fabs(p.x[i] - q.x[i]), std::fabs(p.y[i] - q.y[i]), std::fabs(p.z[i] - q.z[i])});
+      dv = std::max({dv, std::fabs(p.vx[i] - q.vx[i]), std::fabs(p.vy[i] - q.vy[i]), std::fabs(p.vz[i] - q.vz[i])});
+    }
+    EXPECT_LT(dx, 1e-8) << threads << " threads";
+    EXPECT_LT(dv, 1e-6) << threads << " threads";
+    EXPECT_GT(one.contacts(), 0u);
+  }
 }
