@@ -264,7 +264,7 @@ void Simulation::kick_and_drift() {
     const auto a = arrays;  // a private copy, which no store can reach
     Lane2 w2 = _mm_setzero_pd();
     double w1 = 0;
-#pragma omp for schedule(static)
+#pragma omp for schedule(static) nowait
     for (long long q = 0; q < pairs; ++q) {
       const std::size_t i = begin + 2 * static_cast<std::size_t>(q);
       auto ld = [i](const double* a) { return _mm_loadu_pd(a + i); };
