@@ -386,6 +386,7 @@ struct Simulation::GrainEnd {
 // collects the touching ones (and clears the spring of a pair that has separated);
 // (2) the contact law on the collected pairs; (3) the loads, added in list order exactly
 // as a single pass over the list would add them.
+template <bool kAllOwn>
 std::size_t Simulation::pair_forces(int part, Load* load, bool kick) {
   const bool periodic = params_.box.periodic_x;
   const double lx = params_.box.lx;
@@ -500,7 +501,7 @@ std::size_t Simulation::pair_forces(int part, Load* load, bool kick) {
 
     // (3) loads in list order
     for (std::size_t c = 0; c < m; ++c) {
-      for (; row < b.i[c]; ++row) end.close_row(load[row], row, acc, shared[row] == 0);
+      for (; row < b.i[c]; ++row) end.close_row(load[row], row, acc, kAllOwn || shared[row] == 0);
       acc[0] += b.out[0][c]; acc[1] += b.out[1][c]; acc[2] += b.out[2][c];
       acc[3] -= b.out[3][c]; acc[4] -= b.out[4][c]; acc[5] -= b.out[5][c];
       Load& lj = load[b.j[c]];
@@ -508,7 +509,7 @@ std::size_t Simulation::pair_forces(int part, Load* load, bool kick) {
       lj.tx -= b.out[6][c]; lj.ty -= b.out[7][c]; lj.tz -= b.out[8][c];
     }
     // rows before i are complete
-    for (; row < i; ++row) end.close_row(load[row], row, acc, shared[row] == 0);
+    for (; row < i; ++row) end.close_row(load[row], row, acc, kAllOwn || shared[row] == 0);
   }
   return touching;
 }
@@ -516,7 +517,7 @@ std::size_t Simulation::pair_forces(int part, Load* load, bool kick) {
 void Simulation::forces(bool kick) {
   const int parts = params_.threads;
   if (parts == 1) {
-    contacts_ = pair_forces(0, loads_[0].data(), kick);
+    contacts_ = pair_forces<true>(0, loads_[0].data(), kick);
     return;
   }
   if (nl_.shared.size() != p_.n || nl_.shared_begin.size() != static_cast<std::size_t>(parts) + 1) {
@@ -528,7 +529,9 @@ void Simulation::forces(bool kick) {
     const int nth = omp_get_num_threads();
     for (int part = tid; part < parts; part += nth) {
       part_contacts_[static_cast<std::size_t>(part)] =
-          pair_forces(part, loads_[static_cast<std::size_t>(part)].data(), kick);
+          nl_.shared_begin[static_cast<std::size_t>(part)] == nl_.shared_begin[static_cast<std::size_t>(part) + 1]
+              ? pair_forces<true>(part, loads_[static_cast<std::size_t>(part)].data(), kick)
+              : pair_forces<false>(part, loads_[static_cast<std::size_t>(part)].data(), kick);
     }
 #pragma omp barrier
     // A grain that a row of an earlier partition lists gets loads from partitions 0..t

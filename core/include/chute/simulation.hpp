@@ -96,7 +96,9 @@ class Simulation {
   /// Forces for the current positions; with `kick`, also the closing half kick.
   void forces(bool kick);
   /// Grain–grain contacts of partition `part`, added into its buffer `load`. A grain
-  /// that no earlier partition adds to is finished as soon as its row is done.
+  /// that no earlier partition adds to is finished as soon as its row is done; with
+  /// `kAllOwn` (partition 0, or one that no earlier partition adds to) that is every grain.
+  template <bool kAllOwn>
   std::size_t pair_forces(int part, Load* load, bool kick);
   /// Finishes a grain whose pair load f = (force, torque) is summed: sidewalls, closing
   /// half kick, stored force and torque.
