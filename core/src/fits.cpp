@@ -3,6 +3,7 @@
 #include <Eigen/Dense>
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 
 namespace chute::analysis {
 
@@ -347,7 +348,23 @@ CoshFit fit_sidewall(const std::vector<double>& y, const std::vector<double>& vx
   solve(q, vc, vs);
   fit.ok = true;
   fit.v_c = vc;
-  fit.v_s = vs;
+  // The wall value is an extrapolation: the outermost cell carries a fraction `reach` of the
+  // drop v_c - v_s, and an error there reaches v_s amplified by 1/reach. Past a tenfold
+  // amplification (a wall layer thinner than the cells) v_s is not measured.
+  double eta_out = 0;
+  for (double e : eta) eta_out = std::max(eta_out, std::fabs(e));
+  const double reach = cosh_shape(eta_out, q);
+  constexpr double kMinReach = 0.1;
+  if (reach >= kMinReach) {
+    fit.v_s = vs;
+  } else {
+    char why[200];
+    std::snprintf(why, sizeof why,
+                  "the wall layer (Delta_vx = %.2g d) is thinner than the cells: the fit would extrapolate "
+                  "from |y| = %.3g to the wall with a %.0fx amplification; use a smaller sampling.dy",
+                  q > 0 ? 0.5 * W / q : 0.0, 0.5 * W * eta_out, 1.0 / reach);
+    fit.v_s_reason = why;
+  }
   if (best == 0) {
     fit.delta_reason = "transverse profile no more curved than a parabola: Delta_vx >> W/2";
   } else if (best == grid) {
@@ -506,7 +523,11 @@ Estimate estimate(const FlowProfile& P, const SidewallProfile& S, double W, cons
     details->band_z_hi = win.band_hi;
   }
   if (cof.ok) {
-    e.v[iVs] = cof.v_s;
+    if (finite(cof.v_s)) {
+      e.v[iVs] = cof.v_s;
+    } else {
+      e.fail(iVs, cof.v_s_reason);
+    }
     e.v[iVc] = cof.v_c;
     if (finite(cof.delta)) {
       e.v[iDelta] = cof.delta;

@@ -186,6 +186,34 @@ TEST(Fits, ParabolicTransverseProfileGivesSlidingVelocityButNoDeltaVx) {
   EXPECT_FALSE(f.delta_reason.empty());
 }
 
+// A cosh wall layer (Delta_vx = 0.2 d) sampled by cells of 1 d cannot give the slip velocity
+// at the wall: the fit says so; cells of 0.25 d resolve it.
+TEST(Fits, SlipVelocityIsNotExtrapolatedThroughAWallLayerThinnerThanTheCells) {
+  const double W = 5, delta = 0.2, vc = 3.0, vs = 1.0;
+  auto profile = [&](double dy, std::vector<double>& y, std::vector<double>& v, std::vector<double>& w) {
+    const int cells = static_cast<int>(std::lround(W / dy));
+    for (int j = 0; j < cells; ++j) {
+      y.push_back(-0.5 * W + (j + 0.5) * dy);
+      v.push_back(vc - (vc - vs) * (std::cosh(y.back() / delta) - 1) / (std::cosh(0.5 * W / delta) - 1));
+      w.push_back(1.0);
+    }
+  };
+  std::vector<double> y, v, w;
+  profile(1.0, y, v, w);
+  const CoshFit coarse = fit_sidewall(y, v, w, W);
+  ASSERT_TRUE(coarse.ok) << coarse.reason;
+  EXPECT_NEAR(coarse.v_c, vc, 1e-3);
+  EXPECT_FALSE(std::isfinite(coarse.v_s));
+  EXPECT_NE(coarse.v_s_reason.find("thinner than the cells"), std::string::npos) << coarse.v_s_reason;
+  y.clear(); v.clear(); w.clear();
+  profile(0.25, y, v, w);
+  const CoshFit fine = fit_sidewall(y, v, w, W);
+  ASSERT_TRUE(fine.ok) << fine.reason;
+  EXPECT_NEAR(fine.v_s, vs, 1e-4);
+  EXPECT_NEAR(fine.delta, delta, 1e-4);
+  EXPECT_TRUE(fine.v_s_reason.empty());
+}
+
 TEST(Fits, FitsWithoutDataSayWhyInsteadOfGuessing) {
   // no grains at all
   FlowProfile empty;

@@ -110,8 +110,10 @@ CreepFit fit_creep(const std::vector<double>& z, const std::vector<double>& vx,
 struct CoshFit {
   bool ok = false;
   double v_c = kNaN;      ///< centre velocity [sqrt(gd)]
-  double v_s = kNaN;      ///< sliding velocity at y = +-W/2 [sqrt(gd)]
+  double v_s = kNaN;      ///< sliding velocity at y = +-W/2 [sqrt(gd)]; NaN when the fit
+                          ///< would extrapolate it far beyond the outermost cell
   double delta = kNaN;    ///< Delta_vx [d]; NaN when the profile is no more curved than a parabola
+  std::string v_s_reason;
   std::string delta_reason;
   std::string reason;
 };
