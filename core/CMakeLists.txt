@@ -13,6 +13,12 @@ foreach(area measure checkpoint)
     include(${CMAKE_CURRENT_SOURCE_DIR}/${area}.cmake)  # appends to CHUTE_CORE_SOURCES
   endif()
 endforeach()
+# the four-lane contact law: one file compiled for AVX2 (without FMA, so that it gives the
+# bits of the two-lane law), chosen at run time on CPUs that have it
+if(CMAKE_SYSTEM_PROCESSOR MATCHES "^(x86_64|AMD64|amd64)$")
+  list(APPEND CHUTE_CORE_SOURCES src/pair_lanes_avx2.cpp)
+  set_source_files_properties(src/pair_lanes_avx2.cpp PROPERTIES COMPILE_OPTIONS "-mavx2;-mno-fma;-ffp-contract=off")
+endif()
 add_library(chute_core STATIC ${CHUTE_CORE_SOURCES})
 add_library(chute::core ALIAS chute_core)
 target_include_directories(chute_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)

@@ -2,29 +2,35 @@
 
 #include <omp.h>
 
-// the pair loop runs two contacts at a time where SSE2 is there (every x86-64)
-#if defined(__SSE2__) && !defined(CHUTE_SCALAR_PAIRS)
-#define CHUTE_PAIR_LANES 1
-#include <emmintrin.h>
-#else
-#define CHUTE_PAIR_LANES 0
-#endif
-
 #include <algorithm>
 #include <bit>
 #include <cmath>
+#include <cstddef>
 #include <stdexcept>
 
 #include "chute/contact/normal.hpp"
 #include "chute/contact/tangential.hpp"
+#include "pair_lanes.hpp"
 
 namespace chute {
+
+using namespace detail;
+
+namespace {
+inline std::uint64_t spring_bits(double a, double b, double c) {
+  return std::bit_cast<std::uint64_t>(a) | std::bit_cast<std::uint64_t>(b) | std::bit_cast<std::uint64_t>(c);
+}
+inline bool nonzero(double a, double b, double c) { return spring_bits(a, b, c) != 0; }
+}  // namespace
 
 Simulation::Simulation(Particles particles, EngineParams params)
     : p_(std::move(particles)), params_(params) {
   if (params_.threads < 1) throw std::invalid_argument("threads must be >= 1");
   if (!(params_.dt > 0)) throw std::invalid_argument("dt must be > 0");
   zeta_ = damping_ratio(params_.material.en);
+#if CHUTE_PAIR_LANES_AVX2
+  wide_ = params_.wide_lanes && have_avx2();
+#endif
   kt_ = params_.material.kn * params_.material.kt_over_kn;
   const std::size_t n = p_.n;
   for (auto* a : {&wall_.lo_x, &wall_.lo_y, &wall_.lo_z, &wall_.hi_x, &wall_.hi_y, &wall_.hi_z}) {
@@ -78,115 +84,6 @@ void Simulation::pack_all() {
   }
 }
 
-namespace {
-
-// ---- the grain–grain contact law, one contact per lane ----
-//
-// contact::normal_force and contact::tangential_force written with selects instead of
-// branches, operation for operation in the same order, so that each lane gives the bits
-// the scalar law gives. V is double (one lane) or a pair of doubles (SSE2, which every
-// x86-64 has; packed IEEE arithmetic rounds each lane as scalar arithmetic does).
-
-inline double lane_sqrt(double x) { return std::sqrt(x); }
-inline double lane_abs(double x) { return std::fabs(x); }
-inline double lane_select(bool m, double a, double b) { return m ? a : b; }
-template <class V> V splat(double x);
-template <> inline double splat<double>(double x) { return x; }
-
-#if CHUTE_PAIR_LANES
-using Lane2 = double __attribute__((vector_size(16)));  // + - * / and comparisons work lane-wise
-inline Lane2 lane_sqrt(Lane2 x) { return _mm_sqrt_pd(x); }
-inline Lane2 lane_abs(Lane2 x) { return _mm_andnot_pd(_mm_set1_pd(-0.0), x); }
-template <class M>
-inline Lane2 lane_select(M m, Lane2 a, Lane2 b) {
-  const Lane2 mask = reinterpret_cast<Lane2>(m);
-  return _mm_or_pd(_mm_and_pd(mask, a), _mm_andnot_pd(mask, b));
-}
-template <> inline Lane2 splat<Lane2>(double x) { return _mm_set1_pd(x); }
-#endif
-
-struct PairLaw {
-  double kn, kt, mu, two_zeta_sqrt_kn, dt;
-};
-
-// One contact: separation d = r_i - r_j with |d|^2 = r2 < (ri + rj)^2, effective mass,
-// velocities, spring (advanced in place). Out: force on i (f), torques -ti_arm on i and
-// -tj_arm on j, as in the pair loop (li (n x F_t) and lj (n x F_t)).
-template <class V>
-struct ContactLanes {
-  V dx, dy, dz, r2, ri, rj, meff;
-  V vix, viy, viz, wix, wiy, wiz, vjx, vjy, vjz, wjx, wjy, wjz;
-  V sx, sy, sz;
-  V fx, fy, fz, tix, tiy, tiz, tjx, tjy, tjz;
-};
-
-template <class V>
-inline void contact_lanes(const PairLaw& law, ContactLanes<V>& c) {
-  const V one = splat<V>(1.0), half = splat<V>(0.5), zero = splat<V>(0.0);
-  // geometry and normal force
-  const V r = lane_sqrt(c.r2);
-  const V inv = one / r;
-  const V nx = inv * c.dx, ny = inv * c.dy, nz = inv * c.dz;
-  const V delta = (c.ri + c.rj) - r;
-  const V vijx = c.vix - c.vjx, vijy = c.viy - c.vjy, vijz = c.viz - c.vjz;
-  const V vn = vijx * nx + vijy * ny + vijz * nz;
-  const V fn = splat<V>(law.kn) * delta - (splat<V>(law.two_zeta_sqrt_kn) * lane_sqrt(c.meff)) * vn;
-  // slip velocity at the contact point (lever arms R - delta/2)
-  const V li = c.ri - half * delta;
-  const V lj = c.rj - half * delta;
-  const V rotx = li * c.wix + lj * c.wjx, roty = li * c.wiy + lj * c.wjy, rotz = li * c.wiz + lj * c.wjz;
-  const V vtx = (vijx - vn * nx) - (roty * nz - rotz * ny);
-  const V vty = (vijy - vn * ny) - (rotz * nx - rotx * nz);
-  const V vtz = (vijz - vn * nz) - (rotx * ny - roty * nx);
-  // spring turned into the tangent plane, keeping its length
-  V sx = c.sx, sy = c.sy, sz = c.sz;
-  const V along = sx * nx + sy * ny + sz * nz;
-  const V before = sx * sx + sy * sy + sz * sz;
-  V px = sx - along * nx, py = sy - along * ny, pz = sz - along * nz;
-  const V after = px * px + py * py + pz * pz;
-  // (x * 1 is x: a lane that keeps its spring multiplies by one)
-  const V keep = lane_select(after > splat<V>(1e-300), lane_sqrt(before / after), one);
-  const auto turned = along != zero;
-  sx = lane_select(turned, px * keep, sx);
-  sy = lane_select(turned, py * keep, sy);
-  sz = lane_select(turned, pz * keep, sz);
-  // stretch, then the Coulomb cap
-  sx = sx + splat<V>(law.dt) * vtx;
-  sy = sy + splat<V>(law.dt) * vty;
-  sz = sz + splat<V>(law.dt) * vtz;
-  const V mkt = splat<V>(-law.kt);
-  V ftx = mkt * sx, fty = mkt * sy, ftz = mkt * sz;
-  const V cap = splat<V>(law.mu) * lane_abs(fn);
-  const V ft2 = ftx * ftx + fty * fty + ftz * ftz;
-  const V shrink = lane_select(ft2 > cap * cap, cap / lane_sqrt(ft2), one);
-  sx = sx * shrink; sy = sy * shrink; sz = sz * shrink;
-  ftx = ftx * shrink; fty = fty * shrink; ftz = ftz * shrink;
-  c.sx = sx; c.sy = sy; c.sz = sz;
-  // force on i and the torque arms n x F_t
-  c.fx = fn * nx + ftx;
-  c.fy = fn * ny + fty;
-  c.fz = fn * nz + ftz;
-  const V cx = ny * ftz - nz * fty, cy = nz * ftx - nx * ftz, cz = nx * fty - ny * ftx;
-  c.tix = li * cx; c.tiy = li * cy; c.tiz = li * cz;
-  c.tjx = lj * cx; c.tjy = lj * cy; c.tjz = lj * cz;
-}
-
-inline std::uint64_t spring_bits(double a, double b, double c) {
-  return std::bit_cast<std::uint64_t>(a) | std::bit_cast<std::uint64_t>(b) | std::bit_cast<std::uint64_t>(c);
-}
-inline bool nonzero(double a, double b, double c) { return spring_bits(a, b, c) != 0; }
-
-// Touching pairs of one stretch of the list, gathered before the contact law runs on them
-// two at a time; one spare entry pads an odd count.
-constexpr std::size_t kBatch = 256;
-struct Batch {
-  alignas(16) double dx[kBatch + 1], dy[kBatch + 1], dz[kBatch + 1], r2[kBatch + 1];
-  alignas(16) double ri[kBatch + 1], rj[kBatch + 1];
-  alignas(16) double out[9][kBatch + 1];
-  std::uint32_t k[kBatch + 1], i[kBatch + 1], j[kBatch + 1];
-};
-
-}  // namespace
 
 // first half kick and drift of mobile grain i, with the packed copies refreshed;
 // returns its squared displacement since the last neighbour build
@@ -451,7 +348,14 @@ std::size_t Simulation::pair_forces(int part, Load* load, bool kick) {
     touching += m;
 
     // (2) the contact law
+#if CHUTE_PAIR_LANES_AVX2
+    if (wide_) {
+      static_assert(sizeof(Motion) == 8 * sizeof(double) && offsetof(Motion, m) == 6 * sizeof(double));
+      contact_law_avx2(law, b, m, reinterpret_cast<const double*>(mot), p_.n_frozen, sx, sy, sz);
+    } else
+#endif
 #if CHUTE_PAIR_LANES
+    {
     if (m & 1) {
       b.dx[m] = b.dx[m - 1]; b.dy[m] = b.dy[m - 1]; b.dz[m] = b.dz[m - 1]; b.r2[m] = b.r2[m - 1];
       b.ri[m] = b.ri[m - 1]; b.rj[m] = b.rj[m - 1];
@@ -480,6 +384,7 @@ std::size_t Simulation::pair_forces(int part, Load* load, bool kick) {
       _mm_store_pd(b.out[0] + c, cl.fx); _mm_store_pd(b.out[1] + c, cl.fy); _mm_store_pd(b.out[2] + c, cl.fz);
       _mm_store_pd(b.out[3] + c, cl.tix); _mm_store_pd(b.out[4] + c, cl.tiy); _mm_store_pd(b.out[5] + c, cl.tiz);
       _mm_store_pd(b.out[6] + c, cl.tjx); _mm_store_pd(b.out[7] + c, cl.tjy); _mm_store_pd(b.out[8] + c, cl.tjz);
+    }
     }
 #else
     for (std::size_t c = 0; c < m; ++c) {

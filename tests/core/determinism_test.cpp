@@ -17,7 +17,7 @@ Spec small_spec() {
                         "material": {"kn": 2e4}, "numerics": {"dt_over_tc": 0.05}})");
 }
 
-Simulation make(const Spec& spec, int threads) {
+Simulation make(const Spec& spec, int threads, bool wide_lanes = true) {
   ChuteScene scene = build_chute(spec);
   EngineParams ep;
   ep.material = Material{spec.material.kn, spec.material.kt_over_kn, spec.material.en, spec.material.mu_gg,
@@ -27,6 +27,7 @@ Simulation make(const Spec& spec, int threads) {
   ep.dt = time_step(spec);
   ep.skin = spec.numerics.skin;
   ep.threads = threads;
+  ep.wide_lanes = wide_lanes;
   return Simulation(std::move(scene.particles), ep);
 }
 
@@ -69,6 +70,25 @@ TEST(Determinism, OneAndTwoThreadsAgreeToRoundOff) {
   const Particles& q = b.particles();
   EXPECT_LT(max_diff(p.x, q.x) + max_diff(p.y, q.y) + max_diff(p.z, q.z), 1e-8);
   EXPECT_LT(max_diff(p.vx, q.vx) + max_diff(p.vy, q.vy) + max_diff(p.vz, q.vz), 1e-6);
+}
+
+// The contact law four contacts at a time (AVX2, where the CPU has it) and two at a time
+// (SSE2) give the same bits, so results do not depend on which one a machine runs.
+TEST(Determinism, FourLaneAndTwoLaneContactLawsAreBitIdentical) {
+  for (int threads : {1, 2}) {
+    Simulation a = make(small_spec(), threads, true);
+    Simulation b = make(small_spec(), threads, false);
+    a.run(15000);  // until the grains have landed on the base
+    b.run(15000);
+    ASSERT_GT(a.contacts(), 150u);
+    const Particles& p = a.particles();
+    const Particles& q = b.particles();
+    EXPECT_TRUE(same_bytes(p.x, q.x) && same_bytes(p.y, q.y) && same_bytes(p.z, q.z)) << threads;
+    EXPECT_TRUE(same_bytes(p.vx, q.vx) && same_bytes(p.wx, q.wx) && same_bytes(p.fx, q.fx) && same_bytes(p.tz, q.tz))
+        << threads;
+    EXPECT_TRUE(same_bytes(a.neighbours().xi_x, b.neighbours().xi_x) &&
+                same_bytes(a.neighbours().xi_z, b.neighbours().xi_z)) << threads;
+  }
 }
 
 TEST(Determinism, DifferentSeedsGiveDifferentScenes) {

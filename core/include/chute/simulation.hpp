@@ -25,6 +25,9 @@ struct EngineParams {
   double dt = 1e-5;        ///< time step [sqrt(d/g)]
   double skin = 0.2;       ///< Verlet skin [d]
   int threads = 1;         ///< partitions and OpenMP threads, >= 1
+  /// The contact law four contacts at a time where the CPU has AVX2 (the same bits as two at
+  /// a time; false forces two, for comparing them).
+  bool wide_lanes = true;
 };
 
 /// Contact history of each grain with the two sidewalls (y = -W/2 and y = +W/2).
@@ -110,6 +113,7 @@ class Simulation {
   NeighbourList nl_;
   WallHistory wall_;
   double zeta_ = 0;
+  bool wide_ = false;  // the four-lane contact law runs
   double kt_ = 0;
   double time_ = 0;
   std::uint64_t step_ = 0;
