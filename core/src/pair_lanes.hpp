@@ -41,9 +41,28 @@ struct Batch {
   std::uint32_t k[kBatchRoom], i[kBatchRoom], j[kBatchRoom];
 };
 
+// The particle arrays the opening kick and drift read and write, as raw pointers (stores
+// through vector types may alias anything), and the packed copies it refreshes: 4 doubles
+// per grain (x, y, z, r) and 8 (v, w, mass, unused).
+struct GrainArrays {
+  double *x, *y, *z, *vx, *vy, *vz, *wx, *wy, *wz;
+  const double *fx, *fy, *fz, *tx, *ty, *tz, *inv_mass, *inv_inertia, *radius, *mass, *ref_x, *ref_y, *ref_z;
+  double *pos, *motion;
+};
+struct DriftStep {
+  double h, dt, gx, gy, gz, lx;
+  bool periodic;
+};
+
 #if CHUTE_PAIR_LANES_AVX2
-/// Whether this CPU runs contact_law_avx2.
+/// Whether this CPU runs contact_law_avx2 and kick_drift_avx2.
 bool have_avx2();
+/// Opening half kick and drift of grains [begin, begin + 4 groups), four at a time, lane for
+/// lane the arithmetic of Simulation::kick_drift_one. A group in which a grain crosses the
+/// periodic boundary is left as it is and its first grain written to `skipped`; returns how
+/// many were. `worst` becomes at least the largest squared displacement since the last build.
+std::size_t kick_drift_avx2(const GrainArrays& a, const DriftStep& s, std::size_t begin, std::size_t groups,
+                            std::uint32_t* skipped, double& worst);
 /// The contact law on the first `m` pairs of the batch, four at a time (m is padded to a
 /// multiple of four by repeating the last pair); `motion` holds 8 doubles per grain
 /// (v, w, mass, unused); the springs sx, sy, sz are advanced in place; the loads go to

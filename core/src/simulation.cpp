@@ -60,6 +60,7 @@ void Simulation::set_threads(int threads) {
   loads_.resize(static_cast<std::size_t>(threads));
   for (auto& b : loads_) b.assign(p_.n, Load{});
   part_contacts_.assign(static_cast<std::size_t>(threads), 0);
+  skipped_.assign(static_cast<std::size_t>(threads), std::vector<std::uint32_t>(p_.n / 4 + 1));
 }
 
 void Simulation::refresh_forces() {
@@ -148,19 +149,31 @@ void Simulation::kick_and_drift() {
   const Lane2 lx = _mm_set1_pd(params_.box.lx);
   const Lane2 half_lx = _mm_set1_pd(0.5 * params_.box.lx);
   const Lane2 zero = _mm_setzero_pd();
-  // the arrays as raw pointers: stores through SSE2 types may alias anything
-  const struct {
-    double *x, *y, *z, *vx, *vy, *vz, *wx, *wy, *wz;
-    const double *fx, *fy, *fz, *tx, *ty, *tz, *inv_mass, *inv_inertia, *radius, *mass, *ref_x, *ref_y, *ref_z;
-  } arrays{p.x.data(), p.y.data(), p.z.data(), p.vx.data(), p.vy.data(), p.vz.data(), p.wx.data(), p.wy.data(),
-      p.wz.data(), p.fx.data(), p.fy.data(), p.fz.data(), p.tx.data(), p.ty.data(), p.tz.data(),
+  const GrainArrays arrays{p.x.data(), p.y.data(), p.z.data(), p.vx.data(), p.vy.data(), p.vz.data(), p.wx.data(),
+      p.wy.data(), p.wz.data(), p.fx.data(), p.fy.data(), p.fz.data(), p.tx.data(), p.ty.data(), p.tz.data(),
       p.inv_mass.data(), p.inv_inertia.data(), p.radius.data(), p.mass.data(), nl_.ref_x.data(),
-      nl_.ref_y.data(), nl_.ref_z.data()};
+      nl_.ref_y.data(), nl_.ref_z.data(), &pos[0].x, &mot[0].vx};
+  const std::size_t groups = mobile / 4;
 #pragma omp parallel num_threads(params_.threads) if (params_.threads > 1) reduction(max : worst)
   {
     const auto a = arrays;  // a private copy, which no store can reach
     Lane2 w2 = _mm_setzero_pd();
     double w1 = 0;
+#if CHUTE_PAIR_LANES_AVX2
+    if (wide_) {
+      // four grains at a time, each thread a contiguous range of groups
+      const std::size_t tid = static_cast<std::size_t>(omp_get_thread_num());
+      const std::size_t nth = static_cast<std::size_t>(omp_get_num_threads());
+      const std::size_t g0 = groups * tid / nth, g1 = groups * (tid + 1) / nth;
+      const DriftStep ds{0.5 * params_.dt, params_.dt, params_.gravity.x, params_.gravity.y, params_.gravity.z,
+                         params_.box.lx, periodic};
+      std::uint32_t* skipped = skipped_[tid].data();
+      const std::size_t ns = kick_drift_avx2(a, ds, begin + 4 * g0, g1 - g0, skipped, w1);
+      for (std::size_t s = 0; s < ns; ++s) {
+        for (std::size_t q = 0; q < 4; ++q) w1 = std::max(w1, kick_drift_one(skipped[s] + q));
+      }
+    } else
+#endif
 #pragma omp for schedule(static) nowait
     for (long long q = 0; q < pairs; ++q) {
       const std::size_t i = begin + 2 * static_cast<std::size_t>(q);
@@ -205,7 +218,10 @@ void Simulation::kick_and_drift() {
     }
     worst = std::max({worst, w1, w2[0], w2[1]});
   }
-  if (mobile % 2 != 0) worst = std::max(worst, kick_drift_one(p.n - 1));
+  // the grains left over by the groups of four or two
+  for (std::size_t i = begin + (wide_ ? 4 * groups : 2 * static_cast<std::size_t>(pairs)); i < p.n; ++i) {
+    worst = std::max(worst, kick_drift_one(i));
+  }
 #else
   const long long lb = static_cast<long long>(begin);
   const long long le = static_cast<long long>(p.n);
