@@ -96,6 +96,8 @@ inline Lane2 lane_select(M m, Lane2 a, Lane2 b) {
   return _mm_or_pd(_mm_and_pd(mask, a), _mm_andnot_pd(mask, b));
 }
 template <> inline Lane2 splat<Lane2>(double x) { return _mm_set1_pd(x); }
+inline Lane2 load_lanes(const double* p, Lane2) { return _mm_loadu_pd(p); }
+inline void store_lanes(double* p, Lane2 v) { _mm_storeu_pd(p, v); }
 #endif
 
 #if defined(__AVX2__)
@@ -107,6 +109,8 @@ inline Lane4 lane_select(M m, Lane4 a, Lane4 b) {
   return _mm256_blendv_pd(b, a, reinterpret_cast<Lane4>(m));
 }
 template <> inline Lane4 splat<Lane4>(double x) { return _mm256_set1_pd(x); }
+inline Lane4 load_lanes(const double* p, Lane4) { return _mm256_loadu_pd(p); }
+inline void store_lanes(double* p, Lane4 v) { _mm256_storeu_pd(p, v); }
 #endif
 
 
@@ -170,6 +174,61 @@ inline void contact_lanes(const PairLaw& law, ContactLanes<V>& c) {
   const V cx = ny * ftz - nz * fty, cy = nz * ftx - nx * ftz, cz = nx * fty - ny * ftx;
   c.tix = li * cx; c.tiy = li * cy; c.tiz = li * cz;
   c.tjx = lj * cx; c.tjy = lj * cy; c.tjz = lj * cz;
+}
+
+
+// ---- the opening half kick and drift, one grain per lane ----
+
+template <class V>
+struct DriftLanes {
+  V h, dt, gx, gy, gz, lx, half_lx;
+  bool periodic;
+  explicit DriftLanes(const DriftStep& s)
+      : h(splat<V>(s.h)), dt(splat<V>(s.dt)), gx(splat<V>(s.gx)), gy(splat<V>(s.gy)), gz(splat<V>(s.gz)),
+        lx(splat<V>(s.lx)), half_lx(splat<V>(0.5 * s.lx)), periodic(s.periodic) {}
+};
+
+template <class V>
+struct Drifted {
+  V x, y, z, vx, vy, vz, wx, wy, wz, r, m, disp2;
+};
+
+// where the grains from i on would move: the periodic wrap is the caller's to test
+template <class V>
+inline V drifted_x(const GrainArrays& a, const DriftLanes<V>& s, std::size_t i) {
+  auto ld = [i](const double* p) { return load_lanes(p + i, V{}); };
+  return ld(a.x) + s.dt * (ld(a.vx) + s.h * (ld(a.fx) * ld(a.inv_mass) + s.gx));
+}
+
+// kick and drift of the grains from i on, x from drifted_x (no grain crossing the periodic
+// boundary), stored to the particle arrays; the packed copies are the caller's. The
+// arithmetic of Simulation::kick_drift_one, lane for lane.
+template <class V>
+inline Drifted<V> kick_drift_lanes(const GrainArrays& a, const DriftLanes<V>& s, std::size_t i, V x) {
+  auto ld = [i](const double* p) { return load_lanes(p + i, V{}); };
+  auto st = [i](double* p, V v) { store_lanes(p + i, v); };
+  Drifted<V> d;
+  const V im = ld(a.inv_mass), iI = ld(a.inv_inertia);
+  d.vx = ld(a.vx) + s.h * (ld(a.fx) * im + s.gx);
+  d.vy = ld(a.vy) + s.h * (ld(a.fy) * im + s.gy);
+  d.vz = ld(a.vz) + s.h * (ld(a.fz) * im + s.gz);
+  d.wx = ld(a.wx) + s.h * ld(a.tx) * iI;
+  d.wy = ld(a.wy) + s.h * ld(a.ty) * iI;
+  d.wz = ld(a.wz) + s.h * ld(a.tz) * iI;
+  st(a.vx, d.vx); st(a.vy, d.vy); st(a.vz, d.vz);
+  st(a.wx, d.wx); st(a.wy, d.wy); st(a.wz, d.wz);
+  d.x = x;
+  d.y = ld(a.y) + s.dt * d.vy;
+  d.z = ld(a.z) + s.dt * d.vz;
+  st(a.x, d.x); st(a.y, d.y); st(a.z, d.z);
+  d.r = ld(a.radius);
+  d.m = ld(a.mass);
+  V dx = d.x - ld(a.ref_x);
+  if (s.periodic) dx = lane_select(dx > s.half_lx, dx - s.lx, lane_select(dx < -s.half_lx, dx + s.lx, dx));
+  const V dy = d.y - ld(a.ref_y);
+  const V dz = d.z - ld(a.ref_z);
+  d.disp2 = dx * dx + dy * dy + dz * dz;
+  return d;
 }
 
 }  // namespace

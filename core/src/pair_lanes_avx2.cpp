@@ -91,52 +91,33 @@ void contact_law_avx2(const PairLaw& law, Batch& b, std::size_t m, const double*
   }
 }
 
-std::size_t kick_drift_avx2(const GrainArrays& a, const DriftStep& s, std::size_t begin, std::size_t groups,
+std::size_t kick_drift_avx2(const GrainArrays& a, const DriftStep& step, std::size_t begin, std::size_t groups,
                             std::uint32_t* skipped, double& worst) {
-  const Lane4 h = _mm256_set1_pd(s.h), dt = _mm256_set1_pd(s.dt);
-  const Lane4 gx = _mm256_set1_pd(s.gx), gy = _mm256_set1_pd(s.gy), gz = _mm256_set1_pd(s.gz);
-  const Lane4 lx = _mm256_set1_pd(s.lx), half_lx = _mm256_set1_pd(0.5 * s.lx), zero = _mm256_setzero_pd();
+  const DriftLanes<Lane4> s(step);
+  const Lane4 zero = _mm256_setzero_pd();
   Lane4 w = zero;
   std::size_t n_skipped = 0;
+  // packed copies: 4 x 4 transposes of (x y z r), (vx vy vz wx) and (wy wz m 0)
+  auto transpose_store = [](double* out, std::size_t stride, Lane4 c0, Lane4 c1, Lane4 c2, Lane4 c3) {
+    const Lane4 t0 = _mm256_unpacklo_pd(c0, c1), t1 = _mm256_unpackhi_pd(c0, c1);
+    const Lane4 t2 = _mm256_unpacklo_pd(c2, c3), t3 = _mm256_unpackhi_pd(c2, c3);
+    _mm256_store_pd(out, _mm256_permute2f128_pd(t0, t2, 0x20));
+    _mm256_store_pd(out + stride, _mm256_permute2f128_pd(t1, t3, 0x20));
+    _mm256_store_pd(out + 2 * stride, _mm256_permute2f128_pd(t0, t2, 0x31));
+    _mm256_store_pd(out + 3 * stride, _mm256_permute2f128_pd(t1, t3, 0x31));
+  };
   for (std::size_t g = 0; g < groups; ++g) {
     const std::size_t i = begin + 4 * g;
-    auto ld = [i](const double* p) { return Lane4(_mm256_loadu_pd(p + i)); };
-    auto st = [i](double* p, Lane4 v) { _mm256_storeu_pd(p + i, v); };
-    const Lane4 x = ld(a.x) + dt * (ld(a.vx) + h * (ld(a.fx) * ld(a.inv_mass) + gx));
-    if (s.periodic && _mm256_movemask_pd(_mm256_or_pd(x >= lx, x < zero)) != 0) {
+    const Lane4 x = drifted_x(a, s, i);
+    if (s.periodic && _mm256_movemask_pd(_mm256_or_pd(x >= s.lx, x < zero)) != 0) {
       skipped[n_skipped++] = static_cast<std::uint32_t>(i);
       continue;
     }
-    const Lane4 im = ld(a.inv_mass), iI = ld(a.inv_inertia);
-    const Lane4 vx = ld(a.vx) + h * (ld(a.fx) * im + gx);
-    const Lane4 vy = ld(a.vy) + h * (ld(a.fy) * im + gy);
-    const Lane4 vz = ld(a.vz) + h * (ld(a.fz) * im + gz);
-    const Lane4 wx = ld(a.wx) + h * ld(a.tx) * iI;
-    const Lane4 wy = ld(a.wy) + h * ld(a.ty) * iI;
-    const Lane4 wz = ld(a.wz) + h * ld(a.tz) * iI;
-    st(a.vx, vx); st(a.vy, vy); st(a.vz, vz);
-    st(a.wx, wx); st(a.wy, wy); st(a.wz, wz);
-    const Lane4 y = ld(a.y) + dt * vy;
-    const Lane4 z = ld(a.z) + dt * vz;
-    st(a.x, x); st(a.y, y); st(a.z, z);
-    const Lane4 r = ld(a.radius), m = ld(a.mass);
-    // packed copies: 4 x 4 transposes of (x y z r), (vx vy vz wx) and (wy wz m 0)
-    auto transpose_store = [](double* out, std::size_t stride, Lane4 c0, Lane4 c1, Lane4 c2, Lane4 c3) {
-      const Lane4 t0 = _mm256_unpacklo_pd(c0, c1), t1 = _mm256_unpackhi_pd(c0, c1);
-      const Lane4 t2 = _mm256_unpacklo_pd(c2, c3), t3 = _mm256_unpackhi_pd(c2, c3);
-      _mm256_store_pd(out, _mm256_permute2f128_pd(t0, t2, 0x20));
-      _mm256_store_pd(out + stride, _mm256_permute2f128_pd(t1, t3, 0x20));
-      _mm256_store_pd(out + 2 * stride, _mm256_permute2f128_pd(t0, t2, 0x31));
-      _mm256_store_pd(out + 3 * stride, _mm256_permute2f128_pd(t1, t3, 0x31));
-    };
-    transpose_store(a.pos + 4 * i, 4, x, y, z, r);
-    transpose_store(a.motion + 8 * i, 8, vx, vy, vz, wx);
-    transpose_store(a.motion + 8 * i + 4, 8, wy, wz, m, zero);
-    Lane4 dx = x - ld(a.ref_x);
-    if (s.periodic) dx = lane_select(dx > half_lx, dx - lx, lane_select(dx < -half_lx, dx + lx, dx));
-    const Lane4 dy = y - ld(a.ref_y);
-    const Lane4 dz = z - ld(a.ref_z);
-    w = _mm256_max_pd(dx * dx + dy * dy + dz * dz, w);
+    const Drifted<Lane4> d = kick_drift_lanes(a, s, i, x);
+    transpose_store(a.pos + 4 * i, 4, d.x, d.y, d.z, d.r);
+    transpose_store(a.motion + 8 * i, 8, d.vx, d.vy, d.vz, d.wx);
+    transpose_store(a.motion + 8 * i + 4, 8, d.wy, d.wz, d.m, zero);
+    w = _mm256_max_pd(d.disp2, w);
   }
   for (int q = 0; q < 4; ++q) worst = worst < w[q] ? w[q] : worst;
   return n_skipped;

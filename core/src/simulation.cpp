@@ -141,13 +141,10 @@ void Simulation::kick_and_drift() {
 #if CHUTE_PAIR_LANES
   const std::size_t mobile = p.n - p.n_frozen;
   const long long pairs = static_cast<long long>(mobile / 2);
-  const Lane2 h = _mm_set1_pd(0.5 * params_.dt);
-  const Lane2 dt = _mm_set1_pd(params_.dt);
-  const Lane2 gx = _mm_set1_pd(params_.gravity.x), gy = _mm_set1_pd(params_.gravity.y),
-              gz = _mm_set1_pd(params_.gravity.z);
   const bool periodic = params_.box.periodic_x;
-  const Lane2 lx = _mm_set1_pd(params_.box.lx);
-  const Lane2 half_lx = _mm_set1_pd(0.5 * params_.box.lx);
+  const DriftStep step{0.5 * params_.dt, params_.dt, params_.gravity.x, params_.gravity.y, params_.gravity.z,
+                       params_.box.lx, periodic};
+  const DriftLanes<Lane2> lanes(step);
   const Lane2 zero = _mm_setzero_pd();
   const GrainArrays arrays{p.x.data(), p.y.data(), p.z.data(), p.vx.data(), p.vy.data(), p.vz.data(), p.wx.data(),
       p.wy.data(), p.wz.data(), p.fx.data(), p.fy.data(), p.fz.data(), p.tx.data(), p.ty.data(), p.tz.data(),
@@ -165,10 +162,8 @@ void Simulation::kick_and_drift() {
       const std::size_t tid = static_cast<std::size_t>(omp_get_thread_num());
       const std::size_t nth = static_cast<std::size_t>(omp_get_num_threads());
       const std::size_t g0 = groups * tid / nth, g1 = groups * (tid + 1) / nth;
-      const DriftStep ds{0.5 * params_.dt, params_.dt, params_.gravity.x, params_.gravity.y, params_.gravity.z,
-                         params_.box.lx, periodic};
       std::uint32_t* skipped = skipped_[tid].data();
-      const std::size_t ns = kick_drift_avx2(a, ds, begin + 4 * g0, g1 - g0, skipped, w1);
+      const std::size_t ns = kick_drift_avx2(a, step, begin + 4 * g0, g1 - g0, skipped, w1);
       for (std::size_t s = 0; s < ns; ++s) {
         for (std::size_t q = 0; q < 4; ++q) w1 = std::max(w1, kick_drift_one(skipped[s] + q));
       }
@@ -177,44 +172,24 @@ void Simulation::kick_and_drift() {
 #pragma omp for schedule(static) nowait
     for (long long q = 0; q < pairs; ++q) {
       const std::size_t i = begin + 2 * static_cast<std::size_t>(q);
-      auto ld = [i](const double* a) { return _mm_loadu_pd(a + i); };
-      auto st = [i](double* a, Lane2 v) { _mm_storeu_pd(a + i, v); };
-      const Lane2 x = ld(a.x) + dt * (ld(a.vx) + h * (ld(a.fx) * ld(a.inv_mass) + gx));
-      if (periodic && _mm_movemask_pd(_mm_or_pd(x >= lx, x < zero)) != 0) {
+      const Lane2 x = drifted_x(a, lanes, i);
+      if (periodic && _mm_movemask_pd(_mm_or_pd(x >= lanes.lx, x < zero)) != 0) {
         w1 = std::max(w1, kick_drift_one(i));
         w1 = std::max(w1, kick_drift_one(i + 1));
         continue;
       }
-      const Lane2 im = ld(a.inv_mass), iI = ld(a.inv_inertia);
-      const Lane2 vx = ld(a.vx) + h * (ld(a.fx) * im + gx);
-      const Lane2 vy = ld(a.vy) + h * (ld(a.fy) * im + gy);
-      const Lane2 vz = ld(a.vz) + h * (ld(a.fz) * im + gz);
-      const Lane2 wx = ld(a.wx) + h * ld(a.tx) * iI;
-      const Lane2 wy = ld(a.wy) + h * ld(a.ty) * iI;
-      const Lane2 wz = ld(a.wz) + h * ld(a.tz) * iI;
-      st(a.vx, vx); st(a.vy, vy); st(a.vz, vz);
-      st(a.wx, wx); st(a.wy, wy); st(a.wz, wz);
-      const Lane2 y = ld(a.y) + dt * vy;
-      const Lane2 z = ld(a.z) + dt * vz;
-      st(a.x, x); st(a.y, y); st(a.z, z);
-      const Lane2 r = ld(a.radius), m = ld(a.mass);
+      const Drifted<Lane2> d = kick_drift_lanes(a, lanes, i, x);
       double* pa = &pos[i].x;
       double* pb = &pos[i + 1].x;
-      _mm_store_pd(pa, _mm_unpacklo_pd(x, y)); _mm_store_pd(pa + 2, _mm_unpacklo_pd(z, r));
-      _mm_store_pd(pb, _mm_unpackhi_pd(x, y)); _mm_store_pd(pb + 2, _mm_unpackhi_pd(z, r));
+      _mm_store_pd(pa, _mm_unpacklo_pd(d.x, d.y)); _mm_store_pd(pa + 2, _mm_unpacklo_pd(d.z, d.r));
+      _mm_store_pd(pb, _mm_unpackhi_pd(d.x, d.y)); _mm_store_pd(pb + 2, _mm_unpackhi_pd(d.z, d.r));
       double* ma = &mot[i].vx;
       double* mb = &mot[i + 1].vx;
-      _mm_store_pd(ma, _mm_unpacklo_pd(vx, vy)); _mm_store_pd(ma + 2, _mm_unpacklo_pd(vz, wx));
-      _mm_store_pd(ma + 4, _mm_unpacklo_pd(wy, wz)); _mm_store_pd(ma + 6, _mm_unpacklo_pd(m, zero));
-      _mm_store_pd(mb, _mm_unpackhi_pd(vx, vy)); _mm_store_pd(mb + 2, _mm_unpackhi_pd(vz, wx));
-      _mm_store_pd(mb + 4, _mm_unpackhi_pd(wy, wz)); _mm_store_pd(mb + 6, _mm_unpackhi_pd(m, zero));
-      Lane2 dx = x - ld(a.ref_x);
-      if (periodic) {
-        dx = lane_select(dx > half_lx, dx - lx, lane_select(dx < -half_lx, dx + lx, dx));
-      }
-      const Lane2 dy = y - ld(a.ref_y);
-      const Lane2 dz = z - ld(a.ref_z);
-      w2 = _mm_max_pd(dx * dx + dy * dy + dz * dz, w2);
+      _mm_store_pd(ma, _mm_unpacklo_pd(d.vx, d.vy)); _mm_store_pd(ma + 2, _mm_unpacklo_pd(d.vz, d.wx));
+      _mm_store_pd(ma + 4, _mm_unpacklo_pd(d.wy, d.wz)); _mm_store_pd(ma + 6, _mm_unpacklo_pd(d.m, zero));
+      _mm_store_pd(mb, _mm_unpackhi_pd(d.vx, d.vy)); _mm_store_pd(mb + 2, _mm_unpackhi_pd(d.vz, d.wx));
+      _mm_store_pd(mb + 4, _mm_unpackhi_pd(d.wy, d.wz)); _mm_store_pd(mb + 6, _mm_unpackhi_pd(d.m, zero));
+      w2 = _mm_max_pd(d.disp2, w2);
     }
     worst = std::max({worst, w1, w2[0], w2[1]});
   }
