@@ -54,9 +54,28 @@ struct DriftStep {
   bool periodic;
 };
 
+// What finishing a grain whose pair loads are summed reads and writes: sidewall springs (to
+// see that there are none), closing half kick, stored force and torque.
+struct FinishArrays {
+  const double *y, *radius, *inv_mass, *inv_inertia;
+  double *vx, *vy, *vz, *wx, *wy, *wz, *fx, *fy, *fz, *tx, *ty, *tz;
+  const double *lo_x, *lo_y, *lo_z, *hi_x, *hi_y, *hi_z;
+  double* load;                 // 8 doubles per grain: force, torque, two unused
+  const std::uint8_t* shared;   // grains to leave to the summing after the barrier
+  std::size_t nf;
+  double hw, h, gx, gy, gz;
+  bool walls, kick;
+};
+
 #if CHUTE_PAIR_LANES_AVX2
-/// Whether this CPU runs contact_law_avx2 and kick_drift_avx2.
+/// Whether this CPU runs contact_law_avx2, kick_drift_avx2 and finish_groups_avx2.
 bool have_avx2();
+/// Finishes grains [from, from + 4 groups) four at a time: force and torque from `load`
+/// (which is reset), closing half kick, stored force and torque, lane for lane the
+/// arithmetic of the one-grain finish. A group with a base grain, a shared grain, or a grain
+/// that touches a sidewall or still holds a wall spring is left as it is and its first grain
+/// written to `fallback`; returns how many were.
+std::size_t finish_groups_avx2(const FinishArrays& a, std::size_t from, std::size_t groups, std::uint32_t* fallback);
 /// Opening half kick and drift of grains [begin, begin + 4 groups), four at a time, lane for
 /// lane the arithmetic of Simulation::kick_drift_one. A group in which a grain crosses the
 /// periodic boundary is left as it is and its first grain written to `skipped`; returns how

@@ -123,6 +123,61 @@ std::size_t kick_drift_avx2(const GrainArrays& a, const DriftStep& step, std::si
   return n_skipped;
 }
 
+std::size_t finish_groups_avx2(const FinishArrays& a, std::size_t from, std::size_t groups, std::uint32_t* fallback) {
+  const Lane4 h = _mm256_set1_pd(a.h), hw = _mm256_set1_pd(a.hw);
+  const Lane4 gx = _mm256_set1_pd(a.gx), gy = _mm256_set1_pd(a.gy), gz = _mm256_set1_pd(a.gz);
+  const Lane4 zero = _mm256_setzero_pd();
+  std::size_t n_fallback = 0;
+  for (std::size_t g = 0; g < groups; ++g) {
+    const std::size_t i = from + 4 * g;
+    auto ld = [i](const double* p) { return Lane4(_mm256_loadu_pd(p + i)); };
+    auto st = [i](double* p, Lane4 v) { _mm256_storeu_pd(p + i, v); };
+    bool plain = i >= a.nf;
+    if (plain && a.shared) {
+      std::uint32_t four;
+      __builtin_memcpy(&four, a.shared + i, 4);
+      plain = four == 0;
+    }
+    if (plain && a.walls) {
+      const Lane4 y = ld(a.y);
+      const Lane4 clear = (hw - _mm256_andnot_pd(_mm256_set1_pd(-0.0), y)) >= ld(a.radius);
+      const Lane4 springs = _mm256_or_pd(_mm256_or_pd(_mm256_or_pd(ld(a.lo_x), ld(a.lo_y)), _mm256_or_pd(ld(a.lo_z), ld(a.hi_x))),
+                                         _mm256_or_pd(ld(a.hi_y), ld(a.hi_z)));
+      plain = _mm256_movemask_pd(clear) == 0xf && _mm256_testz_si256(_mm256_castpd_si256(springs), _mm256_castpd_si256(springs));
+    }
+    if (!plain) {
+      fallback[n_fallback++] = static_cast<std::uint32_t>(i);
+      continue;
+    }
+    // the summed loads of the four grains, transposed to one lane each, and reset
+    double* l0 = a.load + 8 * i;
+    const Lane4 p0 = _mm256_load_pd(l0), p1 = _mm256_load_pd(l0 + 8), p2 = _mm256_load_pd(l0 + 16),
+                p3 = _mm256_load_pd(l0 + 24);
+    const Lane4 q0 = _mm256_load_pd(l0 + 4), q1 = _mm256_load_pd(l0 + 12), q2 = _mm256_load_pd(l0 + 20),
+                q3 = _mm256_load_pd(l0 + 28);
+    for (int k = 0; k < 8; ++k) _mm256_store_pd(l0 + 4 * k, zero);
+    const Lane4 t0 = _mm256_unpacklo_pd(p0, p1), t1 = _mm256_unpackhi_pd(p0, p1);
+    const Lane4 t2 = _mm256_unpacklo_pd(p2, p3), t3 = _mm256_unpackhi_pd(p2, p3);
+    const Lane4 u0 = _mm256_unpacklo_pd(q0, q1), u1 = _mm256_unpackhi_pd(q0, q1);
+    const Lane4 u2 = _mm256_unpacklo_pd(q2, q3), u3 = _mm256_unpackhi_pd(q2, q3);
+    const Lane4 fx = _mm256_permute2f128_pd(t0, t2, 0x20), fz = _mm256_permute2f128_pd(t0, t2, 0x31);
+    const Lane4 fy = _mm256_permute2f128_pd(t1, t3, 0x20), tx = _mm256_permute2f128_pd(t1, t3, 0x31);
+    const Lane4 ty = _mm256_permute2f128_pd(u0, u2, 0x20), tz = _mm256_permute2f128_pd(u1, u3, 0x20);
+    if (a.kick) {
+      const Lane4 im = ld(a.inv_mass), iI = ld(a.inv_inertia);
+      st(a.vx, ld(a.vx) + h * (fx * im + gx));
+      st(a.vy, ld(a.vy) + h * (fy * im + gy));
+      st(a.vz, ld(a.vz) + h * (fz * im + gz));
+      st(a.wx, ld(a.wx) + h * tx * iI);
+      st(a.wy, ld(a.wy) + h * ty * iI);
+      st(a.wz, ld(a.wz) + h * tz * iI);
+    }
+    st(a.fx, fx); st(a.fy, fy); st(a.fz, fz);
+    st(a.tx, tx); st(a.ty, ty); st(a.tz, tz);
+  }
+  return n_fallback;
+}
+
 }  // namespace chute::detail
 
 #endif

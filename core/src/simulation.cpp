@@ -274,7 +274,7 @@ struct Simulation::GrainEnd {
 // collects the touching ones (and clears the spring of a pair that has separated);
 // (2) the contact law on the collected pairs; (3) the loads, added in list order exactly
 // as a single pass over the list would add them.
-template <bool kAllOwn>
+template <bool kAllOwn, bool kGroups>
 std::size_t Simulation::pair_forces(int part, Load* load, bool kick) {
   const bool periodic = params_.box.periodic_x;
   const double lx = params_.box.lx;
@@ -299,6 +299,25 @@ std::size_t Simulation::pair_forces(int part, Load* load, bool kick) {
   double acc[6] = {0, 0, 0, 0, 0, 0};
   std::size_t row = ib;
   const GrainEnd end(*this, kick);
+  // with kGroups, rows are closed without finishing their grains, which are finished four
+  // at a time; `unfinished` is the first grain not yet finished
+  std::size_t unfinished = ib;
+  auto finish_one = [&](std::size_t g) {
+    if (!kAllOwn && shared[g] != 0) return;
+    Load& l = load[g];
+    double f[6] = {l.fx, l.fy, l.fz, l.tx, l.ty, l.tz};
+    l = Load{};
+    end(g, f);
+  };
+#if CHUTE_PAIR_LANES_AVX2
+  const FinishArrays fin{p_.y.data(), p_.radius.data(), p_.inv_mass.data(), p_.inv_inertia.data(), p_.vx.data(),
+      p_.vy.data(), p_.vz.data(), p_.wx.data(), p_.wy.data(), p_.wz.data(), p_.fx.data(), p_.fy.data(), p_.fz.data(),
+      p_.tx.data(), p_.ty.data(), p_.tz.data(), wall_.lo_x.data(), wall_.lo_y.data(), wall_.lo_z.data(),
+      wall_.hi_x.data(), wall_.hi_y.data(), wall_.hi_z.data(), &load[0].fx, kAllOwn ? nullptr : shared,
+      p_.n_frozen, params_.box.half_w, 0.5 * params_.dt, params_.gravity.x, params_.gravity.y, params_.gravity.z,
+      params_.box.walls, kick};
+  std::uint32_t* fallback = skipped_[static_cast<std::size_t>(part)].data();
+#endif
 
   std::size_t i = ib;
   std::size_t k = ib < ie ? off[ib] : 0;
@@ -397,7 +416,7 @@ std::size_t Simulation::pair_forces(int part, Load* load, bool kick) {
 
     // (3) loads in list order
     for (std::size_t c = 0; c < m; ++c) {
-      for (; row < b.i[c]; ++row) end.close_row(load[row], row, acc, kAllOwn || shared[row] == 0);
+      for (; row < b.i[c]; ++row) end.close_row(load[row], row, acc, !kGroups && (kAllOwn || shared[row] == 0));
       acc[0] += b.out[0][c]; acc[1] += b.out[1][c]; acc[2] += b.out[2][c];
       acc[3] -= b.out[3][c]; acc[4] -= b.out[4][c]; acc[5] -= b.out[5][c];
       Load& lj = load[b.j[c]];
@@ -405,7 +424,21 @@ std::size_t Simulation::pair_forces(int part, Load* load, bool kick) {
       lj.tx -= b.out[6][c]; lj.ty -= b.out[7][c]; lj.tz -= b.out[8][c];
     }
     // rows before i are complete
-    for (; row < i; ++row) end.close_row(load[row], row, acc, kAllOwn || shared[row] == 0);
+    for (; row < i; ++row) end.close_row(load[row], row, acc, !kGroups && (kAllOwn || shared[row] == 0));
+#if CHUTE_PAIR_LANES_AVX2
+    if constexpr (kGroups) {
+      // finish the complete rows four at a time
+      const std::size_t groups = (row - unfinished) / 4;
+      const std::size_t nb = finish_groups_avx2(fin, unfinished, groups, fallback);
+      for (std::size_t q = 0; q < nb; ++q) {
+        for (std::size_t g = fallback[q]; g < fallback[q] + 4; ++g) finish_one(g);
+      }
+      unfinished += 4 * groups;
+    }
+#endif
+  }
+  if constexpr (kGroups) {
+    for (; unfinished < ie; ++unfinished) finish_one(unfinished);
   }
   return touching;
 }
@@ -413,7 +446,8 @@ std::size_t Simulation::pair_forces(int part, Load* load, bool kick) {
 void Simulation::forces(bool kick) {
   const int parts = params_.threads;
   if (parts == 1) {
-    contacts_ = pair_forces<true>(0, loads_[0].data(), kick);
+    contacts_ = wide_ ? pair_forces<true, true>(0, loads_[0].data(), kick)
+                      : pair_forces<true, false>(0, loads_[0].data(), kick);
     return;
   }
   if (nl_.shared.size() != p_.n || nl_.shared_begin.size() != static_cast<std::size_t>(parts) + 1) {
@@ -425,9 +459,10 @@ void Simulation::forces(bool kick) {
     const int nth = omp_get_num_threads();
     for (int part = tid; part < parts; part += nth) {
       part_contacts_[static_cast<std::size_t>(part)] =
-          nl_.shared_begin[static_cast<std::size_t>(part)] == nl_.shared_begin[static_cast<std::size_t>(part) + 1]
-              ? pair_forces<true>(part, loads_[static_cast<std::size_t>(part)].data(), kick)
-              : pair_forces<false>(part, loads_[static_cast<std::size_t>(part)].data(), kick);
+          own_rows(part) ? (wide_ ? pair_forces<true, true>(part, loads_[static_cast<std::size_t>(part)].data(), kick)
+                                  : pair_forces<true, false>(part, loads_[static_cast<std::size_t>(part)].data(), kick))
+                         : (wide_ ? pair_forces<false, true>(part, loads_[static_cast<std::size_t>(part)].data(), kick)
+                                  : pair_forces<false, false>(part, loads_[static_cast<std::size_t>(part)].data(), kick));
     }
 #pragma omp barrier
     // A grain that a row of an earlier partition lists gets loads from partitions 0..t

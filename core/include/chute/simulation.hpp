@@ -101,8 +101,13 @@ class Simulation {
   /// Grain–grain contacts of partition `part`, added into its buffer `load`. A grain
   /// that no earlier partition adds to is finished as soon as its row is done; with
   /// `kAllOwn` (partition 0, or one that no earlier partition adds to) that is every grain.
-  template <bool kAllOwn>
+  /// With `kGroups` (AVX2), grains are finished four at a time after each stretch of the list.
+  template <bool kAllOwn, bool kGroups>
   std::size_t pair_forces(int part, Load* load, bool kick);
+  /// Whether no earlier partition adds to partition `part`'s grains.
+  bool own_rows(int part) const {
+    return nl_.shared_begin[static_cast<std::size_t>(part)] == nl_.shared_begin[static_cast<std::size_t>(part) + 1];
+  }
   /// Finishes a grain whose pair load f = (force, torque) is summed: sidewalls, closing
   /// half kick, stored force and torque.
   struct GrainEnd;
