@@ -467,24 +467,26 @@ void Simulation::forces(bool kick) {
 #pragma omp barrier
     // A grain that a row of an earlier partition lists gets loads from partitions 0..t
     // (the list holds partners j > i): sum those in partition order, resetting them, and
-    // finish it. Every other grain was finished with its own row.
+    // finish it. Every other grain was finished with its own row. The threads split these
+    // grains evenly, whichever partition they are in.
     const GrainEnd end(*this, kick);
-    for (int part = tid; part < parts; part += nth) {
-      const std::size_t sb = nl_.shared_begin[static_cast<std::size_t>(part)];
-      const std::size_t se = nl_.shared_begin[static_cast<std::size_t>(part) + 1];
-      for (std::size_t s = sb; s < se; ++s) {
-        const std::size_t i = nl_.shared_rows[s];
-        Load& l0 = loads_[0][i];
-        double f[6] = {l0.fx, l0.fy, l0.fz, l0.tx, l0.ty, l0.tz};
-        l0 = Load{};
-        for (int q = 1; q <= part; ++q) {
-          Load& l = loads_[static_cast<std::size_t>(q)][i];
-          f[0] += l.fx; f[1] += l.fy; f[2] += l.fz;
-          f[3] += l.tx; f[4] += l.ty; f[5] += l.tz;
-          l = Load{};
-        }
-        end(i, f);
+    const std::size_t total = nl_.shared_rows.size();
+    const std::size_t s0 = total * static_cast<std::size_t>(tid) / static_cast<std::size_t>(nth);
+    const std::size_t s1 = total * static_cast<std::size_t>(tid + 1) / static_cast<std::size_t>(nth);
+    int part = 0;
+    for (std::size_t s = s0; s < s1; ++s) {
+      while (s >= nl_.shared_begin[static_cast<std::size_t>(part) + 1]) ++part;
+      const std::size_t i = nl_.shared_rows[s];
+      Load& l0 = loads_[0][i];
+      double f[6] = {l0.fx, l0.fy, l0.fz, l0.tx, l0.ty, l0.tz};
+      l0 = Load{};
+      for (int q = 1; q <= part; ++q) {
+        Load& l = loads_[static_cast<std::size_t>(q)][i];
+        f[0] += l.fx; f[1] += l.fy; f[2] += l.fz;
+        f[3] += l.tx; f[4] += l.ty; f[5] += l.tz;
+        l = Load{};
       }
+      end(i, f);
     }
   }
   contacts_ = 0;
