@@ -1,8 +1,9 @@
 #pragma once
-// Internal to chute_core: the grain–grain contact law in lane form, shared by simulation.cpp
-// (one and two lanes) and pair_lanes_avx2.cpp (four lanes, compiled for AVX2 and chosen at
-// run time). Everything with code is in an unnamed namespace, so that each translation unit
-// keeps its own copy compiled for its own instruction set.
+// Internal to chute_core: the step's arithmetic in lane form (the grain–grain contact law,
+// the opening kick and drift), shared by simulation.cpp (one and two lanes) and
+// pair_lanes_avx2.cpp (four lanes, compiled for AVX2 and chosen at run time), with the
+// four-lane kernels' interface. Everything with code is in an unnamed namespace, so that each
+// translation unit keeps its own copy compiled for its own instruction set.
 #include <cmath>
 #include <cstddef>
 #include <cstdint>

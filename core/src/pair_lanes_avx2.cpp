@@ -1,6 +1,6 @@
-// The contact law four contacts at a time. This file alone is compiled with -mavx2 (no FMA,
-// no contraction: every lane rounds as the scalar law does); simulation.cpp calls it only
-// where have_avx2() says the CPU can. Nothing here may use inline code from other headers
+// The four-lane kernels: contact law, opening kick and drift, finishing of grains. This file
+// alone is compiled with -mavx2 (no FMA, no contraction: every lane rounds as the scalar code
+// does); simulation.cpp calls it only where have_avx2() says the CPU can. Nothing here may use inline code from other headers
 // (the standard library included): a copy compiled for AVX2 could be picked by the linker
 // for the rest of the library.
 #include "pair_lanes.hpp"
