@@ -343,6 +343,7 @@ std::string Run::result_json() const {
                       {"wall_s", wall_s_},
                       {"particle_steps_per_s", wall_s_ > 0 ? particle_steps / wall_s_ : 0.0},
                       {"threads", sim_->params().threads},
+                      {"lanes", sim_->lanes()},
                       {"neighbour_builds", sim_->neighbours().builds}};
   const bool provisional = status_ != Status::steady;
   const json measured = json::parse(measure::profiles_json(*sampler_, spec_, provisional));

@@ -43,6 +43,8 @@ Simulation::Simulation(Particles particles, EngineParams params)
   refresh_forces();
 }
 
+int Simulation::lanes() const { return wide_ ? 4 : (CHUTE_PAIR_LANES ? 2 : 1); }
+
 void Simulation::set_stiffness(double kn) {
   if (!(kn > 0)) throw std::invalid_argument("kn must be > 0");
   params_.material.kn = kn;

@@ -65,6 +65,9 @@ class Simulation {
   double kinetic_energy() const;
   /// Net mass carried downstream through the periodic boundary since the start [m].
   double outflow_mass() const;
+  /// Grains or contacts the arithmetic handles at a time: 4 (AVX2), 2 (SSE2) or 1. The
+  /// results do not depend on it.
+  int lanes() const;
   /// Number of grain–grain pairs in contact at the last force evaluation.
   std::size_t contacts() const { return contacts_; }
 
