@@ -13,7 +13,10 @@
 
 namespace chute::detail {
 
-bool have_avx2() { return __builtin_cpu_supports("avx2"); }
+bool have_avx2() {
+  __builtin_cpu_init();  // in case this runs before the library's own initialisation (a static Simulation)
+  return __builtin_cpu_supports("avx2");
+}
 
 namespace {
 
