@@ -495,23 +495,13 @@ void Simulation::forces(bool kick) {
   for (std::size_t c : part_contacts_) contacts_ += c;
 }
 
-// Both sidewalls on mobile grain i, added to f = (force, torque); uses the
-// half-step velocities, like the pair forces.
+// Both sidewalls on mobile grain i, which touches at least one of them (GrainEnd tests),
+// added to f = (force, torque); uses the half-step velocities, like the pair forces.
 void Simulation::wall_force(std::size_t i, double f[6]) {
   const Particles& p = p_;
   const double hw = params_.box.half_w;
   const double ri = p.radius[i];
   const double y = p.y[i];
-  if (hw - std::fabs(y) >= ri) {
-    // touches neither wall: forget any spring left from a contact that just ended
-    if (nonzero(wall_.lo_x[i], wall_.lo_y[i], wall_.lo_z[i])) {
-      wall_.lo_x[i] = wall_.lo_y[i] = wall_.lo_z[i] = 0.0;
-    }
-    if (nonzero(wall_.hi_x[i], wall_.hi_y[i], wall_.hi_z[i])) {
-      wall_.hi_x[i] = wall_.hi_y[i] = wall_.hi_z[i] = 0.0;
-    }
-    return;
-  }
   const double kn = params_.material.kn;
   const double mu = params_.material.mu_gw;
   const double gamma = 2.0 * zeta_ * std::sqrt(kn * p.mass[i]);

@@ -133,7 +133,8 @@ class Simulation {
   std::vector<Motion> motion_;
   std::vector<std::vector<Load>> loads_;  // one per partition
   std::vector<std::size_t> part_contacts_;
-  std::vector<std::vector<std::uint32_t>> skipped_;  // per thread: groups of four the wide kick left
+  // per thread (kick and drift) or partition (finishing): groups of four the four-lane code left
+  std::vector<std::vector<std::uint32_t>> skipped_;
 };
 
 }  // namespace chute
