@@ -12,18 +12,24 @@
 namespace chute {
 
 namespace {
+// the fields a checkpoint keeps of the list, which NeighbourList and ContactState both name
+template <class To, class From>
+void copy_contacts(To& to, const From& from) {
+  to.offset = from.offset;
+  to.partner = from.partner;
+  to.xi_x = from.xi_x;
+  to.xi_y = from.xi_y;
+  to.xi_z = from.xi_z;
+  to.ref_x = from.ref_x;
+  to.ref_y = from.ref_y;
+  to.ref_z = from.ref_z;
+  to.part_begin = from.part_begin;
+  to.skin = from.skin;
+  to.builds = from.builds;
+}
+
 void restore_contacts(NeighbourList& nl, const ContactState& c) {
-  nl.offset = c.offset;
-  nl.partner = c.partner;
-  nl.xi_x = c.xi_x;
-  nl.xi_y = c.xi_y;
-  nl.xi_z = c.xi_z;
-  nl.ref_x = c.ref_x;
-  nl.ref_y = c.ref_y;
-  nl.ref_z = c.ref_z;
-  nl.part_begin = c.part_begin;
-  nl.skin = c.skin;
-  nl.builds = c.builds;
+  copy_contacts(nl, c);
   nl.index_partitions();
 }
 }  // namespace
@@ -35,18 +41,7 @@ RunState Run::export_state() const {
   RunState s;
   const Simulation& sim = *sim_;
   s.particles = sim.particles();
-  const NeighbourList& nl = sim.neighbours();
-  s.contacts.offset = nl.offset;
-  s.contacts.partner = nl.partner;
-  s.contacts.xi_x = nl.xi_x;
-  s.contacts.xi_y = nl.xi_y;
-  s.contacts.xi_z = nl.xi_z;
-  s.contacts.ref_x = nl.ref_x;
-  s.contacts.ref_y = nl.ref_y;
-  s.contacts.ref_z = nl.ref_z;
-  s.contacts.part_begin = nl.part_begin;
-  s.contacts.skin = nl.skin;
-  s.contacts.builds = nl.builds;
+  copy_contacts(s.contacts, sim.neighbours());
   s.walls = sim.wall_history();
   s.time = sim.time();
   s.step = sim.step_count();
