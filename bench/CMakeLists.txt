@@ -11,3 +11,8 @@ target_link_libraries(chute_speed_accuracy PRIVATE chute::core)
 # The macroscopic speed–accuracy sweep (issue 6): bench/macro_sweep.sh runs it.
 add_executable(chute_macro_sweep macro_sweep.cpp)
 target_link_libraries(chute_macro_sweep PRIVATE chute::core)
+
+# The cost of the threads of a step meeting (OpenMP region and barrier, the engine's barrier).
+add_executable(chute_sync_cost sync_cost.cpp)
+target_link_libraries(chute_sync_cost PRIVATE chute::core)
+target_include_directories(chute_sync_cost PRIVATE ${PROJECT_SOURCE_DIR}/core/src)

@@ -59,6 +59,52 @@ void NeighbourList::for_each_candidate(const Particles& p, const Box& box, std::
 
 void NeighbourList::build(const Particles& p, const Box& box, double skin_length,
                           int partitions) {
+#pragma omp parallel num_threads(partitions) if (partitions > 1)
+  build_in_team(p, box, skin_length, partitions);
+}
+
+void NeighbourList::build_in_team(const Particles& p, const Box& box, double skin_length,
+                                  int partitions) {
+#pragma omp single
+  sort_into_cells(p, box, skin_length);
+
+  // pass 1: count partners; pass 2: fill, sort and carry springs over
+  const long long ln = static_cast<long long>(p.n);
+#pragma omp for schedule(static)
+  for (long long ii = 0; ii < ln; ++ii) {
+    std::uint32_t c = 0;
+    for_each_candidate(p, box, static_cast<std::size_t>(ii), [&](std::uint32_t) { ++c; });
+    new_offset_[ii + 1] = c;
+  }
+#pragma omp single
+  size_new_list();
+  const bool have_old = offset.size() == p.n + 1;
+#pragma omp for schedule(static)
+  for (long long ii = 0; ii < ln; ++ii) {
+    const std::size_t i = static_cast<std::size_t>(ii);
+    std::uint32_t* out = new_partner_.data() + new_offset_[i];
+    std::size_t m = 0;
+    for_each_candidate(p, box, i, [&](std::uint32_t j) { out[m++] = j; });
+    std::sort(out, out + m);
+    std::size_t k_old = have_old ? offset[i] : 0;
+    const std::size_t k_old_end = have_old ? offset[i + 1] : 0;
+    for (std::size_t k = 0; k < m; ++k) {
+      const std::size_t slot = new_offset_[i] + k;
+      while (k_old < k_old_end && partner[k_old] < out[k]) ++k_old;
+      if (k_old < k_old_end && partner[k_old] == out[k]) {
+        new_xi_x_[slot] = xi_x[k_old];
+        new_xi_y_[slot] = xi_y[k_old];
+        new_xi_z_[slot] = xi_z[k_old];
+      } else {
+        new_xi_x_[slot] = new_xi_y_[slot] = new_xi_z_[slot] = 0.0;
+      }
+    }
+  }
+#pragma omp single
+  finish_build(p, partitions);
+}
+
+void NeighbourList::sort_into_cells(const Particles& p, const Box& box, double skin_length) {
   const std::size_t n = p.n;
   skin = skin_length;
   cut_extra_ = skin_length;
@@ -118,16 +164,12 @@ void NeighbourList::build(const Particles& p, const Box& box, double skin_length
     cell_items_[cell_start_[c] + count_[c]++] = static_cast<std::uint32_t>(i);
   }
 
-  // pass 1: count partners; pass 2: fill, sort and carry springs over
   new_offset_.resize(n + 1);
   new_offset_[0] = 0;
-  const long long ln = static_cast<long long>(n);
-#pragma omp parallel for schedule(static) num_threads(partitions)
-  for (long long ii = 0; ii < ln; ++ii) {
-    std::uint32_t c = 0;
-    for_each_candidate(p, box, static_cast<std::size_t>(ii), [&](std::uint32_t) { ++c; });
-    new_offset_[ii + 1] = c;
-  }
+}
+
+void NeighbourList::size_new_list() {
+  const std::size_t n = new_offset_.size() - 1;
   for (std::size_t i = 0; i < n; ++i) new_offset_[i + 1] += new_offset_[i];
   const std::size_t total = new_offset_[n];
   if (new_partner_.capacity() < total) {
@@ -142,28 +184,11 @@ void NeighbourList::build(const Particles& p, const Box& box, double skin_length
   new_xi_x_.resize(total);
   new_xi_y_.resize(total);
   new_xi_z_.resize(total);
-  const bool have_old = offset.size() == n + 1;
-#pragma omp parallel for schedule(static) num_threads(partitions)
-  for (long long ii = 0; ii < ln; ++ii) {
-    const std::size_t i = static_cast<std::size_t>(ii);
-    std::uint32_t* out = new_partner_.data() + new_offset_[i];
-    std::size_t m = 0;
-    for_each_candidate(p, box, i, [&](std::uint32_t j) { out[m++] = j; });
-    std::sort(out, out + m);
-    std::size_t k_old = have_old ? offset[i] : 0;
-    const std::size_t k_old_end = have_old ? offset[i + 1] : 0;
-    for (std::size_t k = 0; k < m; ++k) {
-      const std::size_t slot = new_offset_[i] + k;
-      while (k_old < k_old_end && partner[k_old] < out[k]) ++k_old;
-      if (k_old < k_old_end && partner[k_old] == out[k]) {
-        new_xi_x_[slot] = xi_x[k_old];
-        new_xi_y_[slot] = xi_y[k_old];
-        new_xi_z_[slot] = xi_z[k_old];
-      } else {
-        new_xi_x_[slot] = new_xi_y_[slot] = new_xi_z_[slot] = 0.0;
-      }
-    }
-  }
+}
+
+void NeighbourList::finish_build(const Particles& p, int partitions) {
+  const std::size_t n = p.n;
+  const std::size_t total = new_offset_[n];
   offset.swap(new_offset_);
   partner.swap(new_partner_);
   xi_x.swap(new_xi_x_);

@@ -1,5 +1,6 @@
 #include "chute/run.hpp"
 
+#include <algorithm>
 #include <chrono>
 #include <cstdio>
 #include <cmath>
@@ -263,8 +264,18 @@ Status Run::execute(const std::atomic<bool>* stop) {
         ramp_time_ = 0;
       }
     }
-    sim_->step();
-    ++steps_run_;
+    // Steps up to the next one after which something below may happen run in one call
+    // (one team of threads); while the stiffness ramps, one at a time.
+    const std::uint64_t now = sim_->step_count();
+    std::uint64_t chunk = ramp_time_ > 0 ? 1 : 64 - (steps_run_ & 63);
+    chunk = std::min({chunk, guard_steps_ - now % guard_steps_, diag_steps_ - now % diag_steps_, cap - now});
+    if (phase_ == Phase::spinup) chunk = std::min(chunk, phase_start_step_ + steps_for(pr.t_start) - now);
+    if (phase_ == Phase::sampling) {
+      chunk = std::min({chunk, every - (now - phase_start_step_) % every,
+                        phase_start_step_ + steps_for(pr.t_sample) - now});
+    }
+    sim_->run(chunk);
+    steps_run_ += chunk;
     const std::uint64_t in_phase = sim_->step_count() - phase_start_step_;
     if (sim_->step_count() % guard_steps_ == 0 && !energy_guard()) {
       record_series();

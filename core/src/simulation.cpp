@@ -11,6 +11,7 @@
 #include "chute/contact/normal.hpp"
 #include "chute/contact/tangential.hpp"
 #include "pair_lanes.hpp"
+#include "spin_barrier.hpp"
 
 namespace chute {
 
@@ -63,6 +64,7 @@ void Simulation::set_threads(int threads) {
   for (auto& b : loads_) b.assign(p_.n, Load{});
   part_contacts_.assign(static_cast<std::size_t>(threads), 0);
   skipped_.assign(static_cast<std::size_t>(threads), std::vector<std::uint32_t>(p_.n / 4 + 1));
+  worst_.assign(static_cast<std::size_t>(threads), ThreadWorst{});
 }
 
 void Simulation::refresh_forces() {
@@ -71,13 +73,56 @@ void Simulation::refresh_forces() {
   forces(false);
 }
 
-void Simulation::step() {
-  kick_and_drift();
+void Simulation::require_partitions() const {
+  const std::size_t parts = static_cast<std::size_t>(params_.threads);
+  if (nl_.part_begin.size() != parts + 1 || nl_.shared.size() != p_.n || nl_.shared_begin.size() != parts + 1) {
+    throw std::logic_error("Simulation: the neighbour list's partitions are not indexed (index_partitions)");
+  }
+}
+
+void Simulation::run(std::uint64_t steps) {
+  if (steps == 0) return;
+  const int parts = params_.threads;
+  if (parts == 1) {
+    for (std::uint64_t s = 0; s < steps; ++s) step_alone();
+    return;
+  }
+  require_partitions();
+  SpinBarrier barrier;
+#pragma omp parallel num_threads(parts)
+  {
+    const int tid = omp_get_thread_num();
+    const int nth = omp_get_num_threads();
+    for (std::uint64_t s = 0; s < steps; ++s) step_in_team(tid, nth, barrier);
+  }
+  for (std::uint64_t s = 0; s < steps; ++s) {
+    ++step_;
+    time_ += params_.dt;
+  }
+  contacts_ = 0;
+  for (std::size_t c : part_contacts_) contacts_ += c;
+}
+
+void Simulation::step_alone() {
+  const double worst = kick_and_drift(0, 1);
   const double half_skin = 0.5 * params_.skin;
-  if (max_disp2_ > half_skin * half_skin) nl_.build(p_, params_.box, params_.skin, params_.threads);
+  if (worst > half_skin * half_skin) nl_.build(p_, params_.box, params_.skin, 1);
   forces(true);
   ++step_;
   time_ += params_.dt;
+}
+
+// Three meetings a step: after the drift (every thread then sees the largest
+// displacement, and all rebuild or none), after the pair loops, and at the end.
+void Simulation::step_in_team(int tid, int nth, SpinBarrier& barrier) {
+  worst_[static_cast<std::size_t>(tid)].disp2 = kick_and_drift(tid, nth);
+  barrier.wait(nth);
+  double worst = 0;
+  for (int t = 0; t < nth; ++t) worst = std::max(worst, worst_[static_cast<std::size_t>(t)].disp2);
+  const double half_skin = 0.5 * params_.skin;
+  if (worst > half_skin * half_skin) nl_.build_in_team(p_, params_.box, params_.skin, params_.threads);
+  forces_in_team(true, tid, nth, barrier);
+  barrier.wait(nth);
 }
 
 void Simulation::pack_all() {
@@ -126,58 +171,64 @@ void Simulation::pack_all() {
   return dx * dx + dy * dy + dz * dz;
 }
 
-// first half kick and drift, fused; refreshes the packed copies and tracks the
-// largest displacement since the last neighbour build. With SSE2, two grains at a
-// time, lane for lane the arithmetic of kick_drift_one; a pair in which a grain
-// crosses the periodic boundary is redone one grain at a time.
-void Simulation::kick_and_drift() {
+// First half kick and drift of the mobile grains of thread tid's partitions (the grains it
+// then finishes, so that each thread mostly reads what it wrote); refreshes the packed copies.
+double Simulation::kick_and_drift(int tid, int nth) {
+  const Particles& p = p_;
+  if (tid == 0) {
+    for (std::size_t i = 0; i < p.n_frozen; ++i) {
+      pos_[i] = {p.x[i], p.y[i], p.z[i], p.radius[i]};
+      motion_[i] = {p.vx[i], p.vy[i], p.vz[i], p.wx[i], p.wy[i], p.wz[i], p.mass[i], 0.0};
+    }
+  }
+  const int parts = params_.threads;
+  if (parts == 1) return kick_drift_range(p.n_frozen, p.n, tid);
+  double worst = 0;
+  for (int part = tid; part < parts; part += nth) {
+    const std::size_t lo = std::max(nl_.part_begin[static_cast<std::size_t>(part)], p.n_frozen);
+    const std::size_t hi = std::max(nl_.part_begin[static_cast<std::size_t>(part) + 1], p.n_frozen);
+    worst = std::max(worst, kick_drift_range(lo, hi, tid));
+  }
+  return worst;
+}
+
+// Mobile grains [lo, hi): four (AVX2) or two (SSE2) at a time, lane for lane the arithmetic
+// of kick_drift_one; a group in which a grain crosses the periodic boundary is redone one
+// grain at a time.
+double Simulation::kick_drift_range(std::size_t lo, std::size_t hi, int tid) {
+  double worst = 0;
+  std::size_t i = lo;
+#if CHUTE_PAIR_LANES
   Particles& p = p_;
   PosRad* pos = pos_.data();
   Motion* mot = motion_.data();
-  for (std::size_t i = 0; i < p.n_frozen; ++i) {
-    pos[i] = {p.x[i], p.y[i], p.z[i], p.radius[i]};
-    mot[i] = {p.vx[i], p.vy[i], p.vz[i], p.wx[i], p.wy[i], p.wz[i], p.mass[i], 0.0};
-  }
-  const std::size_t begin = p.n_frozen;
-  double worst = 0;
-#if CHUTE_PAIR_LANES
-  const std::size_t mobile = p.n - p.n_frozen;
-  const long long pairs = static_cast<long long>(mobile / 2);
   const bool periodic = params_.box.periodic_x;
   const DriftStep step{0.5 * params_.dt, params_.dt, params_.gravity.x, params_.gravity.y, params_.gravity.z,
                        params_.box.lx, periodic};
-  const DriftLanes<Lane2> lanes(step);
-  const Lane2 zero = _mm_setzero_pd();
-  const GrainArrays arrays{p.x.data(), p.y.data(), p.z.data(), p.vx.data(), p.vy.data(), p.vz.data(), p.wx.data(),
+  const GrainArrays a{p.x.data(), p.y.data(), p.z.data(), p.vx.data(), p.vy.data(), p.vz.data(), p.wx.data(),
       p.wy.data(), p.wz.data(), p.fx.data(), p.fy.data(), p.fz.data(), p.tx.data(), p.ty.data(), p.tz.data(),
       p.inv_mass.data(), p.inv_inertia.data(), p.radius.data(), p.mass.data(), nl_.ref_x.data(),
       nl_.ref_y.data(), nl_.ref_z.data(), &pos[0].x, &mot[0].vx};
-  const std::size_t groups = mobile / 4;
-#pragma omp parallel num_threads(params_.threads) if (params_.threads > 1) reduction(max : worst)
-  {
-    const auto a = arrays;  // a private copy, which no store can reach
-    Lane2 w2 = _mm_setzero_pd();
-    double w1 = 0;
 #if CHUTE_PAIR_LANES_AVX2
-    if (wide_) {
-      // four grains at a time, each thread a contiguous range of groups
-      const std::size_t tid = static_cast<std::size_t>(omp_get_thread_num());
-      const std::size_t nth = static_cast<std::size_t>(omp_get_num_threads());
-      const std::size_t g0 = groups * tid / nth, g1 = groups * (tid + 1) / nth;
-      std::uint32_t* skipped = skipped_[tid].data();
-      const std::size_t ns = kick_drift_avx2(a, step, begin + 4 * g0, g1 - g0, skipped, w1);
-      for (std::size_t s = 0; s < ns; ++s) {
-        for (std::size_t q = 0; q < 4; ++q) w1 = std::max(w1, kick_drift_one(skipped[s] + q));
-      }
-    } else
+  if (wide_) {
+    const std::size_t groups = (hi - lo) / 4;
+    std::uint32_t* skipped = skipped_[static_cast<std::size_t>(tid)].data();
+    const std::size_t ns = kick_drift_avx2(a, step, lo, groups, skipped, worst);
+    for (std::size_t s = 0; s < ns; ++s) {
+      for (std::size_t q = 0; q < 4; ++q) worst = std::max(worst, kick_drift_one(skipped[s] + q));
+    }
+    i = lo + 4 * groups;
+  } else
 #endif
-#pragma omp for schedule(static) nowait
-    for (long long q = 0; q < pairs; ++q) {
-      const std::size_t i = begin + 2 * static_cast<std::size_t>(q);
+  {
+    const DriftLanes<Lane2> lanes(step);
+    const Lane2 zero = _mm_setzero_pd();
+    Lane2 w2 = zero;
+    for (; i + 2 <= hi; i += 2) {
       const Lane2 x = drifted_x(a, lanes, i);
       if (periodic && _mm_movemask_pd(_mm_or_pd(x >= lanes.lx, x < zero)) != 0) {
-        w1 = std::max(w1, kick_drift_one(i));
-        w1 = std::max(w1, kick_drift_one(i + 1));
+        worst = std::max(worst, kick_drift_one(i));
+        worst = std::max(worst, kick_drift_one(i + 1));
         continue;
       }
       const Drifted<Lane2> d = kick_drift_lanes(a, lanes, i, x);
@@ -193,19 +244,11 @@ void Simulation::kick_and_drift() {
       _mm_store_pd(mb + 4, _mm_unpackhi_pd(d.wy, d.wz)); _mm_store_pd(mb + 6, _mm_unpackhi_pd(d.m, zero));
       w2 = _mm_max_pd(d.disp2, w2);
     }
-    worst = std::max({worst, w1, w2[0], w2[1]});
+    worst = std::max({worst, w2[0], w2[1]});
   }
-  // the grains left over by the groups of four or two
-  for (std::size_t i = begin + (wide_ ? 4 * groups : 2 * static_cast<std::size_t>(pairs)); i < p.n; ++i) {
-    worst = std::max(worst, kick_drift_one(i));
-  }
-#else
-  const long long lb = static_cast<long long>(begin);
-  const long long le = static_cast<long long>(p.n);
-#pragma omp parallel for schedule(static) num_threads(params_.threads) reduction(max : worst)
-  for (long long ii = lb; ii < le; ++ii) worst = std::max(worst, kick_drift_one(static_cast<std::size_t>(ii)));
 #endif
-  max_disp2_ = worst;
+  for (; i < hi; ++i) worst = std::max(worst, kick_drift_one(i));
+  return worst;
 }
 
 // Sidewalls, closing half kick and the stored force and torque of a grain, with the
@@ -445,6 +488,12 @@ std::size_t Simulation::pair_forces(int part, Load* load, bool kick) {
   return touching;
 }
 
+std::size_t Simulation::partition_forces(int part, bool kick) {
+  Load* load = loads_[static_cast<std::size_t>(part)].data();
+  if (own_rows(part)) return wide_ ? pair_forces<true, true>(part, load, kick) : pair_forces<true, false>(part, load, kick);
+  return wide_ ? pair_forces<false, true>(part, load, kick) : pair_forces<false, false>(part, load, kick);
+}
+
 void Simulation::forces(bool kick) {
   const int parts = params_.threads;
   if (parts == 1) {
@@ -452,47 +501,43 @@ void Simulation::forces(bool kick) {
                       : pair_forces<true, false>(0, loads_[0].data(), kick);
     return;
   }
-  if (nl_.shared.size() != p_.n || nl_.shared_begin.size() != static_cast<std::size_t>(parts) + 1) {
-    throw std::logic_error("Simulation: the neighbour list's partitions are not indexed (index_partitions)");
-  }
+  require_partitions();
+  SpinBarrier barrier;
 #pragma omp parallel num_threads(parts)
-  {
-    const int tid = omp_get_thread_num();
-    const int nth = omp_get_num_threads();
-    for (int part = tid; part < parts; part += nth) {
-      part_contacts_[static_cast<std::size_t>(part)] =
-          own_rows(part) ? (wide_ ? pair_forces<true, true>(part, loads_[static_cast<std::size_t>(part)].data(), kick)
-                                  : pair_forces<true, false>(part, loads_[static_cast<std::size_t>(part)].data(), kick))
-                         : (wide_ ? pair_forces<false, true>(part, loads_[static_cast<std::size_t>(part)].data(), kick)
-                                  : pair_forces<false, false>(part, loads_[static_cast<std::size_t>(part)].data(), kick));
-    }
-#pragma omp barrier
-    // A grain that a row of an earlier partition lists gets loads from partitions 0..t
-    // (the list holds partners j > i): sum those in partition order, resetting them, and
-    // finish it. Every other grain was finished with its own row. The threads split these
-    // grains evenly, whichever partition they are in.
-    const GrainEnd end(*this, kick);
-    const std::size_t total = nl_.shared_rows.size();
-    const std::size_t s0 = total * static_cast<std::size_t>(tid) / static_cast<std::size_t>(nth);
-    const std::size_t s1 = total * static_cast<std::size_t>(tid + 1) / static_cast<std::size_t>(nth);
-    int part = 0;
-    for (std::size_t s = s0; s < s1; ++s) {
-      while (s >= nl_.shared_begin[static_cast<std::size_t>(part) + 1]) ++part;
-      const std::size_t i = nl_.shared_rows[s];
-      Load& l0 = loads_[0][i];
-      double f[6] = {l0.fx, l0.fy, l0.fz, l0.tx, l0.ty, l0.tz};
-      l0 = Load{};
-      for (int q = 1; q <= part; ++q) {
-        Load& l = loads_[static_cast<std::size_t>(q)][i];
-        f[0] += l.fx; f[1] += l.fy; f[2] += l.fz;
-        f[3] += l.tx; f[4] += l.ty; f[5] += l.tz;
-        l = Load{};
-      }
-      end(i, f);
-    }
-  }
+  forces_in_team(kick, omp_get_thread_num(), omp_get_num_threads(), barrier);
   contacts_ = 0;
   for (std::size_t c : part_contacts_) contacts_ += c;
+}
+
+void Simulation::forces_in_team(bool kick, int tid, int nth, SpinBarrier& barrier) {
+  const int parts = params_.threads;
+  for (int part = tid; part < parts; part += nth) {
+    part_contacts_[static_cast<std::size_t>(part)] = partition_forces(part, kick);
+  }
+  barrier.wait(nth);
+  // A grain that a row of an earlier partition lists gets loads from partitions 0..t
+  // (the list holds partners j > i): sum those in partition order, resetting them, and
+  // finish it. Every other grain was finished with its own row. The threads split these
+  // grains evenly, whichever partition they are in.
+  const GrainEnd end(*this, kick);
+  const std::size_t total = nl_.shared_rows.size();
+  const std::size_t s0 = total * static_cast<std::size_t>(tid) / static_cast<std::size_t>(nth);
+  const std::size_t s1 = total * static_cast<std::size_t>(tid + 1) / static_cast<std::size_t>(nth);
+  int part = 0;
+  for (std::size_t s = s0; s < s1; ++s) {
+    while (s >= nl_.shared_begin[static_cast<std::size_t>(part) + 1]) ++part;
+    const std::size_t i = nl_.shared_rows[s];
+    Load& l0 = loads_[0][i];
+    double f[6] = {l0.fx, l0.fy, l0.fz, l0.tx, l0.ty, l0.tz};
+    l0 = Load{};
+    for (int q = 1; q <= part; ++q) {
+      Load& l = loads_[static_cast<std::size_t>(q)][i];
+      f[0] += l.fx; f[1] += l.fy; f[2] += l.fz;
+      f[3] += l.tx; f[4] += l.ty; f[5] += l.tz;
+      l = Load{};
+    }
+    end(i, f);
+  }
 }
 
 // Both sidewalls on mobile grain i, which touches at least one of them (GrainEnd tests),

@@ -72,6 +72,30 @@ TEST(Determinism, OneAndTwoThreadsAgreeToRoundOff) {
   EXPECT_LT(max_diff(p.vx, q.vx) + max_diff(p.vy, q.vy) + max_diff(p.vz, q.vz), 1e-6);
 }
 
+// run(n) on several threads keeps its team of threads for all n steps and meets at its own
+// barrier; n calls of step() open a team for each step. Both give the same bits, through
+// neighbour rebuilds.
+TEST(Determinism, StepsRunInOneTeamAreBitIdenticalToStepsOneByOne) {
+  Simulation a = make(small_spec(), 2);
+  Simulation b = make(small_spec(), 2);
+  const auto builds = a.neighbours().builds;
+  a.run(1500);
+  for (int s = 0; s < 1500; ++s) b.step();
+  ASSERT_GT(a.neighbours().builds, builds + 2) << "the window must include rebuilds";
+  EXPECT_EQ(a.neighbours().builds, b.neighbours().builds);
+  EXPECT_EQ(a.step_count(), b.step_count());
+  EXPECT_EQ(a.time(), b.time());
+  EXPECT_EQ(a.contacts(), b.contacts());
+  const Particles& p = a.particles();
+  const Particles& q = b.particles();
+  EXPECT_TRUE(same_bytes(p.x, q.x) && same_bytes(p.y, q.y) && same_bytes(p.z, q.z));
+  EXPECT_TRUE(same_bytes(p.vx, q.vx) && same_bytes(p.vy, q.vy) && same_bytes(p.vz, q.vz));
+  EXPECT_TRUE(same_bytes(p.wx, q.wx) && same_bytes(p.wy, q.wy) && same_bytes(p.wz, q.wz));
+  EXPECT_TRUE(same_bytes(p.fx, q.fx) && same_bytes(p.tz, q.tz));
+  EXPECT_TRUE(same_bytes(a.neighbours().xi_x, b.neighbours().xi_x));
+  EXPECT_TRUE(same_bytes(a.wall_history().lo_x, b.wall_history().lo_x));
+}
+
 // The contact law four contacts at a time (AVX2, where the CPU has it) and two at a time
 // (SSE2) give the same bits, so results do not depend on which one a machine runs.
 TEST(Determinism, FourLaneAndTwoLaneContactLawsAreBitIdentical) {

@@ -38,6 +38,10 @@ class NeighbourList {
   /// Rebuilds the list for the current positions, carrying springs over, and
   /// splits the grains into `partitions` ranges of about equal work.
   void build(const Particles& p, const Box& box, double skin_length, int partitions);
+  /// The same, called by every thread of an OpenMP team that is already running (the
+  /// work is shared out with orphaned worksharing constructs; outside a parallel region
+  /// one thread does it all). Ends with the team synchronised.
+  void build_in_team(const Particles& p, const Box& box, double skin_length, int partitions);
 
   /// Largest squared displacement of a mobile grain since the last build.
   double max_displacement2(const Particles& p, const Box& box) const;
@@ -46,6 +50,13 @@ class NeighbourList {
   std::size_t springs_in_use() const;
 
  private:
+  /// The serial parts of a build: (1) the grid and the grains sorted into cells;
+  /// (2) the partner counts summed into offsets and the new arrays sized;
+  /// (3) the new list swapped in, reference positions and partitions.
+  void sort_into_cells(const Particles& p, const Box& box, double skin_length);
+  void size_new_list();
+  void finish_build(const Particles& p, int partitions);
+
   template <class Visit>
   void for_each_candidate(const Particles& p, const Box& box, std::size_t i, Visit&& visit) const;
 

@@ -20,6 +20,10 @@
 
 namespace chute {
 
+namespace detail {
+class SpinBarrier;
+}
+
 struct EngineParams {
   Material material;
   Box box;
@@ -41,8 +45,10 @@ class Simulation {
  public:
   Simulation(Particles particles, EngineParams params);
 
-  void step();
-  void run(std::uint64_t steps) { for (std::uint64_t s = 0; s < steps; ++s) step(); }
+  void step() { run(1); }
+  /// Runs `steps` steps; on several threads in one parallel region (the same bits as
+  /// `steps` calls of step(), with less synchronisation).
+  void run(std::uint64_t steps);
 
   const Particles& particles() const { return p_; }
   Particles& particles() { return p_; }
@@ -97,12 +103,26 @@ class Simulation {
   struct alignas(64) Load { double fx, fy, fz, tx, ty, tz, pad0, pad1; };
 
   void pack_all();
-  void kick_and_drift();
+  /// One step on one thread.
+  void step_alone();
+  /// One step, called by each of the `nth` threads of a team.
+  void step_in_team(int tid, int nth, detail::SpinBarrier& barrier);
+  /// Opening half kick and drift of the mobile grains of the partitions thread `tid` of
+  /// `nth` runs; returns their largest squared displacement since the last neighbour build.
+  double kick_and_drift(int tid, int nth);
+  /// The same for mobile grains [lo, hi), with thread `tid`'s scratch.
+  double kick_drift_range(std::size_t lo, std::size_t hi, int tid);
   /// Opening half kick and drift of mobile grain i alone; returns its squared
   /// displacement since the last neighbour build.
   double kick_drift_one(std::size_t i);
   /// Forces for the current positions; with `kick`, also the closing half kick.
   void forces(bool kick);
+  /// The same, called by each thread of a team; sums no contact count.
+  void forces_in_team(bool kick, int tid, int nth, detail::SpinBarrier& barrier);
+  /// Partition `part`'s grain–grain contacts (pair_forces for its kind); returns how many touch.
+  std::size_t partition_forces(int part, bool kick);
+  /// Throws unless the neighbour list's partitions are indexed for this thread count.
+  void require_partitions() const;
   /// Grain–grain contacts of partition `part`, added into its buffer `load`. A grain
   /// that no earlier partition adds to is finished as soon as its row is done; with
   /// `kAllOwn` (partition 0, or one that no earlier partition adds to) that is every grain.
@@ -128,7 +148,8 @@ class Simulation {
   double time_ = 0;
   std::uint64_t step_ = 0;
   std::size_t contacts_ = 0;
-  double max_disp2_ = 0;
+  struct alignas(64) ThreadWorst { double disp2 = 0; };
+  std::vector<ThreadWorst> worst_;  // per thread: largest squared displacement this step
   std::vector<PosRad> pos_;
   std::vector<Motion> motion_;
   std::vector<std::vector<Load>> loads_;  // one per partition
