@@ -6,7 +6,10 @@
 // more than skin/2 -> forces -> kick (half). Work is split into a fixed number of
 // partitions (the thread count); each writes forces into its own buffer and the
 // buffers are summed in partition order, so a run is bit-reproducible for a
-// given partition count whatever the OpenMP scheduling. The arithmetic runs on
+// given partition count whatever the OpenMP scheduling. On several threads, run(n)
+// keeps one team of threads for all n steps: each thread drifts and then finishes the
+// grains of its own partitions, and the threads meet three times a step at a spin barrier
+// (core/src/spin_barrier.hpp), not at OpenMP's. The arithmetic runs on
 // one, two (SSE2) or four (AVX2, where the CPU has it) grains or contacts at a
 // time, each lane rounding as the one-lane code does: the same bits either way.
 #include <cstdint>
