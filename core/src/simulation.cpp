@@ -195,7 +195,7 @@ double Simulation::kick_and_drift(int tid, int nth) {
 // Mobile grains [lo, hi): four (AVX2) or two (SSE2) at a time, lane for lane the arithmetic
 // of kick_drift_one; a group in which a grain crosses the periodic boundary is redone one
 // grain at a time.
-double Simulation::kick_drift_range(std::size_t lo, std::size_t hi, int tid) {
+double Simulation::kick_drift_range(std::size_t lo, std::size_t hi, [[maybe_unused]] int tid) {
   double worst = 0;
   std::size_t i = lo;
 #if CHUTE_PAIR_LANES
