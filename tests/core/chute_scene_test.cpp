@@ -91,3 +91,52 @@ TEST(ChuteScene, BaseHasNoHoleTheSmallestGrainCanFallThrough) {
     EXPECT_EQ(open_points, 0) << json;
   }
 }
+
+// Run::execute advances the engine many steps per call (one team of threads each): every
+// check still falls on its own step. Samples come every `sampling.every` steps of the sampling
+// phase, diagnostic points every diag_interval, the phase changes on the step t_start ends,
+// on one thread and on two.
+TEST(ChuteScene, ProtocolChecksFallOnTheirStepsWhileStepsRunInTeams) {
+  struct Record : RunObserver {
+    std::vector<std::pair<Phase, std::uint64_t>> phases;
+    std::vector<std::uint64_t> samples;
+    std::vector<double> series_t;
+    void on_phase(Phase ph, const Simulation& s) override { phases.emplace_back(ph, s.step_count()); }
+    void on_sample(const Simulation& s) override { samples.push_back(s.step_count()); }
+    void on_series(const SeriesPoint& p) override { series_t.push_back(p.t); }
+  };
+  std::vector<std::uint64_t> samples_one_thread;
+  for (int threads : {1, 2}) {
+    const Spec spec = parse_spec(R"({"seed": 5, "geometry": {"W": 4, "Lx": 6, "N": 200},
+        "material": {"kn": 1e4},
+        "protocol": {"theta_start": 60, "t_start": 2, "theta": 45, "t_transient_max": 4,
+                     "t_sample": 3, "steady_window": 1, "steady_tol": 0.99},
+        "numerics": {"dt_over_tc": 0.1, "threads": )" + std::to_string(threads) + R"(},
+        "sampling": {"every": 7}})");
+    chute::Run run(spec);
+    Record rec;
+    run.add_observer(&rec);
+    ASSERT_EQ(run.execute(), Status::steady);
+    const auto steps_for = [&](double t) { return static_cast<std::uint64_t>(std::llround(t / run.dt())); };
+    std::uint64_t sampling_start = 0;
+    bool saw_transient = false;
+    for (const auto& [ph, step] : rec.phases) {
+      if (ph == Phase::transient) {
+        saw_transient = true;
+        EXPECT_EQ(step, steps_for(2.0));
+      }
+      if (ph == Phase::sampling) sampling_start = step;
+    }
+    ASSERT_TRUE(saw_transient);
+    ASSERT_GT(sampling_start, steps_for(2.0));
+    ASSERT_EQ(rec.samples.size(), steps_for(3.0) / 7) << threads << " thread(s)";
+    for (std::size_t k = 0; k < rec.samples.size(); ++k) {
+      EXPECT_EQ(rec.samples[k], sampling_start + 7 * (k + 1));
+    }
+    const std::uint64_t diag = steps_for(run.diag_interval());
+    ASSERT_GT(rec.series_t.size(), 5u);
+    for (double t : rec.series_t) EXPECT_EQ(steps_for(t) % diag, 0u) << "t = " << t;
+    if (threads == 1) samples_one_thread = rec.samples;
+    else EXPECT_EQ(rec.samples, samples_one_thread);
+  }
+}
