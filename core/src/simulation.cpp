@@ -125,8 +125,8 @@ void Simulation::step_in_team(int tid, int nth, SpinBarrier& barrier) {
   barrier.wait(nth);
 }
 
-void Simulation::pack_all() {
-  for (std::size_t i = 0; i < p_.n; ++i) {
+void Simulation::pack(std::size_t lo, std::size_t hi) {
+  for (std::size_t i = lo; i < hi; ++i) {
     pos_[i] = {p_.x[i], p_.y[i], p_.z[i], p_.radius[i]};
     motion_[i] = {p_.vx[i], p_.vy[i], p_.vz[i], p_.wx[i], p_.wy[i], p_.wz[i], p_.mass[i], 0.0};
   }
@@ -175,12 +175,7 @@ void Simulation::pack_all() {
 // then finishes, so that each thread mostly reads what it wrote); refreshes the packed copies.
 double Simulation::kick_and_drift(int tid, int nth) {
   const Particles& p = p_;
-  if (tid == 0) {
-    for (std::size_t i = 0; i < p.n_frozen; ++i) {
-      pos_[i] = {p.x[i], p.y[i], p.z[i], p.radius[i]};
-      motion_[i] = {p.vx[i], p.vy[i], p.vz[i], p.wx[i], p.wy[i], p.wz[i], p.mass[i], 0.0};
-    }
-  }
+  if (tid == 0) pack(0, p.n_frozen);
   const int parts = params_.threads;
   if (parts == 1) return kick_drift_range(p.n_frozen, p.n, tid);
   double worst = 0;
@@ -488,17 +483,20 @@ std::size_t Simulation::pair_forces(int part, Load* load, bool kick) {
   return touching;
 }
 
-std::size_t Simulation::partition_forces(int part, bool kick) {
+template <bool kAllOwn>
+std::size_t Simulation::pair_forces_of(int part, bool kick) {
   Load* load = loads_[static_cast<std::size_t>(part)].data();
-  if (own_rows(part)) return wide_ ? pair_forces<true, true>(part, load, kick) : pair_forces<true, false>(part, load, kick);
-  return wide_ ? pair_forces<false, true>(part, load, kick) : pair_forces<false, false>(part, load, kick);
+  return wide_ ? pair_forces<kAllOwn, true>(part, load, kick) : pair_forces<kAllOwn, false>(part, load, kick);
+}
+
+std::size_t Simulation::partition_forces(int part, bool kick) {
+  return own_rows(part) ? pair_forces_of<true>(part, kick) : pair_forces_of<false>(part, kick);
 }
 
 void Simulation::forces(bool kick) {
   const int parts = params_.threads;
   if (parts == 1) {
-    contacts_ = wide_ ? pair_forces<true, true>(0, loads_[0].data(), kick)
-                      : pair_forces<true, false>(0, loads_[0].data(), kick);
+    contacts_ = pair_forces_of<true>(0, kick);
     return;
   }
   require_partitions();

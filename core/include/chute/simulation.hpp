@@ -105,7 +105,9 @@ class Simulation {
   struct alignas(64) Motion { double vx, vy, vz, wx, wy, wz, m, pad; };
   struct alignas(64) Load { double fx, fy, fz, tx, ty, tz, pad0, pad1; };
 
-  void pack_all();
+  void pack_all() { pack(0, p_.n); }
+  /// Refreshes the packed copies of grains [lo, hi) from the particle arrays.
+  void pack(std::size_t lo, std::size_t hi);
   /// One step on one thread.
   void step_alone();
   /// One step, called by each of the `nth` threads of a team.
@@ -132,6 +134,9 @@ class Simulation {
   /// With `kGroups` (AVX2), grains are finished four at a time after each stretch of the list.
   template <bool kAllOwn, bool kGroups>
   std::size_t pair_forces(int part, Load* load, bool kick);
+  /// pair_forces for partition `part` into its own buffer, four-lane finishing where it runs.
+  template <bool kAllOwn>
+  std::size_t pair_forces_of(int part, bool kick);
   /// Whether no earlier partition adds to partition `part`'s grains.
   bool own_rows(int part) const {
     return nl_.shared_begin[static_cast<std::size_t>(part)] == nl_.shared_begin[static_cast<std::size_t>(part) + 1];
