@@ -7,6 +7,11 @@
 # S steps of each engine on each state, 1 and 2 threads (ours) and 1 and 2 MPI
 # ranks (LAMMPS), R times each, taking turns, and prints the best and the median
 # of the R runs as a table (the best is the least disturbed by other load).
+# The row "independent 2" is the machine's own ceiling for two threads: two
+# one-thread simulations of the state run at once, one per core, and never meet;
+# their summed rate is what the two cores give to work without any synchronisation.
+# Its "paced" figure (twice the slower copy's rate) is the ceiling for threads that
+# meet every step, which go at the pace of the slower core.
 set -euo pipefail
 
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
@@ -81,7 +86,7 @@ lammps_run() {  # state ranks repetition
 # the engines take turns, so that a burst of load from elsewhere hits both
 for ((r = 1; r <= repeat; r++)); do
   for state in dilute dense; do
-    "$exe" --cache "$cache" --states "$state" --steps "$steps" --repeat 1 --threads 1,2 \
+    "$exe" --cache "$cache" --states "$state" --steps "$steps" --repeat 1 --threads 1,2 --independent \
       | grep '^run ' | sed "s/ rep=1 / rep=$r /" >>"$results"
     for ranks in 1 2; do lammps_run "$state" "$ranks" "$r" >>"$results"; done
   done
@@ -107,20 +112,29 @@ awk '
     p = val($0, "psps") + 0
     runs[k, ++count[k]] = p
     if (!(k in best) || p > best[k]) best[k] = p
+    q = val($0, "paced") + 0
+    if (q > paced[k]) paced[k] = q
   }
   END {
-    printf "%-7s %-7s %-13s %17s %17s %13s %16s\n", "state", "engine", "threads/ranks",
+    printf "%-7s %-11s %-13s %17s %17s %13s %16s\n", "state", "engine", "threads/ranks",
            "particle-steps/s", "(median)", "vs LAMMPS x1", "vs own 1-thread"
     ns = split("dilute dense", st, " ")
-    ne = split("chute lammps", en, " ")
+    ne = split("chute independent lammps", en, " ")
     for (a = 1; a <= ns; a++) for (b = 1; b <= ne; b++) for (t = 1; t <= 2; t++) {
       k = st[a] SUBSEP en[b] SUBSEP t
       if (!(k in best)) continue
       ref = best[st[a] SUBSEP "lammps" SUBSEP 1]
-      own = best[st[a] SUBSEP en[b] SUBSEP 1]
+      own = best[st[a] SUBSEP (en[b] == "independent" ? "chute" : en[b]) SUBSEP 1]
       r1 = (ref > 0) ? sprintf("%.2f", best[k] / ref) : "-"
       r2 = (own > 0) ? sprintf("%.2f", best[k] / own) : "-"
-      printf "%-7s %-7s %-13d %17.3e %17.3e %13s %16s\n", st[a], en[b], t, best[k], median(k), r1, r2
+      printf "%-7s %-11s %-13d %17.3e %17.3e %13s %16s\n", st[a], en[b], t, best[k], median(k), r1, r2
+    }
+    print ""
+    for (a = 1; a <= ns; a++) {
+      c2 = best[st[a] SUBSEP "chute" SUBSEP 2]; i2 = best[st[a] SUBSEP "independent" SUBSEP 2]
+      p2 = paced[st[a] SUBSEP "independent" SUBSEP 2]
+      if (c2 > 0 && i2 > 0 && p2 > 0)
+        printf "# %s: chute on 2 threads runs at %.2f of the two-copy ceiling, %.2f of its paced figure (both copies at the slower one'"'"'s pace, %.3e)\n", st[a], c2 / i2, c2 / p2, p2
     }
   }' "$results"
 echo

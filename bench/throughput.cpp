@@ -21,10 +21,12 @@
 #include <filesystem>
 #include <fstream>
 #include <iostream>
+#include <memory>
 #include <optional>
 #include <sstream>
 #include <stdexcept>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include "chute/material.hpp"
@@ -78,13 +80,14 @@ struct Options {
   int prep_threads = 2;
   std::int64_t n_mobile = 12000;
   std::uint64_t seed = 1;
+  bool independent = false;  // also time T one-thread simulations at once, for each T > 1
 };
 
 [[noreturn]] void usage(const std::string& why) {
   std::cerr << "chute_throughput: " << why << "\n"
             << "usage: chute_throughput [--steps S] [--repeat R] [--threads 1,2] [--states dilute,dense]\n"
             << "                        [--cache DIR] [--prepare-only] [--refresh] [--prep-threads T]\n"
-            << "                        [--n N] [--seed SEED]\n";
+            << "                        [--n N] [--seed SEED] [--independent]\n";
   std::exit(2);
 }
 
@@ -119,6 +122,7 @@ Options parse_options(int argc, char** argv) {
       else if (arg == "--prep-threads") o.prep_threads = std::stoi(value());
       else if (arg == "--n") o.n_mobile = std::stoll(value());
       else if (arg == "--seed") o.seed = std::stoull(value());
+      else if (arg == "--independent") o.independent = true;
       else usage("unknown option " + arg);
     } catch (const std::logic_error&) {
       usage("bad value for " + arg);
@@ -490,8 +494,47 @@ std::uint64_t state_digest(const chute::Simulation& sim) {
   return h;
 }
 
+// The machine's ceiling for T threads: T one-thread simulations of the state, each on
+// its own std::thread, started together. Their summed rate is what T cores give to
+// work that never meets, the figure a T-thread run of one simulation can approach.
+void time_independent(const State& st, const chute::Spec& spec, const Options& o, int copies) {
+  for (int rep = 0; rep < o.repeat; ++rep) {
+    std::vector<std::unique_ptr<chute::Simulation>> sims;
+    for (int c = 0; c < copies; ++c) {
+      sims.push_back(std::make_unique<chute::Simulation>(st.particles, engine_params(spec, st, 1)));
+    }
+    std::vector<double> seconds(static_cast<std::size_t>(copies));
+    std::vector<std::thread> team;
+    for (int c = 0; c < copies; ++c) {
+      team.emplace_back([&, c] {
+        const auto t0 = std::chrono::steady_clock::now();
+        sims[static_cast<std::size_t>(c)]->run(o.steps);
+        seconds[static_cast<std::size_t>(c)] =
+            std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+      });
+    }
+    for (auto& t : team) t.join();
+    const double work = static_cast<double>(st.particles.n) * static_cast<double>(o.steps);
+    double sum = 0, slowest = 0;
+    std::string each;
+    for (double s : seconds) {
+      sum += work / s;
+      slowest = std::max(slowest, s);
+      char buf[32];
+      std::snprintf(buf, sizeof buf, "%s%.4e", each.empty() ? "" : ",", work / s);
+      each += buf;
+    }
+    std::printf("run state=%s engine=independent threads=%d rep=%d particles=%zu steps=%llu seconds=%.4f "
+                "psps=%.4e paced=%.4e each=%s\n",
+                st.name.c_str(), copies, rep + 1, st.particles.n, static_cast<unsigned long long>(o.steps),
+                slowest, sum, copies * work / slowest, each.c_str());
+    std::fflush(stdout);
+  }
+}
+
 void time_runs(const State& st, const chute::Spec& spec, const Options& o) {
   for (int threads : o.threads) {
+    if (o.independent && threads > 1) time_independent(st, spec, o, threads);
     for (int rep = 0; rep < o.repeat; ++rep) {
       chute::Simulation sim(st.particles, engine_params(spec, st, threads));
       const std::uint64_t builds0 = sim.neighbours().builds;
