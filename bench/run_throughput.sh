@@ -6,7 +6,10 @@
 # Builds chute_throughput (if needed), prepares or reuses the cached states, times
 # S steps of each engine on each state, 1 and 2 threads (ours) and 1 and 2 MPI
 # ranks (LAMMPS), R times each, taking turns, and prints the best and the median
-# of the R runs as a table (the best is the least disturbed by other load).
+# of the R runs as a table (the best is the least disturbed by other load). Each ratio
+# is given twice: of the best figures, and "(paired)", the median over the R rounds
+# of the ratio within one round, whose runs follow each other within seconds and so
+# mostly share the machine's phase (its cores change speed over minutes).
 # The row "independent 2" is the machine's own ceiling for two threads: two
 # one-thread simulations of the state run at once, one per core, and never meet;
 # their summed rate is what the two cores give to work without any synchronisation.
@@ -101,33 +104,46 @@ awk '
     for (i = 1; i <= n; i++) if (index(kv[i], key "=") == 1) return substr(kv[i], length(key) + 2)
     return ""
   }
-  function median(k,   m, i, j, v, x) {
-    m = count[k]
-    for (i = 1; i <= m; i++) v[i] = runs[k, i]
+  function median_of(v, m,   i, j, x) {  # sorts v[1..m] in place
+    if (m == 0) return 0
     for (i = 2; i <= m; i++) { x = v[i]; for (j = i - 1; j >= 1 && v[j] > x; j--) v[j + 1] = v[j]; v[j + 1] = x }
     return m % 2 ? v[(m + 1) / 2] : 0.5 * (v[m / 2] + v[m / 2 + 1])
   }
+  function median(k,   m, v) {
+    for (m = 1; m <= count[k]; m++) v[m] = runs[k, m]
+    return median_of(v, count[k])
+  }
+  # median over the repetitions of rate(k) / rate(ref) within the same repetition
+  function paired(k, ref,   r, m, v) {
+    m = 0
+    for (r = 1; r <= reps; r++) if ((k, r) in rate && (ref, r) in rate && rate[ref, r] > 0) v[++m] = rate[k, r] / rate[ref, r]
+    return m ? sprintf("%.2f", median_of(v, m)) : "-"
+  }
   /^run / {
     k = val($0, "state") SUBSEP val($0, "engine") SUBSEP val($0, "threads")
+    r = val($0, "rep") + 0
+    if (r > reps) reps = r
     p = val($0, "psps") + 0
     runs[k, ++count[k]] = p
+    rate[k, r] = p
     if (!(k in best) || p > best[k]) best[k] = p
     q = val($0, "paced") + 0
     if (q > paced[k]) paced[k] = q
   }
   END {
-    printf "%-7s %-11s %-13s %17s %17s %13s %16s\n", "state", "engine", "threads/ranks",
-           "particle-steps/s", "(median)", "vs LAMMPS x1", "vs own 1-thread"
+    printf "%-7s %-11s %-7s %16s %16s %8s %8s %8s %8s\n", "state", "engine", "threads",
+           "particle-steps/s", "(median)", "vs LMP1", "(paired)", "vs own1", "(paired)"
     ns = split("dilute dense", st, " ")
     ne = split("chute independent lammps", en, " ")
     for (a = 1; a <= ns; a++) for (b = 1; b <= ne; b++) for (t = 1; t <= 2; t++) {
       k = st[a] SUBSEP en[b] SUBSEP t
       if (!(k in best)) continue
-      ref = best[st[a] SUBSEP "lammps" SUBSEP 1]
-      own = best[st[a] SUBSEP (en[b] == "independent" ? "chute" : en[b]) SUBSEP 1]
-      r1 = (ref > 0) ? sprintf("%.2f", best[k] / ref) : "-"
-      r2 = (own > 0) ? sprintf("%.2f", best[k] / own) : "-"
-      printf "%-7s %-11s %-13d %17.3e %17.3e %13s %16s\n", st[a], en[b], t, best[k], median(k), r1, r2
+      ref = st[a] SUBSEP "lammps" SUBSEP 1
+      own = st[a] SUBSEP (en[b] == "independent" ? "chute" : en[b]) SUBSEP 1
+      r1 = (best[ref] > 0) ? sprintf("%.2f", best[k] / best[ref]) : "-"
+      r2 = (best[own] > 0) ? sprintf("%.2f", best[k] / best[own]) : "-"
+      printf "%-7s %-11s %-7d %16.3e %16.3e %8s %8s %8s %8s\n", st[a], en[b], t, best[k], median(k),
+             r1, paired(k, ref), r2, paired(k, own)
     }
     print ""
     for (a = 1; a <= ns; a++) {
