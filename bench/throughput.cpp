@@ -166,7 +166,7 @@ chute::Material material_of(const chute::Spec& s) {
 std::uint64_t scene_hash(const chute::Spec& s) {
   const Particles p = chute::build_chute(s).particles;
   std::uint64_t h = 1469598103934665603ull;
-  auto mix = [&h](const std::vector<double>& a) {
+  auto mix = [&h](const auto& a) {
     for (double v : a) {
       std::uint64_t bits = 0;
       std::memcpy(&bits, &v, sizeof bits);
@@ -476,7 +476,7 @@ void describe(const State& st, const chute::Spec& spec) {
 // digests after the same steps mean an engine change kept the trajectory bit for bit
 std::uint64_t state_digest(const chute::Simulation& sim) {
   std::uint64_t h = 1469598103934665603ull;
-  auto add = [&h](const std::vector<double>& a) {
+  auto add = [&h](const auto& a) {
     for (double v : a) {
       const auto bits = std::bit_cast<std::uint64_t>(v);
       for (int b = 0; b < 64; b += 8) h = (h ^ ((bits >> b) & 0xff)) * 1099511628211ull;

@@ -229,9 +229,9 @@ class Writer {
   void vector(const std::string& path, const std::vector<T>& v) { dataset(path, v.data(), {v.size()}); }
 
   // (1, n, 3) from three arrays of n; (n, 3) without the frame axis
-  template <class T>
-  void frame3(const std::string& path, const std::vector<T>& a, const std::vector<T>& b, const std::vector<T>& c,
-              bool with_frame = true) {
+  template <class V>
+  void frame3(const std::string& path, const V& a, const V& b, const V& c, bool with_frame = true) {
+    using T = typename V::value_type;
     const std::size_t n = a.size();
     std::vector<T> buf(3 * n);
     for (std::size_t i = 0; i < n; ++i) {
@@ -601,9 +601,9 @@ class Reader {
   }
 
   // (1, n, 3) into three arrays of n
-  template <class T>
-  void frame3(const std::string& path, std::size_t n, std::vector<T>& a, std::vector<T>& b, std::vector<T>& c,
-              bool with_frame = true) {
+  template <class V>
+  void frame3(const std::string& path, std::size_t n, V& a, V& b, V& c, bool with_frame = true) {
+    using T = typename V::value_type;
     const std::vector<T> buf = with_frame ? read<T>(path, {1, n, 3}) : read<T>(path, {n, 3});
     a.resize(n);
     b.resize(n);
@@ -771,10 +771,14 @@ void read_contents(Reader& r, hid_t file, Checkpoint& ck, std::optional<std::uin
   r.frame3(g + "angular_velocity/value", n, p.wx, p.wy, p.wz);
   r.frame3(g + "force/value", n, p.fx, p.fy, p.fz);
   r.frame3(g + "torque/value", n, p.tx, p.ty, p.tz);
-  p.radius = r.read<double>(g + "radius/value", {1, n});
-  p.mass = r.read<double>(g + "mass/value", {1, n});
-  p.inv_mass = r.read<double>(g + "inverse_mass/value", {1, n});
-  p.inv_inertia = r.read<double>(g + "inverse_inertia/value", {1, n});
+  auto read_into = [&r](GrainVector<double>& to, const std::string& path, std::size_t count) {
+    const std::vector<double> v = r.read<double>(path, {1, count});
+    to.assign(v.begin(), v.end());
+  };
+  read_into(p.radius, g + "radius/value", n);
+  read_into(p.mass, g + "mass/value", n);
+  read_into(p.inv_mass, g + "inverse_mass/value", n);
+  read_into(p.inv_inertia, g + "inverse_inertia/value", n);
   r.read<double>(g + "box/edges", {3});
 
   // contacts

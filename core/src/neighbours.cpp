@@ -199,7 +199,9 @@ void NeighbourList::finish_build(const Particles& p, int partitions) {
   ref_y.assign(p.y.begin(), p.y.end());
   ref_z.assign(p.z.begin(), p.z.end());
 
-  // partitions of about equal work: one unit per grain plus one per pair slot
+  // partitions of about equal work: one unit per grain plus one per pair slot; each
+  // starts on a multiple of four grains, so that its four-grain groups never straddle
+  // a cache line of the particle arrays
   part_begin.resize(static_cast<std::size_t>(partitions) + 1);
   const double work = static_cast<double>(n + total);
   std::size_t i = 0;
@@ -207,7 +209,7 @@ void NeighbourList::finish_build(const Particles& p, int partitions) {
   for (int t = 1; t < partitions; ++t) {
     const double target = work * t / partitions;
     while (i < n && static_cast<double>(i + offset[i]) < target) ++i;
-    part_begin[t] = i;
+    part_begin[t] = std::max(part_begin[t - 1], std::min(n, (i + 2) / 4 * 4));
   }
   part_begin[partitions] = n;
   index_partitions();

@@ -68,8 +68,9 @@ inline std::filesystem::path scratch_dir(const std::string& tag = "") {
   return dir;
 }
 
-template <class T>
-bool same_bytes(const std::vector<T>& a, const std::vector<T>& b) {
+template <class V>
+bool same_bytes(const V& a, const V& b) {
+  using T = typename V::value_type;
   return a.size() == b.size() && (a.empty() || std::memcmp(a.data(), b.data(), a.size() * sizeof(T)) == 0);
 }
 
@@ -84,7 +85,7 @@ inline void expect_identical(const RunState& a, const RunState& b) {
   const Particles& q = b.particles;
   EXPECT_EQ(p.n, q.n);
   EXPECT_EQ(p.n_frozen, q.n_frozen);
-  const std::pair<const char*, std::pair<const std::vector<double>*, const std::vector<double>*>> arrays[] = {
+  const std::pair<const char*, std::pair<const GrainVector<double>*, const GrainVector<double>*>> arrays[] = {
       {"x", {&p.x, &q.x}}, {"y", {&p.y, &q.y}}, {"z", {&p.z, &q.z}},
       {"vx", {&p.vx, &q.vx}}, {"vy", {&p.vy, &q.vy}}, {"vz", {&p.vz, &q.vz}},
       {"wx", {&p.wx, &q.wx}}, {"wy", {&p.wy, &q.wy}}, {"wz", {&p.wz, &q.wz}},
@@ -92,14 +93,16 @@ inline void expect_identical(const RunState& a, const RunState& b) {
       {"tx", {&p.tx, &q.tx}}, {"ty", {&p.ty, &q.ty}}, {"tz", {&p.tz, &q.tz}},
       {"radius", {&p.radius, &q.radius}}, {"mass", {&p.mass, &q.mass}},
       {"inv_mass", {&p.inv_mass, &q.inv_mass}}, {"inv_inertia", {&p.inv_inertia, &q.inv_inertia}},
-      {"xi_x", {&a.contacts.xi_x, &b.contacts.xi_x}}, {"xi_y", {&a.contacts.xi_y, &b.contacts.xi_y}},
-      {"xi_z", {&a.contacts.xi_z, &b.contacts.xi_z}}, {"ref_x", {&a.contacts.ref_x, &b.contacts.ref_x}},
+      {"ref_x", {&a.contacts.ref_x, &b.contacts.ref_x}},
       {"ref_y", {&a.contacts.ref_y, &b.contacts.ref_y}}, {"ref_z", {&a.contacts.ref_z, &b.contacts.ref_z}},
       {"wall lo_x", {&a.walls.lo_x, &b.walls.lo_x}}, {"wall lo_y", {&a.walls.lo_y, &b.walls.lo_y}},
       {"wall lo_z", {&a.walls.lo_z, &b.walls.lo_z}}, {"wall hi_x", {&a.walls.hi_x, &b.walls.hi_x}},
       {"wall hi_y", {&a.walls.hi_y, &b.walls.hi_y}}, {"wall hi_z", {&a.walls.hi_z, &b.walls.hi_z}},
   };
   for (const auto& [name, pair] : arrays) EXPECT_TRUE(same_bytes(*pair.first, *pair.second)) << name;
+  EXPECT_TRUE(same_bytes(a.contacts.xi_x, b.contacts.xi_x)) << "xi_x";
+  EXPECT_TRUE(same_bytes(a.contacts.xi_y, b.contacts.xi_y)) << "xi_y";
+  EXPECT_TRUE(same_bytes(a.contacts.xi_z, b.contacts.xi_z)) << "xi_z";
   EXPECT_TRUE(same_bytes(p.image_x, q.image_x)) << "image_x";
   EXPECT_TRUE(same_bytes(a.contacts.offset, b.contacts.offset)) << "offset";
   EXPECT_TRUE(same_bytes(a.contacts.partner, b.contacts.partner)) << "partner";

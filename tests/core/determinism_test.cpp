@@ -31,11 +31,13 @@ Simulation make(const Spec& spec, int threads, bool wide_lanes = true) {
   return Simulation(std::move(scene.particles), ep);
 }
 
-bool same_bytes(const std::vector<double>& a, const std::vector<double>& b) {
+template <class V>
+bool same_bytes(const V& a, const V& b) {
   return a.size() == b.size() && std::memcmp(a.data(), b.data(), a.size() * sizeof(double)) == 0;
 }
 
-double max_diff(const std::vector<double>& a, const std::vector<double>& b) {
+template <class V>
+double max_diff(const V& a, const V& b) {
   double m = 0;
   for (std::size_t i = 0; i < a.size(); ++i) m = std::max(m, std::fabs(a[i] - b[i]));
   return m;

@@ -165,3 +165,27 @@ TEST(NeighbourList, PartitionsSharingManyGrainsAgreeWithOneThread) {
     EXPECT_GT(one.contacts(), 0u);
   }
 }
+
+// The step reads and writes the particle arrays four grains at a time: every per-grain
+// array starts on a cache line and every partition on a multiple of four grains, so that no
+// four-grain group straddles two lines.
+TEST(NeighbourList, PartitionsAndGrainArraysStartOnCacheLines) {
+  Simulation sim = gas(3);
+  sim.run(200);
+  const NeighbourList& nl = sim.neighbours();
+  ASSERT_EQ(nl.part_begin.size(), 4u);
+  for (std::size_t t = 0; t + 1 < nl.part_begin.size(); ++t) {
+    EXPECT_EQ(nl.part_begin[t] % 4, 0u) << "partition " << t;
+    EXPECT_LT(nl.part_begin[t], nl.part_begin[t + 1]) << "partition " << t << " is empty";
+  }
+  EXPECT_EQ(nl.part_begin.back(), sim.particles().n);
+  auto on_line = [](const void* p) { return reinterpret_cast<std::uintptr_t>(p) % kCacheLine == 0; };
+  const Particles& p = sim.particles();
+  for (const auto* a : {&p.x, &p.y, &p.z, &p.vx, &p.vy, &p.vz, &p.wx, &p.wy, &p.wz, &p.fx, &p.fy, &p.fz, &p.tx,
+                        &p.ty, &p.tz, &p.radius, &p.mass, &p.inv_mass, &p.inv_inertia, &nl.ref_x, &nl.ref_y,
+                        &nl.ref_z}) {
+    EXPECT_TRUE(on_line(a->data()));
+  }
+  const WallHistory& w = sim.wall_history();
+  for (const auto* a : {&w.lo_x, &w.lo_y, &w.lo_z, &w.hi_x, &w.hi_y, &w.hi_z}) EXPECT_TRUE(on_line(a->data()));
+}

@@ -21,7 +21,7 @@ class NeighbourList {
   std::vector<std::uint32_t> offset;   // n + 1
   std::vector<std::uint32_t> partner;  // j of each pair slot
   std::vector<double> xi_x, xi_y, xi_z;  // tangential spring of each pair slot [d]
-  std::vector<double> ref_x, ref_y, ref_z;  // positions at the last build [d]
+  GrainVector<double> ref_x, ref_y, ref_z;  // positions at the last build [d]
   std::vector<std::size_t> part_begin;  // work partitions: grains [part_begin[t], part_begin[t+1])
   double skin = 0.2;
   std::uint64_t builds = 0;

@@ -1,5 +1,6 @@
 #pragma once
-// Particle store: structure of arrays, one plain array per property.
+// Particle store: structure of arrays, one plain array per property, each starting on a
+// cache line.
 //
 // Units: lengths in mean diameters d, masses in mean-diameter grain masses m,
 // time in sqrt(d/g). Indices [0, n_frozen) are the frozen base grains (they
@@ -7,6 +8,8 @@
 #include <cstddef>
 #include <cstdint>
 #include <vector>
+
+#include "chute/aligned.hpp"
 
 namespace chute {
 
@@ -17,15 +20,15 @@ struct Particles {
   std::size_t n = 0;
   std::size_t n_frozen = 0;
 
-  std::vector<double> x, y, z;        // centre [d]; x wrapped into [0, Lx)
-  std::vector<double> vx, vy, vz;     // velocity [sqrt(gd)]
-  std::vector<double> wx, wy, wz;     // angular velocity [sqrt(g/d)]
-  std::vector<double> fx, fy, fz;     // force [mg], without gravity
-  std::vector<double> tx, ty, tz;     // torque [mgd]
-  std::vector<double> radius;         // [d]
-  std::vector<double> mass;           // [m]
-  std::vector<double> inv_mass;       // [1/m]
-  std::vector<double> inv_inertia;    // 1 / (2/5 m R^2)
+  GrainVector<double> x, y, z;        // centre [d]; x wrapped into [0, Lx)
+  GrainVector<double> vx, vy, vz;     // velocity [sqrt(gd)]
+  GrainVector<double> wx, wy, wz;     // angular velocity [sqrt(g/d)]
+  GrainVector<double> fx, fy, fz;     // force [mg], without gravity
+  GrainVector<double> tx, ty, tz;     // torque [mgd]
+  GrainVector<double> radius;         // [d]
+  GrainVector<double> mass;           // [m]
+  GrainVector<double> inv_mass;       // [1/m]
+  GrainVector<double> inv_inertia;    // 1 / (2/5 m R^2)
   std::vector<std::int32_t> image_x;  // net crossings of the periodic boundary (+ downstream)
 
   std::size_t mobile_begin() const { return n_frozen; }

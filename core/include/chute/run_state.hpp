@@ -26,7 +26,7 @@ struct ContactState {
   std::vector<std::uint32_t> offset;         ///< n + 1 entries
   std::vector<std::uint32_t> partner;        ///< one per pair slot
   std::vector<double> xi_x, xi_y, xi_z;      ///< tangential spring per pair slot [d]
-  std::vector<double> ref_x, ref_y, ref_z;   ///< positions at the last build [d]
+  GrainVector<double> ref_x, ref_y, ref_z;   ///< positions at the last build [d]
   std::vector<std::size_t> part_begin;       ///< threads + 1 entries
   double skin = 0;                           ///< [d]
   std::uint64_t builds = 0;                  ///< rebuilds since the start

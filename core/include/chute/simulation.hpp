@@ -41,7 +41,7 @@ struct EngineParams {
 
 /// Contact history of each grain with the two sidewalls (y = -W/2 and y = +W/2).
 struct WallHistory {
-  std::vector<double> lo_x, lo_y, lo_z, hi_x, hi_y, hi_z;
+  GrainVector<double> lo_x, lo_y, lo_z, hi_x, hi_y, hi_z;
 };
 
 class Simulation {
