@@ -23,3 +23,12 @@ TEST(NoAllocation, StepLoopDoesNotAllocateAfterWarmUp) {
     EXPECT_EQ(during, 0) << "allocations in 3000 steps with " << threads << " thread(s)";
   }
 }
+
+// The counter must see the cache-line allocations of the grain arrays too, or the test
+// above would miss them.
+TEST(NoAllocation, CounterSeesCacheLineAllocations) {
+  const long before = g_allocations.load();
+  chute::GrainVector<double> v(100);
+  v.resize(1000);
+  EXPECT_GE(g_allocations.load() - before, 2);
+}
