@@ -5,7 +5,7 @@
 // std::vector<double> starts wherever malloc puts it, 16 bytes into a line for large
 // arrays, so that every other four-grain load or store straddles two lines; these arrays
 // start on a 64-byte line instead, and a group of four grains starting at a multiple of
-// eight never straddles.
+// four never straddles.
 #include <cstddef>
 #include <new>
 #include <vector>
@@ -31,7 +31,7 @@ struct CacheLineAllocator {
   bool operator==(const CacheLineAllocator<U>&) const noexcept { return true; }
 };
 
-/// One value per grain (or per pair slot), starting on a cache line.
+/// One value per grain, starting on a cache line.
 template <class T>
 using GrainVector = std::vector<T, CacheLineAllocator<T>>;
 
