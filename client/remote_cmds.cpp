@@ -262,6 +262,11 @@ void print_summary(const json& r) {
   if (r.contains("scene") && r["scene"].is_object()) {
     std::printf("  %.0f mobile grains on a base of %.0f\n", num(r["scene"], "n_mobile"), num(r["scene"], "n_base"));
   }
+  if (r.contains("warnings") && r["warnings"].is_array()) {
+    for (const auto& w : r["warnings"]) {
+      if (w.is_string()) std::printf("  warning: %s\n", w.get<std::string>().c_str());
+    }
+  }
   if (r.contains("profiles") && r["profiles"].is_object()) {
     const json& p = r["profiles"];
     const std::size_t slabs = p.contains("z") && p["z"].is_array() ? p["z"].size() : 0;

@@ -193,6 +193,41 @@ bool Run::transient_decision() {
   return false;
 }
 
+// The sampling period put to the test the transient passed, on its two halves: the
+// mean kinetic energy per grain and the outflow rate must each change by less than
+// steady_tol (with floors of jam_ke and of two grain masses over a half). A flow declared
+// steady while it still drifts slowly fails it, and its block uncertainties, which measure
+// the scatter about the period's mean, do not include the drift.
+std::string Run::sampling_drift() const {
+  if (steady_time_ < 0) return {};
+  const auto& pr = spec_.protocol;
+  std::size_t first = 0;
+  while (first < series_.size() && series_[first].t < steady_time_ - 0.5 * dt_) ++first;
+  const std::size_t end = series_.size();
+  if (end < first + 5) return {};  // too short to split into halves of two points or more
+  const std::size_t mid = first + (end - first) / 2;
+  double m1 = 0, m2 = 0;
+  for (std::size_t k = first; k < mid; ++k) m1 += series_[k].ke_per_grain;
+  for (std::size_t k = mid; k < end; ++k) m2 += series_[k].ke_per_grain;
+  m1 /= static_cast<double>(mid - first);
+  m2 /= static_cast<double>(end - mid);
+  const double t1 = series_[mid].t - series_[first].t, t2 = series_[end - 1].t - series_[mid].t;
+  const double q1 = (series_[mid].outflow - series_[first].outflow) / t1;
+  const double q2 = (series_[end - 1].outflow - series_[mid].outflow) / t2;
+  const bool ke_flat = std::fabs(m2 - m1) <= std::max(pr.steady_tol * std::max(m1, m2), pr.jam_ke);
+  const bool q_flat =
+      std::fabs(q2 - q1) <= std::max(pr.steady_tol * std::max(std::fabs(q1), std::fabs(q2)), 2.0 / std::min(t1, t2));
+  if (ke_flat && q_flat) return {};
+  char w[400];
+  std::snprintf(w, sizeof w,
+                "the flow drifted during sampling: between the halves of the period from t = %.4g the kinetic energy "
+                "per grain went from %.4g to %.4g mgd and the outflow rate from %.4g to %.4g grain masses per unit "
+                "time, more than steady_tol = %.3g; the uncertainties do not include this drift (a longer steady_window or a smaller steady_tol "
+                "waits for a steadier flow)",
+                series_[first].t, m1, m2, q1, q2, pr.steady_tol);
+  return w;
+}
+
 Progress Run::progress(double steps_per_s) const {
   const auto& pr = spec_.protocol;
   Progress p{};
@@ -340,6 +375,7 @@ std::string Run::result_json() const {
                   ov.mean, kSoftOverlap, spec_.material.kn);
     warnings.push_back(w);
   }
+  if (const std::string drift = sampling_drift(); !drift.empty()) warnings.push_back(drift);
   j["warnings"] = warnings;
   json t = json::array(), ke = json::array(), out = json::array(), nc = json::array();
   for (const auto& s : series_) {

@@ -209,3 +209,20 @@ TEST(CheckpointCli, ResumeOfADirectoryWithoutCheckpointsFails) {
   EXPECT_EQ(run_cli({"resume", dir.string(), "--quiet"}, dir / "log"), 5);
   EXPECT_NE(slurp(dir / "log").find("no valid checkpoint"), std::string::npos) << slurp(dir / "log");
 }
+
+// `chute run` prints every warning of the result in its summary (here the drift of a flow
+// declared steady by a loose test while it still slows down).
+TEST(CheckpointCli, RunSummaryPrintsTheResultsWarnings) {
+  const fs::path dir = scratch_dir();
+  const fs::path spec = dir / "spec.json";
+  std::ofstream(spec) << R"({"geometry": {"W": 5, "Lx": 6, "N": 400}, "material": {"kn": 2e3},
+    "protocol": {"t_start": 5, "theta": 30, "t_transient_max": 80, "t_sample": 10, "steady_window": 1,
+                 "steady_tol": 0.3},
+    "numerics": {"threads": 1}})";
+  ASSERT_EQ(run_cli({"run", spec.string(), "-o", (dir / "o.json").string(), "--quiet"}, dir / "run.log"), 0)
+      << slurp(dir / "run.log");
+  const nlohmann::json r = nlohmann::json::parse(slurp(dir / "o.json"));
+  ASSERT_EQ(r.at("warnings").size(), 1u);
+  const std::string text = slurp(dir / "run.log");
+  EXPECT_NE(text.find("  warning: " + r.at("warnings")[0].get<std::string>()), std::string::npos) << text;
+}

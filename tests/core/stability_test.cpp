@@ -56,6 +56,41 @@ TEST(Outcome, StiffEnoughPileHasNoWarning) {
   EXPECT_TRUE(r.at("warnings").empty());
 }
 
+// A flow declared steady by a loose test (one-unit windows, 30%) while it still slows down
+// after the spin-up: the sampling period fails the same test on its halves, and the result
+// says so, with the numbers.
+TEST(Outcome, FlowStillSlowingDownWhenDeclaredSteadyIsWarnedAbout) {
+  const auto r = run_spec(R"({"geometry": {"W": 5, "Lx": 6, "N": 400}, "material": {"kn": 2e3},
+      "protocol": {"t_start": 5, "theta": 30, "t_transient_max": 80, "t_sample": 10, "steady_window": 1,
+                   "steady_tol": 0.3},
+      "numerics": {"threads": 1}})",
+                          Status::steady);
+  ASSERT_EQ(r.at("warnings").size(), 1u);
+  const std::string w = r.at("warnings")[0].get<std::string>();
+  EXPECT_NE(w.find("drifted during sampling"), std::string::npos) << w;
+  // the first half of the sampling period had the larger kinetic energy
+  const auto& t = r.at("series").at("t");
+  const auto& ke = r.at("series").at("ke_per_grain");
+  const double t0 = r.at("steady_at").get<double>();
+  double early = 0, late = 0;
+  for (std::size_t k = 0; k < t.size(); ++k) {
+    const double tk = t[k].get<double>();
+    if (tk >= t0 && tk < t0 + 5) early = std::max(early, ke[k].get<double>());
+    if (tk >= t0 + 5) late = std::max(late, ke[k].get<double>());
+  }
+  EXPECT_GT(early, 1.3 * late);
+}
+
+// The same loose test on a flow that is steady by then: no warning.
+TEST(Outcome, SteadyFlowHasNoDriftWarning) {
+  const auto r = run_spec(R"({"geometry": {"W": 5, "Lx": 6, "N": 400}, "material": {"kn": 2e3},
+      "protocol": {"t_start": 2, "theta": 60, "t_transient_max": 80, "t_sample": 10, "steady_window": 1,
+                   "steady_tol": 0.3},
+      "numerics": {"threads": 1}})",
+                          Status::steady);
+  EXPECT_TRUE(r.at("warnings").empty()) << r.at("warnings").dump();
+}
+
 // A state whose engine time step is beyond the stable bound (a hand-edited checkpoint,
 // say) blows up geometrically; the energy guard stops the run within a few steps and
 // names the cause, the step, the deepest pair and a time step to try.

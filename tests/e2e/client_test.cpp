@@ -54,6 +54,20 @@ TEST_F(ClientTest, SubmitWaitPrintsTheIdAndTheProfileSummary) {
   EXPECT_NE(again.err.find("same spec and seed"), std::string::npos);
 }
 
+// The summary of a finished job prints the warnings of its result: here a flow declared
+// steady by a loose test while it still slows down.
+TEST_F(ClientTest, SubmitWaitPrintsTheResultsWarnings) {
+  const std::string drifting = file("drifting.json", R"({"geometry": {"W": 5, "Lx": 6, "N": 400},
+      "material": {"kn": 2e3},
+      "protocol": {"t_start": 5, "theta": 30, "t_transient_max": 80, "t_sample": 10, "steady_window": 1,
+                   "steady_tol": 0.3},
+      "numerics": {"threads": 1}})");
+  const auto f = chute({"submit", drifting, "--wait"});
+  ASSERT_EQ(f.exit_code, 0) << f.err;
+  EXPECT_NE(f.out.find("status steady"), std::string::npos) << f.out;
+  EXPECT_NE(f.out.find("  warning: the flow drifted during sampling"), std::string::npos) << f.out;
+}
+
 TEST_F(ClientTest, ListStatusProfilesAndWatchReportAFinishedJob) {
   const std::string id = first_line(chute({"submit", spec_, "--wait", "--quiet"}).out);
   const auto list = chute({"list"});

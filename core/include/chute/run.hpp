@@ -119,6 +119,8 @@ class Run {
   void enter(Phase p);
   void record_series();
   bool transient_decision();  // true when the transient phase is over
+  /// Empty, or the warning that the sampling period so far fails the steady test.
+  std::string sampling_drift() const;
   bool health_check();
   bool energy_guard();
   Progress progress(double steps_per_s) const;
