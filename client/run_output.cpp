@@ -4,8 +4,6 @@
 #include <fstream>
 #include <sstream>
 
-#include <nlohmann/json.hpp>
-
 namespace chute::cli {
 
 bool read_text_file(const std::string& path, std::string& out) {
@@ -18,9 +16,8 @@ bool read_text_file(const std::string& path, std::string& out) {
 }
 
 int write_result(const char* command, const Run& run, Status status, const std::string& out_path) {
-  const std::string result = run.result_json();
   std::ofstream out(out_path, std::ios::binary);
-  out << result << "\n";
+  out << run.result_json() << "\n";
   out.close();
   if (!out) {
     std::fprintf(stderr, "%s: cannot write %s\n", command, out_path.c_str());
@@ -36,10 +33,7 @@ int write_result(const char* command, const Run& run, Status status, const std::
     std::printf("  kinetic energy per grain %.4g mgd, %.2f contacts per grain\n", run.series().back().ke_per_grain,
                 run.series().back().contacts_per_grain);
   }
-  const nlohmann::json parsed = nlohmann::json::parse(result);
-  for (const auto& w : parsed.at("warnings")) {
-    std::printf("  warning: %s\n", w.get<std::string>().c_str());
-  }
+  for (const std::string& w : run.warnings()) std::printf("  warning: %s\n", w.c_str());
   std::printf("  %d thread(s), %.1f s wall\n", sim.params().threads, run.wall_seconds());
   std::printf("  result written to %s\n", out_path.c_str());
   return 0;

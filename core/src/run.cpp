@@ -47,6 +47,12 @@ constexpr double kGuardTime = 0.01;       ///< [sqrt(d/g)]
 constexpr std::uint64_t kGuardMaxSteps = 10;
 constexpr double kGuardFloor = 1e-2;      ///< [mgd] per grain
 constexpr double kGuardGrowth = 2.0;
+
+// The steady test's comparison of a quantity over two stretches: a1 and a2 differ by at most
+// tol times the larger magnitude, or by `floor`, the resolution below which no change counts.
+bool within_tolerance(double a1, double a2, double tol, double floor) {
+  return std::fabs(a2 - a1) <= std::max(tol * std::max(std::fabs(a1), std::fabs(a2)), floor);
+}
 }  // namespace
 
 Run::Run(Spec spec) : spec_(std::move(spec)), dt_(time_step(spec_)) {
@@ -179,9 +185,7 @@ bool Run::transient_decision() {
     m2 /= per_window;
     const double q1 = series_[end - per_window - 1].outflow - series_[end - 2 * per_window - 1].outflow;
     const double q2 = series_[end - 1].outflow - series_[end - per_window - 1].outflow;
-    const bool ke_flat = std::fabs(m2 - m1) <= pr.steady_tol * std::max(m1, m2);
-    const bool q_flat = std::fabs(q2 - q1) <= std::max(pr.steady_tol * std::max(std::fabs(q1), std::fabs(q2)), 2.0);
-    if (ke_flat && q_flat) {
+    if (within_tolerance(m1, m2, pr.steady_tol, 0.0) && within_tolerance(q1, q2, pr.steady_tol, 2.0)) {
       steady_time_ = sim_->time();
       return true;
     }
@@ -214,18 +218,34 @@ std::string Run::sampling_drift() const {
   const double t1 = series_[mid].t - series_[first].t, t2 = series_[end - 1].t - series_[mid].t;
   const double q1 = (series_[mid].outflow - series_[first].outflow) / t1;
   const double q2 = (series_[end - 1].outflow - series_[mid].outflow) / t2;
-  const bool ke_flat = std::fabs(m2 - m1) <= std::max(pr.steady_tol * std::max(m1, m2), pr.jam_ke);
-  const bool q_flat =
-      std::fabs(q2 - q1) <= std::max(pr.steady_tol * std::max(std::fabs(q1), std::fabs(q2)), 2.0 / std::min(t1, t2));
-  if (ke_flat && q_flat) return {};
+  if (within_tolerance(m1, m2, pr.steady_tol, pr.jam_ke) &&
+      within_tolerance(q1, q2, pr.steady_tol, 2.0 / std::min(t1, t2))) {
+    return {};
+  }
   char w[400];
   std::snprintf(w, sizeof w,
-                "the flow drifted during sampling: between the halves of the period from t = %.4g the kinetic energy "
-                "per grain went from %.4g to %.4g mgd and the outflow rate from %.4g to %.4g grain masses per unit "
-                "time, more than steady_tol = %.3g; the uncertainties do not include this drift (a longer steady_window or a smaller steady_tol "
-                "waits for a steadier flow)",
+                "the flow drifted during sampling: between the halves of the period from t = %.4g the kinetic "
+                "energy per grain went from %.4g to %.4g mgd and the outflow rate from %.4g to %.4g grain masses "
+                "per unit time, more than steady_tol = %.3g; the uncertainties do not include this drift (a longer "
+                "steady_window or a smaller steady_tol waits for a steadier flow)",
                 series_[first].t, m1, m2, q1, q2, pr.steady_tol);
   return w;
+}
+
+std::vector<std::string> Run::warnings() const { return warnings_for(sim_->overlaps()); }
+
+std::vector<std::string> Run::warnings_for(const Simulation::OverlapStats& ov) const {
+  std::vector<std::string> out;
+  if (ov.mean > kSoftOverlap) {
+    char w[256];
+    std::snprintf(w, sizeof w,
+                  "mean overlap %.3g d exceeds %.2g d: k_n = %.3g is too soft for this confining pressure, so volume "
+                  "fractions are biased high",
+                  ov.mean, kSoftOverlap, spec_.material.kn);
+    out.push_back(w);
+  }
+  if (std::string drift = sampling_drift(); !drift.empty()) out.push_back(std::move(drift));
+  return out;
 }
 
 Progress Run::progress(double steps_per_s) const {
@@ -366,17 +386,7 @@ std::string Run::result_json() const {
   j["diagnostic"] = diagnostic_.empty() ? json(nullptr) : json(diagnostic_);
   const Simulation::OverlapStats ov = sim_->overlaps();
   j["overlap"] = {{"mean", ov.mean}, {"max", ov.max}, {"contacts", ov.contacts}};
-  json warnings = json::array();
-  if (ov.mean > kSoftOverlap) {
-    char w[256];
-    std::snprintf(w, sizeof w,
-                  "mean overlap %.3g d exceeds %.2g d: k_n = %.3g is too soft for this confining pressure, so volume "
-                  "fractions are biased high",
-                  ov.mean, kSoftOverlap, spec_.material.kn);
-    warnings.push_back(w);
-  }
-  if (const std::string drift = sampling_drift(); !drift.empty()) warnings.push_back(drift);
-  j["warnings"] = warnings;
+  j["warnings"] = warnings_for(ov);
   json t = json::array(), ke = json::array(), out = json::array(), nc = json::array();
   for (const auto& s : series_) {
     t.push_back(s.t);

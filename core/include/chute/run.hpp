@@ -92,6 +92,8 @@ class Run {
   /// Result document (JSON text): spec, status, series, performance, and the
   /// measurement (profiles, transverse, scalars; provisional unless the run is steady).
   std::string result_json() const;
+  /// The result's warnings: springs too soft for the load, a flow that drifted while sampled.
+  std::vector<std::string> warnings() const;
 
   // checkpoint / restart (defined in run_state.cpp; see chute/run_state.hpp)
   /// Copies out everything that decides how the run continues.
@@ -121,6 +123,8 @@ class Run {
   bool transient_decision();  // true when the transient phase is over
   /// Empty, or the warning that the sampling period so far fails the steady test.
   std::string sampling_drift() const;
+  /// warnings() for the overlaps of the current state, which result_json reports too.
+  std::vector<std::string> warnings_for(const Simulation::OverlapStats& ov) const;
   bool health_check();
   bool energy_guard();
   Progress progress(double steps_per_s) const;
