@@ -104,9 +104,7 @@ void Simulation::run(std::uint64_t steps) {
 }
 
 void Simulation::step_alone() {
-  const double worst = kick_and_drift(0, 1);
-  const double half_skin = 0.5 * params_.skin;
-  if (worst > half_skin * half_skin) nl_.build(p_, params_.box, params_.skin, 1);
+  if (beyond_half_skin(kick_and_drift(0, 1))) nl_.build(p_, params_.box, params_.skin, 1);
   forces(true);
   ++step_;
   time_ += params_.dt;
@@ -119,8 +117,7 @@ void Simulation::step_in_team(int tid, int nth, SpinBarrier& barrier) {
   barrier.wait(nth);
   double worst = 0;
   for (int t = 0; t < nth; ++t) worst = std::max(worst, worst_[static_cast<std::size_t>(t)].disp2);
-  const double half_skin = 0.5 * params_.skin;
-  if (worst > half_skin * half_skin) nl_.build_in_team(p_, params_.box, params_.skin, params_.threads);
+  if (beyond_half_skin(worst)) nl_.build_in_team(p_, params_.box, params_.skin, params_.threads);
   forces_in_team(true, tid, nth, barrier);
   barrier.wait(nth);
 }

@@ -108,6 +108,11 @@ class Simulation {
   void pack_all() { pack(0, p_.n); }
   /// Refreshes the packed copies of grains [lo, hi) from the particle arrays.
   void pack(std::size_t lo, std::size_t hi);
+  /// Whether a grain moved by sqrt(disp2) since the last build calls for a new list.
+  bool beyond_half_skin(double disp2) const {
+    const double half_skin = 0.5 * params_.skin;
+    return disp2 > half_skin * half_skin;
+  }
   /// One step on one thread.
   void step_alone();
   /// One step, called by each of the `nth` threads of a team.
