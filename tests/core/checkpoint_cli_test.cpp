@@ -15,6 +15,7 @@
 #include <thread>
 
 #include "checkpoint_support.hpp"
+#include "core/scenes.hpp"
 #include "chute/rng.hpp"
 
 extern char** environ;
@@ -215,10 +216,7 @@ TEST(CheckpointCli, ResumeOfADirectoryWithoutCheckpointsFails) {
 TEST(CheckpointCli, RunSummaryPrintsTheResultsWarnings) {
   const fs::path dir = scratch_dir();
   const fs::path spec = dir / "spec.json";
-  std::ofstream(spec) << R"({"geometry": {"W": 5, "Lx": 6, "N": 400}, "material": {"kn": 2e3},
-    "protocol": {"t_start": 5, "theta": 30, "t_transient_max": 80, "t_sample": 10, "steady_window": 1,
-                 "steady_tol": 0.3},
-    "numerics": {"threads": 1}})";
+  std::ofstream(spec) << kDriftingSpec;
   ASSERT_EQ(run_cli({"run", spec.string(), "-o", (dir / "o.json").string(), "--quiet"}, dir / "run.log"), 0)
       << slurp(dir / "run.log");
   const nlohmann::json r = nlohmann::json::parse(slurp(dir / "o.json"));

@@ -6,6 +6,7 @@
 #include "chute/run.hpp"
 #include "chute/run_state.hpp"
 #include "chute/spec.hpp"
+#include "core/scenes.hpp"
 
 using namespace chute;
 
@@ -60,11 +61,7 @@ TEST(Outcome, StiffEnoughPileHasNoWarning) {
 // after the spin-up: the sampling period fails the same test on its halves, and the result
 // says so, with the numbers.
 TEST(Outcome, FlowStillSlowingDownWhenDeclaredSteadyIsWarnedAbout) {
-  const auto r = run_spec(R"({"geometry": {"W": 5, "Lx": 6, "N": 400}, "material": {"kn": 2e3},
-      "protocol": {"t_start": 5, "theta": 30, "t_transient_max": 80, "t_sample": 10, "steady_window": 1,
-                   "steady_tol": 0.3},
-      "numerics": {"threads": 1}})",
-                          Status::steady);
+  const auto r = run_spec(chute::testing::kDriftingSpec, Status::steady);
   ASSERT_EQ(r.at("warnings").size(), 1u);
   const std::string w = r.at("warnings")[0].get<std::string>();
   EXPECT_NE(w.find("drifted during sampling"), std::string::npos) << w;

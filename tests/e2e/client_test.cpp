@@ -3,6 +3,7 @@
 
 #include <fstream>
 
+#include "core/scenes.hpp"
 #include "e2e/daemon.hpp"
 #include "server/test_util.hpp"
 
@@ -57,11 +58,7 @@ TEST_F(ClientTest, SubmitWaitPrintsTheIdAndTheProfileSummary) {
 // The summary of a finished job prints the warnings of its result: here a flow declared
 // steady by a loose test while it still slows down.
 TEST_F(ClientTest, SubmitWaitPrintsTheResultsWarnings) {
-  const std::string drifting = file("drifting.json", R"({"geometry": {"W": 5, "Lx": 6, "N": 400},
-      "material": {"kn": 2e3},
-      "protocol": {"t_start": 5, "theta": 30, "t_transient_max": 80, "t_sample": 10, "steady_window": 1,
-                   "steady_tol": 0.3},
-      "numerics": {"threads": 1}})");
+  const std::string drifting = file("drifting.json", chute::testing::kDriftingSpec);
   const auto f = chute({"submit", drifting, "--wait"});
   ASSERT_EQ(f.exit_code, 0) << f.err;
   EXPECT_NE(f.out.find("status steady"), std::string::npos) << f.out;
