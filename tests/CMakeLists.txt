@@ -22,6 +22,8 @@ chute_add_test(engine_tests
   core/start_from_test.cpp
 )
 chute_add_test(no_allocation_tests core/no_allocation_test.cpp)
+# the committed digests of a fixed run (scripts/digest-builds.sh runs it in the scalar build too)
+chute_add_test(golden_digest_tests core/golden_digest_test.cpp)
 
 foreach(area measure checkpoint server)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${area}.cmake)
