@@ -7,50 +7,17 @@
 #include <string>
 
 #include "chute/material.hpp"
+#include "chute/simulation.hpp"
 #include "chute/measure/profiles.hpp"
 
 namespace chute {
-
-namespace {
-// the fields a checkpoint keeps of the list, which NeighbourList and ContactState both name
-template <class To, class From>
-void copy_contacts(To& to, const From& from) {
-  to.offset = from.offset;
-  to.partner = from.partner;
-  to.xi_x = from.xi_x;
-  to.xi_y = from.xi_y;
-  to.xi_z = from.xi_z;
-  to.ref_x = from.ref_x;
-  to.ref_y = from.ref_y;
-  to.ref_z = from.ref_z;
-  to.part_begin = from.part_begin;
-  to.skin = from.skin;
-  to.builds = from.builds;
-}
-
-void restore_contacts(NeighbourList& nl, const ContactState& c) {
-  copy_contacts(nl, c);
-  nl.index_partitions();
-}
-}  // namespace
 
 RunState Run::export_state() const {
   if (ramping()) {
     throw std::logic_error("export_state: the run is inside the stiffness ramp begun by start_from");
   }
   RunState s;
-  const Simulation& sim = *sim_;
-  s.particles = sim.particles();
-  copy_contacts(s.contacts, sim.neighbours());
-  s.walls = sim.wall_history();
-  s.time = sim.time();
-  s.step = sim.step_count();
-  s.gravity = sim.params().gravity;
-  s.engine_dt = sim.params().dt;
-  s.kn = sim.params().material.kn;
-  s.threads = sim.params().threads;
-  s.touching = sim.contacts();
-
+  static_cast<EngineState&>(s) = sim_->export_state();
   s.dt = dt_;
   s.phase = phase_;
   s.status = status_;
@@ -71,27 +38,14 @@ RunState Run::export_state() const {
 }
 
 void Run::import_state(const RunState& s) {
-  Simulation& sim = *sim_;
-  const std::size_t n = sim.particles().n;
-  if (s.particles.n != n || s.particles.n_frozen != sim.particles().n_frozen) {
-    throw std::invalid_argument("import_state: the state holds " + std::to_string(s.particles.n) +
-                                " grains, this run's spec " + std::to_string(n));
-  }
-  if (s.contacts.part_begin.size() != static_cast<std::size_t>(s.threads) + 1) {
-    throw std::invalid_argument("import_state: partitions do not match the thread count");
-  }
   if (s.dt != dt_) {
     throw std::invalid_argument("import_state: the state's time step differs from the one this run's spec gives");
   }
-  if (s.threads != sim.params().threads) sim.set_threads(s.threads);
-  sim.particles() = s.particles;
-  restore_contacts(sim.neighbours(), s.contacts);
-  sim.wall_history() = s.walls;
-  sim.set_clock(s.step, s.time);
-  sim.set_gravity(s.gravity);
-  sim.set_dt(s.engine_dt);
-  sim.set_stiffness(s.kn);
-  sim.set_contact_count(s.touching);
+  try {
+    sim_->restore(s);
+  } catch (const std::invalid_argument& e) {
+    throw std::invalid_argument(std::string("import_state: ") + e.what());
+  }
 
   phase_ = s.phase;
   status_ = s.status;
@@ -156,19 +110,13 @@ void Run::start_from(const RunState& s, double ramp_time) {
   }
   if (!box_ok) refuse("the state's grains lie outside this spec's box (another W or Lx)");
 
-  sim.particles() = s.particles;
-  std::fill(sim.particles().image_x.begin(), sim.particles().image_x.end(), 0);  // outflow from t = 0
-  NeighbourList& nl = sim.neighbours();
-  restore_contacts(nl, s.contacts);
-  if (s.contacts.skin != spec_.numerics.skin) {
-    // the list covers the state's skin only: moving its reference positions away makes
-    // the first step rebuild it with this spec's skin (the springs carry over as always)
-    for (double& z : nl.ref_z) z += 1e3;
-  }
-  sim.wall_history() = s.walls;
-  sim.set_clock(0, 0.0);
-  sim.set_stiffness(s.kn);
-  sim.set_contact_count(s.touching);
+  // the state's gravity, time step and stiffness give way to this spec's; a list built with
+  // another skin is rebuilt at the first step (the springs carry over as always)
+  EngineState start = s;
+  start.gravity = sim.params().gravity;
+  start.engine_dt = sim.params().dt;
+  sim.restore(start);
+  sim.restart_clock();  // the outflow, too, counts from t = 0
   ramp_kn0_ = s.kn;
   ramp_time_ = (s.kn != spec_.material.kn) ? ramp_time : 0.0;
   if (ramp_time_ == 0) sim.set_stiffness(spec_.material.kn);

@@ -57,6 +57,74 @@ void Simulation::set_dt(double dt) {
   params_.dt = dt;
 }
 
+void Simulation::set_skin(double skin) {
+  if (!(skin > 0)) throw std::invalid_argument("skin must be > 0");
+  params_.skin = skin;
+  rebuild_due_ = true;
+}
+
+void Simulation::restart_clock() {
+  step_ = 0;
+  time_ = 0;
+  std::fill(p_.image_x.begin(), p_.image_x.end(), 0);
+}
+
+namespace {
+// the fields a state keeps of the list, which NeighbourList and ContactState both name
+template <class To, class From>
+void copy_contacts(To& to, const From& from) {
+  to.offset = from.offset;
+  to.partner = from.partner;
+  to.xi_x = from.xi_x;
+  to.xi_y = from.xi_y;
+  to.xi_z = from.xi_z;
+  to.ref_x = from.ref_x;
+  to.ref_y = from.ref_y;
+  to.ref_z = from.ref_z;
+  to.part_begin = from.part_begin;
+  to.skin = from.skin;
+  to.builds = from.builds;
+}
+}  // namespace
+
+EngineState Simulation::export_state() const {
+  EngineState s;
+  s.particles = p_;
+  copy_contacts(s.contacts, nl_);
+  s.walls = wall_;
+  s.time = time_;
+  s.step = step_;
+  s.gravity = params_.gravity;
+  s.engine_dt = params_.dt;
+  s.kn = params_.material.kn;
+  s.threads = params_.threads;
+  s.touching = contacts_;
+  return s;
+}
+
+void Simulation::restore(const EngineState& s) {
+  if (s.particles.n != p_.n || s.particles.n_frozen != p_.n_frozen) {
+    throw std::invalid_argument("restore: the state holds " + std::to_string(s.particles.n) + " grains (" +
+                                std::to_string(s.particles.n_frozen) + " in the base), this engine " +
+                                std::to_string(p_.n) + " (" + std::to_string(p_.n_frozen) + ")");
+  }
+  if (s.threads < 1 || s.contacts.part_begin.size() != static_cast<std::size_t>(s.threads) + 1) {
+    throw std::invalid_argument("restore: the partitions do not match the thread count");
+  }
+  if (s.threads != params_.threads) set_threads(s.threads);
+  p_ = s.particles;
+  copy_contacts(nl_, s.contacts);
+  nl_.index_partitions();
+  wall_ = s.walls;
+  step_ = s.step;
+  time_ = s.time;
+  params_.gravity = s.gravity;
+  set_dt(s.engine_dt);
+  set_stiffness(s.kn);
+  contacts_ = s.touching;
+  rebuild_due_ = s.contacts.skin != params_.skin;
+}
+
 void Simulation::set_threads(int threads) {
   if (threads < 1) throw std::invalid_argument("threads must be >= 1");
   params_.threads = threads;
@@ -104,7 +172,10 @@ void Simulation::run(std::uint64_t steps) {
 }
 
 void Simulation::step_alone() {
-  if (beyond_half_skin(kick_and_drift(0, 1))) nl_.build(p_, params_.box, params_.skin, 1);
+  if (beyond_half_skin(kick_and_drift(0, 1)) || rebuild_due_) {
+    nl_.build(p_, params_.box, params_.skin, 1);
+    rebuild_due_ = false;
+  }
   forces(true);
   ++step_;
   time_ += params_.dt;
@@ -117,7 +188,10 @@ void Simulation::step_in_team(int tid, int nth, SpinBarrier& barrier) {
   barrier.wait(nth);
   double worst = 0;
   for (int t = 0; t < nth; ++t) worst = std::max(worst, worst_[static_cast<std::size_t>(t)].disp2);
-  if (beyond_half_skin(worst)) nl_.build_in_team(p_, params_.box, params_.skin, params_.threads);
+  if (beyond_half_skin(worst) || rebuild_due_) {
+    nl_.build_in_team(p_, params_.box, params_.skin, params_.threads);  // ends with the team met
+    if (tid == 0) rebuild_due_ = false;  // read again after the next step's first meeting
+  }
   forces_in_team(true, tid, nth, barrier);
   barrier.wait(nth);
 }

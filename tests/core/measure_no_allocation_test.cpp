@@ -23,9 +23,11 @@ TEST(MeasureNoAllocation, SamplingDoesNotAllocate) {
   c.expected_samples = 50;
   measure::ProfileSampler sampler(c);
   sampler.begin(sim);
+  EngineState st = sim.export_state();
   const long before = g_allocations.load();
   for (int s = 0; s < 50; ++s) {
-    sim.particles().z[s % sim.particles().n] += 0.01;
+    st.particles.z[s % st.particles.n] += 0.01;
+    sim.restore(st);  // into the arrays the engine holds: no allocation
     sampler.sample(sim);
   }
   EXPECT_EQ(g_allocations.load() - before, 0);

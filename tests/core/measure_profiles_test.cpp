@@ -111,8 +111,9 @@ TEST(MeasureProfiles, RigidShearWithThermalNoiseGivesTemperatureEqualToNoiseVari
   Simulation sim(std::move(p), box_params(W, Lx));
   ProfileSampler sampler(grid(W, Lx, 1.0, 1.0, H, 10, samples));
   sampler.begin(sim);
+  EngineState st = sim.export_state();
   for (int t = 0; t < samples; ++t) {
-    Particles& q = sim.particles();
+    Particles& q = st.particles;
     for (std::size_t i = 0; i < q.n; ++i) {
       q.x[i] = ux(rng);
       q.y[i] = uy(rng);
@@ -121,6 +122,7 @@ TEST(MeasureProfiles, RigidShearWithThermalNoiseGivesTemperatureEqualToNoiseVari
       q.vy[i] = std::sqrt(var[1]) * gauss(rng);
       q.vz[i] = std::sqrt(var[2]) * gauss(rng);
     }
+    sim.restore(st);
     sampler.sample(sim);
   }
   sampler.finish();
@@ -154,8 +156,9 @@ TEST(MeasureProfiles, GrainsCrossingThePeriodicBoundaryGiveTheirOutflowRate) {
   const int samples = 40;
   ProfileSampler sampler(grid(W, Lx, 0.5, 1.0, 4.0, 10, samples));
   sampler.begin(sim);
+  EngineState st = sim.export_state();
   for (int t = 1; t <= samples; ++t) {
-    Particles& q = sim.particles();
+    Particles& q = st.particles;
     for (std::size_t i = 0; i < q.n; ++i) {
       q.x[i] += sx;
       if (q.x[i] >= Lx) {
@@ -163,7 +166,9 @@ TEST(MeasureProfiles, GrainsCrossingThePeriodicBoundaryGiveTheirOutflowRate) {
         ++q.image_x[i];
       }
     }
-    sim.set_clock(static_cast<std::uint64_t>(t), t * dt);
+    st.step = static_cast<std::uint64_t>(t);
+    st.time = t * dt;
+    sim.restore(st);
     sampler.sample(sim);
   }
   // Q = dm / (dT W rho_p) with one unit mass per row and layer every dt
@@ -200,8 +205,11 @@ TEST(MeasureProfiles, BlocksSplitTheSamplingPeriodEvenly) {
   Simulation sim(cubic_lattice(1.25, 4, 2, 2, 0.1), box_params(2.5, 5));
   ProfileSampler sampler(grid(2.5, 5, 1.0, 1.25, 5, 4, 8));
   sampler.begin(sim);
+  EngineState st = sim.export_state();
   for (int s = 0; s < 10; ++s) {
-    sim.set_clock(static_cast<std::uint64_t>(s + 1), 0.5 * (s + 1));
+    st.step = static_cast<std::uint64_t>(s + 1);
+    st.time = 0.5 * (s + 1);
+    sim.restore(st);
     sampler.sample(sim);
   }
   EXPECT_EQ(sampler.samples(), 10);
@@ -225,7 +233,8 @@ TEST(MeasureProfiles, SamplerRestoredFromItsStateContinuesBitIdentically) {
   for (int i = 0; i < 120; ++i) p.add(Lx * (0.5 + 0.5 * u(rng)), 1.4 * u(rng), 3 + 2.5 * u(rng), 0.45 + 0.1 * std::fabs(u(rng)), false);
   Simulation sim(std::move(p), box_params(W, Lx));
   auto shake = [&](int t) {
-    Particles& q = sim.particles();
+    EngineState st = sim.export_state();
+    Particles& q = st.particles;
     for (std::size_t i = 0; i < q.n; ++i) {
       q.vx[i] = u(rng);
       q.vy[i] = u(rng);
@@ -233,7 +242,9 @@ TEST(MeasureProfiles, SamplerRestoredFromItsStateContinuesBitIdentically) {
       q.wz[i] = u(rng);
       q.z[i] += 0.01 * u(rng);
     }
-    sim.set_clock(static_cast<std::uint64_t>(t), 0.1 * t);
+    st.step = static_cast<std::uint64_t>(t);
+    st.time = 0.1 * t;
+    sim.restore(st);
   };
   SamplerConfig cfg = grid(W, Lx, 0.3, 0.5, 8, 5, 10);
   ProfileSampler a(cfg);

@@ -94,7 +94,7 @@ TEST(NeighbourList, MatchesBruteForceAcrossPeriodicBoundaryAfterManyRebuilds) {
 TEST(NeighbourList, ContactHistoryIsCarriedAcrossRebuilds) {
   Simulation sim = gas(1);
   sim.run(3000);
-  NeighbourList& nl = sim.neighbours();
+  NeighbourList nl = sim.neighbours();
   // remember every spring, force a rebuild, and find each again on its pair
   std::set<std::tuple<std::uint32_t, std::uint32_t, double>> before;
   for (std::size_t i = 0; i < sim.particles().n; ++i)

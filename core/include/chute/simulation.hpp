@@ -44,6 +44,35 @@ struct WallHistory {
   GrainVector<double> lo_x, lo_y, lo_z, hi_x, hi_y, hi_z;
 };
 
+/// The grain–grain contact history and the neighbour list that orders it (field meanings
+/// as in NeighbourList; what NeighbourList derives from them is not state).
+struct ContactState {
+  std::vector<std::uint32_t> offset;         ///< n + 1 entries
+  std::vector<std::uint32_t> partner;        ///< one per pair slot
+  std::vector<double> xi_x, xi_y, xi_z;      ///< tangential spring per pair slot [d]
+  GrainVector<double> ref_x, ref_y, ref_z;   ///< positions at the last build [d]
+  std::vector<std::size_t> part_begin;       ///< threads + 1 entries
+  double skin = 0;                           ///< [d]
+  std::uint64_t builds = 0;                  ///< rebuilds since the start
+};
+
+/// Everything of the engine that decides how it continues: Simulation::export_state and
+/// Simulation::restore are the only way in or out. Not state (rebuilt or recomputed before
+/// use): the neighbour list's cell grid and scratch, the packed copies and per-partition
+/// force buffers, the largest displacement since the last build.
+struct EngineState {
+  Particles particles;       ///< including forces and torques (the next half kick uses them)
+  ContactState contacts;
+  WallHistory walls;         ///< per-grain springs with the two sidewalls [d]
+  double time = 0;           ///< [sqrt(d/g)]
+  std::uint64_t step = 0;
+  Vec3 gravity{0, 0, -1};    ///< [g]
+  double engine_dt = 0;      ///< the engine's time step [sqrt(d/g)]
+  double kn = 0;             ///< the engine's normal stiffness [mg/d]
+  int threads = 1;           ///< partitions (bit-identity needs the same count)
+  std::size_t touching = 0;  ///< grain–grain contacts at the last force evaluation
+};
+
 class Simulation {
  public:
   Simulation(Particles particles, EngineParams params);
@@ -54,21 +83,31 @@ class Simulation {
   void run(std::uint64_t steps);
 
   const Particles& particles() const { return p_; }
-  Particles& particles() { return p_; }
   const EngineParams& params() const { return params_; }
   const NeighbourList& neighbours() const { return nl_; }
-  NeighbourList& neighbours() { return nl_; }
   const WallHistory& wall_history() const { return wall_; }
-  WallHistory& wall_history() { return wall_; }
+
+  /// A copy of the state (chute/io/checkpoint.hpp writes it to a file).
+  EngineState export_state() const;
+  /// Replaces the state by `s`, of the same grains: particles, contact history and list,
+  /// sidewall springs, clock, gravity, time step, stiffness and partition count. A list built
+  /// with another skin than this engine's is rebuilt at the next step (springs carried over).
+  /// Throws std::invalid_argument when the grain count or the partitions do not fit. Copies
+  /// into the arrays already held, so a state of the same sizes restores without allocating.
+  void restore(const EngineState& s);
 
   void set_gravity(Vec3 g) { params_.gravity = g; }
   /// Changes the normal stiffness (k_t follows through kt_over_kn); for stiffness ramps.
   void set_stiffness(double kn);
   /// Changes the time step (positions and velocities stay consistent: Verlet kicks use the new dt).
   void set_dt(double dt);
+  /// Changes the Verlet skin; the list is rebuilt for it at the next step.
+  void set_skin(double skin);
   double time() const { return time_; }
   std::uint64_t step_count() const { return step_; }
-  void set_clock(std::uint64_t step, double time) { step_ = step; time_ = time; }
+  /// Starts the clock afresh at step 0, t = 0, and the outflow count with it (a run begun
+  /// from another run's state).
+  void restart_clock();
 
   /// Translational plus rotational kinetic energy of the mobile grains [mgd].
   double kinetic_energy() const;
@@ -87,17 +126,14 @@ class Simulation {
   };
   OverlapStats overlaps() const;
 
-  /// Recomputes forces for the current state (after editing particles by hand).
+  /// Rebuilds the neighbour list and recomputes the forces for the current positions
+  /// (after a restore of a state edited by hand).
   void refresh_forces();
 
-  // restoring a checkpoint (chute/run_state.hpp)
+ private:
   /// Changes the partition and thread count; the neighbour list's partitions must then be
   /// rebuilt or restored for the same count.
   void set_threads(int threads);
-  /// Restores the contact count of the last force evaluation.
-  void set_contact_count(std::size_t c) { contacts_ = c; }
-
- private:
   // Packed copies of what the pair loop reads of a partner j (one cache line each),
   // refreshed from the particle arrays every step, and per-partition force buffers.
   // Between force evaluations every buffer is all zero: whoever sums an entry resets it.
@@ -160,6 +196,7 @@ class Simulation {
   double kt_ = 0;
   double time_ = 0;
   std::uint64_t step_ = 0;
+  bool rebuild_due_ = false;  // the list is stale (another skin): rebuild at the next step
   std::size_t contacts_ = 0;
   struct alignas(64) ThreadWorst { double disp2 = 0; };
   std::vector<ThreadWorst> worst_;  // per thread: largest squared displacement this step
