@@ -1,35 +1,18 @@
 #pragma once
-// Internal to chute_core: the step's arithmetic in lane form (the grain–grain contact law,
-// the opening kick and drift), shared by simulation.cpp (one and two lanes) and
-// pair_lanes_avx2.cpp (four lanes, compiled for AVX2 and chosen at run time), with the
+// Internal to chute_core: the step's arithmetic in lane form (the opening kick and drift;
+// the contact law is chute/contact/law.hpp), shared by simulation.cpp (one and two lanes)
+// and pair_lanes_avx2.cpp (four lanes, compiled for AVX2 and chosen at run time), with the
 // four-lane kernels' interface. Everything with code is in an unnamed namespace, so that each
 // translation unit keeps its own copy compiled for its own instruction set.
 #include <cmath>
 #include <cstddef>
 #include <cstdint>
 
-// the pair loop runs two contacts at a time where SSE2 is there (every x86-64), four where
-// the CPU has AVX2
-#if defined(__SSE2__) && !defined(CHUTE_SCALAR_PAIRS)
-#define CHUTE_PAIR_LANES 1
-#include <emmintrin.h>
-#else
-#define CHUTE_PAIR_LANES 0
-#endif
-#if defined(__AVX2__)
-#include <immintrin.h>
-#endif
-#if CHUTE_PAIR_LANES && defined(__x86_64__)
-#define CHUTE_PAIR_LANES_AVX2 1
-#else
-#define CHUTE_PAIR_LANES_AVX2 0
-#endif
+#include "chute/contact/law.hpp"
 
 namespace chute::detail {
 
-struct PairLaw {
-  double kn, kt, mu, two_zeta_sqrt_kn, dt;
-};
+using contact::PairLaw;
 
 // Touching pairs of one stretch of the list, gathered before the contact law runs on them
 // two or four at a time; spare entries pad the count to a multiple of four.
@@ -86,116 +69,14 @@ std::size_t kick_drift_avx2(const GrainArrays& a, const DriftStep& s, std::size_
 /// The contact law on the first `m` pairs of the batch, four at a time (m is padded to a
 /// multiple of four by repeating the last pair); `motion` holds 8 doubles per grain
 /// (v, w, mass, unused); the springs sx, sy, sz are advanced in place; the loads go to
-/// b.out. Lane for lane the arithmetic of contact_lanes, so the bits are the same.
+/// b.out. Lane for lane the arithmetic of contact::grain_contact, so the bits are the same.
 void contact_law_avx2(const PairLaw& law, Batch& b, std::size_t m, const double* motion, std::size_t nf,
                       double* sx, double* sy, double* sz);
 #endif
 
 namespace {
 
-// ---- the grain–grain contact law, one contact per lane ----
-//
-// contact::normal_force and contact::tangential_force written with selects instead of
-// branches, operation for operation in the same order, so that each lane gives the bits
-// the scalar law gives. V is double (one lane) or a pair of doubles (SSE2, which every
-// x86-64 has; packed IEEE arithmetic rounds each lane as scalar arithmetic does).
-
-inline double lane_sqrt(double x) { return std::sqrt(x); }
-inline double lane_abs(double x) { return std::fabs(x); }
-inline double lane_select(bool m, double a, double b) { return m ? a : b; }
-template <class V> V splat(double x);
-template <> inline double splat<double>(double x) { return x; }
-
-#if CHUTE_PAIR_LANES
-using Lane2 = double __attribute__((vector_size(16)));  // + - * / and comparisons work lane-wise
-inline Lane2 lane_sqrt(Lane2 x) { return _mm_sqrt_pd(x); }
-inline Lane2 lane_abs(Lane2 x) { return _mm_andnot_pd(_mm_set1_pd(-0.0), x); }
-template <class M>
-inline Lane2 lane_select(M m, Lane2 a, Lane2 b) {
-  const Lane2 mask = reinterpret_cast<Lane2>(m);
-  return _mm_or_pd(_mm_and_pd(mask, a), _mm_andnot_pd(mask, b));
-}
-template <> inline Lane2 splat<Lane2>(double x) { return _mm_set1_pd(x); }
-inline Lane2 load_lanes(const double* p, Lane2) { return _mm_loadu_pd(p); }
-inline void store_lanes(double* p, Lane2 v) { _mm_storeu_pd(p, v); }
-#endif
-
-#if defined(__AVX2__)
-using Lane4 = double __attribute__((vector_size(32)));
-inline Lane4 lane_sqrt(Lane4 x) { return _mm256_sqrt_pd(x); }
-inline Lane4 lane_abs(Lane4 x) { return _mm256_andnot_pd(_mm256_set1_pd(-0.0), x); }
-template <class M>
-inline Lane4 lane_select(M m, Lane4 a, Lane4 b) {
-  return _mm256_blendv_pd(b, a, reinterpret_cast<Lane4>(m));
-}
-template <> inline Lane4 splat<Lane4>(double x) { return _mm256_set1_pd(x); }
-inline Lane4 load_lanes(const double* p, Lane4) { return _mm256_loadu_pd(p); }
-inline void store_lanes(double* p, Lane4 v) { _mm256_storeu_pd(p, v); }
-#endif
-
-
-// One contact: separation d = r_i - r_j with |d|^2 = r2 < (ri + rj)^2, effective mass,
-// velocities, spring (advanced in place). Out: force on i (f), torques -ti_arm on i and
-// -tj_arm on j, as in the pair loop (li (n x F_t) and lj (n x F_t)).
-template <class V>
-struct ContactLanes {
-  V dx, dy, dz, r2, ri, rj, meff;
-  V vix, viy, viz, wix, wiy, wiz, vjx, vjy, vjz, wjx, wjy, wjz;
-  V sx, sy, sz;
-  V fx, fy, fz, tix, tiy, tiz, tjx, tjy, tjz;
-};
-
-template <class V>
-inline void contact_lanes(const PairLaw& law, ContactLanes<V>& c) {
-  const V one = splat<V>(1.0), half = splat<V>(0.5), zero = splat<V>(0.0);
-  // geometry and normal force
-  const V r = lane_sqrt(c.r2);
-  const V inv = one / r;
-  const V nx = inv * c.dx, ny = inv * c.dy, nz = inv * c.dz;
-  const V delta = (c.ri + c.rj) - r;
-  const V vijx = c.vix - c.vjx, vijy = c.viy - c.vjy, vijz = c.viz - c.vjz;
-  const V vn = vijx * nx + vijy * ny + vijz * nz;
-  const V fn = splat<V>(law.kn) * delta - (splat<V>(law.two_zeta_sqrt_kn) * lane_sqrt(c.meff)) * vn;
-  // slip velocity at the contact point (lever arms R - delta/2)
-  const V li = c.ri - half * delta;
-  const V lj = c.rj - half * delta;
-  const V rotx = li * c.wix + lj * c.wjx, roty = li * c.wiy + lj * c.wjy, rotz = li * c.wiz + lj * c.wjz;
-  const V vtx = (vijx - vn * nx) - (roty * nz - rotz * ny);
-  const V vty = (vijy - vn * ny) - (rotz * nx - rotx * nz);
-  const V vtz = (vijz - vn * nz) - (rotx * ny - roty * nx);
-  // spring turned into the tangent plane, keeping its length
-  V sx = c.sx, sy = c.sy, sz = c.sz;
-  const V along = sx * nx + sy * ny + sz * nz;
-  const V before = sx * sx + sy * sy + sz * sz;
-  V px = sx - along * nx, py = sy - along * ny, pz = sz - along * nz;
-  const V after = px * px + py * py + pz * pz;
-  // (x * 1 is x: a lane that keeps its spring multiplies by one)
-  const V keep = lane_select(after > splat<V>(1e-300), lane_sqrt(before / after), one);
-  const auto turned = along != zero;
-  sx = lane_select(turned, px * keep, sx);
-  sy = lane_select(turned, py * keep, sy);
-  sz = lane_select(turned, pz * keep, sz);
-  // stretch, then the Coulomb cap
-  sx = sx + splat<V>(law.dt) * vtx;
-  sy = sy + splat<V>(law.dt) * vty;
-  sz = sz + splat<V>(law.dt) * vtz;
-  const V mkt = splat<V>(-law.kt);
-  V ftx = mkt * sx, fty = mkt * sy, ftz = mkt * sz;
-  const V cap = splat<V>(law.mu) * lane_abs(fn);
-  const V ft2 = ftx * ftx + fty * fty + ftz * ftz;
-  const V shrink = lane_select(ft2 > cap * cap, cap / lane_sqrt(ft2), one);
-  sx = sx * shrink; sy = sy * shrink; sz = sz * shrink;
-  ftx = ftx * shrink; fty = fty * shrink; ftz = ftz * shrink;
-  c.sx = sx; c.sy = sy; c.sz = sz;
-  // force on i and the torque arms n x F_t
-  c.fx = fn * nx + ftx;
-  c.fy = fn * ny + fty;
-  c.fz = fn * nz + ftz;
-  const V cx = ny * ftz - nz * fty, cy = nz * ftx - nx * ftz, cz = nx * fty - ny * ftx;
-  c.tix = li * cx; c.tiy = li * cy; c.tiz = li * cz;
-  c.tjx = lj * cx; c.tjy = lj * cy; c.tjz = lj * cz;
-}
-
+using namespace chute::contact;  // the lane types and the law (chute/contact/law.hpp)
 
 // ---- the opening half kick and drift, one grain per lane ----
 

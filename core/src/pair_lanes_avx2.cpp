@@ -77,7 +77,7 @@ void contact_law_avx2(const PairLaw& law, Batch& b, std::size_t m, const double*
     const std::uint32_t* gj = b.j + c;
     const Motion4 mi = gather(motion, gi[0], gi[1], gi[2], gi[3]);
     const Motion4 mj = gather(motion, gj[0], gj[1], gj[2], gj[3]);
-    ContactLanes<Lane4> cl;
+    GrainContact<Lane4> cl;
     cl.dx = _mm256_load_pd(b.dx + c); cl.dy = _mm256_load_pd(b.dy + c); cl.dz = _mm256_load_pd(b.dz + c);
     cl.r2 = _mm256_load_pd(b.r2 + c); cl.ri = _mm256_load_pd(b.ri + c); cl.rj = _mm256_load_pd(b.rj + c);
     const auto i_frozen = _mm256_castsi256_pd(_mm256_set_epi64x(gi[3] < nf ? -1 : 0, gi[2] < nf ? -1 : 0,
@@ -86,7 +86,7 @@ void contact_law_avx2(const PairLaw& law, Batch& b, std::size_t m, const double*
     cl.vix = mi.vx; cl.viy = mi.vy; cl.viz = mi.vz; cl.wix = mi.wx; cl.wiy = mi.wy; cl.wiz = mi.wz;
     cl.vjx = mj.vx; cl.vjy = mj.vy; cl.vjz = mj.vz; cl.wjx = mj.wx; cl.wjy = mj.wy; cl.wjz = mj.wz;
     cl.sx = pick(sx, k); cl.sy = pick(sy, k); cl.sz = pick(sz, k);
-    contact_lanes(law, cl);
+    grain_contact(law, cl);
     put(sx, k, cl.sx); put(sy, k, cl.sy); put(sz, k, cl.sz);
     _mm256_store_pd(b.out[0] + c, cl.fx); _mm256_store_pd(b.out[1] + c, cl.fy); _mm256_store_pd(b.out[2] + c, cl.fz);
     _mm256_store_pd(b.out[3] + c, cl.tix); _mm256_store_pd(b.out[4] + c, cl.tiy); _mm256_store_pd(b.out[5] + c, cl.tiz);

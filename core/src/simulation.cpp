@@ -8,8 +8,7 @@
 #include <cstddef>
 #include <stdexcept>
 
-#include "chute/contact/normal.hpp"
-#include "chute/contact/tangential.hpp"
+#include "chute/contact/law.hpp"
 #include "pair_lanes.hpp"
 #include "spin_barrier.hpp"
 
@@ -488,7 +487,7 @@ std::size_t Simulation::pair_forces(int part, Load* load, bool kick) {
       const Motion& mb = mot[b.i[c + 1]];
       const Motion& na = mot[b.j[c]];
       const Motion& nb = mot[b.j[c + 1]];
-      ContactLanes<Lane2> cl;
+      GrainContact<Lane2> cl;
       cl.dx = _mm_load_pd(b.dx + c); cl.dy = _mm_load_pd(b.dy + c); cl.dz = _mm_load_pd(b.dz + c);
       cl.r2 = _mm_load_pd(b.r2 + c); cl.ri = _mm_load_pd(b.ri + c); cl.rj = _mm_load_pd(b.rj + c);
       const Lane2 mi = _mm_set_pd(mb.m, ma.m), mj = _mm_set_pd(nb.m, na.m);
@@ -499,7 +498,7 @@ std::size_t Simulation::pair_forces(int part, Load* load, bool kick) {
       cl.vjx = _mm_set_pd(nb.vx, na.vx); cl.vjy = _mm_set_pd(nb.vy, na.vy); cl.vjz = _mm_set_pd(nb.vz, na.vz);
       cl.wjx = _mm_set_pd(nb.wx, na.wx); cl.wjy = _mm_set_pd(nb.wy, na.wy); cl.wjz = _mm_set_pd(nb.wz, na.wz);
       cl.sx = _mm_set_pd(sx[kb], sx[ka]); cl.sy = _mm_set_pd(sy[kb], sy[ka]); cl.sz = _mm_set_pd(sz[kb], sz[ka]);
-      contact_lanes(law, cl);
+      grain_contact(law, cl);
       _mm_storeh_pd(sx + kb, cl.sx); _mm_storeh_pd(sy + kb, cl.sy); _mm_storeh_pd(sz + kb, cl.sz);
       _mm_storel_pd(sx + ka, cl.sx); _mm_storel_pd(sy + ka, cl.sy); _mm_storel_pd(sz + ka, cl.sz);
       _mm_store_pd(b.out[0] + c, cl.fx); _mm_store_pd(b.out[1] + c, cl.fy); _mm_store_pd(b.out[2] + c, cl.fz);
@@ -512,13 +511,13 @@ std::size_t Simulation::pair_forces(int part, Load* load, bool kick) {
       const std::uint32_t kc = b.k[c];
       const Motion& mi = mot[b.i[c]];
       const Motion& mj = mot[b.j[c]];
-      ContactLanes<double> cl;
+      GrainContact<double> cl;
       cl.dx = b.dx[c]; cl.dy = b.dy[c]; cl.dz = b.dz[c]; cl.r2 = b.r2[c]; cl.ri = b.ri[c]; cl.rj = b.rj[c];
       cl.meff = b.i[c] < nf ? mj.m : mi.m * mj.m / (mi.m + mj.m);
       cl.vix = mi.vx; cl.viy = mi.vy; cl.viz = mi.vz; cl.wix = mi.wx; cl.wiy = mi.wy; cl.wiz = mi.wz;
       cl.vjx = mj.vx; cl.vjy = mj.vy; cl.vjz = mj.vz; cl.wjx = mj.wx; cl.wjy = mj.wy; cl.wjz = mj.wz;
       cl.sx = sx[kc]; cl.sy = sy[kc]; cl.sz = sz[kc];
-      contact_lanes(law, cl);
+      grain_contact(law, cl);
       sx[kc] = cl.sx; sy[kc] = cl.sy; sz[kc] = cl.sz;
       const double out[9] = {cl.fx, cl.fy, cl.fz, cl.tix, cl.tiy, cl.tiz, cl.tjx, cl.tjy, cl.tjz};
       for (int q = 0; q < 9; ++q) b.out[q][c] = out[q];
@@ -634,8 +633,7 @@ void Simulation::wall_force(std::size_t i, double f[6]) {
     const double vn = dot(vi, n);
     const double fn = contact::normal_force(kn, gamma, delta, vn);
     const double li = ri - delta;  // lever arm to the contact point on the wall
-    const Vec3 rot = li * Vec3{p.wx[i], p.wy[i], p.wz[i]};
-    const Vec3 vt = vi - vn * n - cross(rot, n);
+    const Vec3 vt = contact::slip_velocity(vi, n, li * Vec3{p.wx[i], p.wy[i], p.wz[i]});
     Vec3 spring{hx, hy, hz};
     const Vec3 ft = contact::tangential_force(spring, n, vt, kt_, mu, std::fabs(fn), params_.dt);
     hx = spring.x; hy = spring.y; hz = spring.z;

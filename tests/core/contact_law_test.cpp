@@ -1,10 +1,10 @@
-// The contact laws as pure functions: damping, Coulomb cap, tangent-plane spring.
+// The contact law as pure functions (chute/contact/law.hpp, the one the pair loop and the
+// sidewalls run): damping, Coulomb cap, tangent-plane spring.
 #include <gtest/gtest.h>
 
 #include <cmath>
 
-#include "chute/contact/normal.hpp"
-#include "chute/contact/tangential.hpp"
+#include "chute/contact/law.hpp"
 #include "chute/material.hpp"
 #include "chute/rng.hpp"
 
