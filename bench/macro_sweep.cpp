@@ -224,7 +224,7 @@ int run_point(const fs::path& dir, const Point& pt) {
   const double cpu_total = cpu_seconds() - cpu_start;
   write_checkpoint(run, dir / "states" / (pt.name + ".h5"));  // a later point may start from it
 
-  json j = json::parse(run.result_json());
+  json j = run.result();
   j.erase("series");  // not needed by the report; keeps the files small
   j["sweep"] = {{"name", pt.name},
                 {"factor", pt.factor},

@@ -21,6 +21,7 @@
 #include <string>
 #include <vector>
 
+#include "chute/free_space.hpp"
 #include "chute/material.hpp"
 #include "chute/particles.hpp"
 #include "chute/simulation.hpp"
@@ -40,17 +41,7 @@ constexpr int kPhases = 48;      // collision phases per point
 constexpr int kRollPhases = 4;   // rolling runs per point (each about 1.7 time units)
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
-EngineParams free_space(double dt) {
-  EngineParams p;
-  p.material = Material{kKn, 2.0 / 7.0, kEn, kMu, kMu};
-  p.box.periodic_x = false;
-  p.box.walls = false;
-  p.gravity = {0, 0, 0};
-  p.dt = dt;
-  p.skin = 0.2;
-  p.threads = 1;
-  return p;
-}
+EngineParams free_space(double dt) { return chute::free_space(Material{kKn, 2.0 / 7.0, kEn, kMu, kMu}, dt); }
 
 EngineParams with_walls(double dt) {
   EngineParams p = free_space(dt);

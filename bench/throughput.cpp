@@ -155,11 +155,6 @@ chute::Box bench_box(const chute::Spec& s) {
   return chute::Box{true, s.geometry.Lx, true, 0.5 * s.geometry.W};
 }
 
-chute::Material material_of(const chute::Spec& s) {
-  const auto& m = s.material;
-  return chute::Material{m.kn, m.kt_over_kn, m.en, m.mu_gg, m.mu_gw};
-}
-
 // FNV-1a over the initial scene, so that a change of the scene builder
 // (lattice, base, size draws, velocities) or of the floating-point code the
 // compiler makes of it invalidates the cache.
@@ -325,18 +320,31 @@ double ke_per_grain(const chute::Simulation& sim) {
   return sim.kinetic_energy() / static_cast<double>(p.n - p.n_frozen);
 }
 
+// The engine's state with `edit` applied to it (the preparation's extra damping and scaling).
+template <class Edit>
+void edit_state(chute::Simulation& sim, Edit edit) {
+  chute::EngineState s = sim.export_state();
+  edit(s);
+  sim.restore(s);
+}
+
+void damp(chute::Simulation& sim, double rate) {
+  edit_state(sim, [&](chute::EngineState& s) { scale_mobile_velocities(s.particles, std::exp(-rate * sim.params().dt)); });
+}
+
 // Changes k_n keeping every tangential force: the springs shrink as k_t grows.
 void set_stiffness_keeping_friction(chute::Simulation& sim, double kn) {
   const double scale = sim.params().material.kn / kn;
   sim.set_stiffness(kn);
-  auto& nl = sim.neighbours();
-  for (auto* a : {&nl.xi_x, &nl.xi_y, &nl.xi_z}) {
-    for (double& v : *a) v *= scale;
-  }
-  auto& w = sim.wall_history();
-  for (auto* a : {&w.lo_x, &w.lo_y, &w.lo_z, &w.hi_x, &w.hi_y, &w.hi_z}) {
-    for (double& v : *a) v *= scale;
-  }
+  edit_state(sim, [&](chute::EngineState& s) {
+    for (auto* a : {&s.contacts.xi_x, &s.contacts.xi_y, &s.contacts.xi_z}) {
+      for (double& v : *a) v *= scale;
+    }
+    auto& w = s.walls;
+    for (auto* a : {&w.lo_x, &w.lo_y, &w.lo_z, &w.hi_x, &w.hi_y, &w.hi_z}) {
+      for (double& v : *a) v *= scale;
+    }
+  });
 }
 
 // Runs for `duration` with extra viscous damping at `rate` [1/time] (0: none).
@@ -344,7 +352,7 @@ void advance(chute::Simulation& sim, double duration, double rate) {
   const double end = sim.time() + duration;
   while (sim.time() < end) {
     sim.step();
-    if (rate > 0) scale_mobile_velocities(sim.particles(), std::exp(-rate * sim.params().dt));
+    if (rate > 0) damp(sim, rate);
   }
 }
 
@@ -362,11 +370,8 @@ Particles prepare_dense(const chute::Spec& spec, int threads) {
   chute::Spec soft = spec;
   soft.material.kn = kSoftKn;
   soft.numerics.dt_over_tc = kPrepDtOverTc;
-  chute::EngineParams ep;
-  ep.material = material_of(soft);
-  ep.box = bench_box(spec);
+  chute::EngineParams ep = chute::engine_params(soft, bench_box(spec));
   ep.gravity = {0.0, 0.0, -1.0};
-  ep.dt = chute::time_step(soft);
   ep.skin = 0.2;
   ep.threads = threads;
   chute::Simulation sim(chute::build_chute(spec).particles, ep);
@@ -388,7 +393,7 @@ Particles prepare_dense(const chute::Spec& spec, int threads) {
     set_stiffness_keeping_friction(sim, kn);
     sim.set_dt(dt_soft * std::sqrt(kSoftKn / kn));
     sim.step();
-    scale_mobile_velocities(sim.particles(), std::exp(-kDampRate * sim.params().dt));
+    damp(sim, kDampRate);
   }
   set_stiffness_keeping_friction(sim, spec.material.kn);
   sim.set_dt(dt_soft * std::sqrt(kSoftKn / spec.material.kn));
@@ -445,12 +450,8 @@ State load_or_prepare(const std::string& name, const chute::Spec& spec, const Op
 }
 
 chute::EngineParams engine_params(const chute::Spec& spec, const State& st, int threads) {
-  chute::EngineParams ep;
-  ep.material = material_of(spec);
-  ep.box = bench_box(spec);
+  chute::EngineParams ep = chute::engine_params(spec, bench_box(spec));
   ep.gravity = chute::gravity_for(st.theta);
-  ep.dt = chute::time_step(spec);
-  ep.skin = spec.numerics.skin;
   ep.threads = threads;
   return ep;
 }

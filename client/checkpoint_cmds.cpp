@@ -37,7 +37,7 @@ Status execute_with_checkpoints(Run& run, const std::string& dir, const std::ato
   Checkpointer ck(run, CheckpointOptions::from_spec(run.spec(), dir));
   for (const StateSection& s : sections) ck.add_section(s);
   report_failed_writes(ck);
-  return ck.execute(stop);
+  return run.execute(stop);
 }
 
 int cmd_resume(const std::vector<std::string>& args) {

@@ -2,6 +2,8 @@
 
 #include <cstdio>
 
+#include "chute/simulation.hpp"
+
 namespace chute::cli {
 
 namespace {

@@ -17,7 +17,7 @@ bool read_text_file(const std::string& path, std::string& out) {
 
 int write_result(const char* command, const Run& run, Status status, const std::string& out_path) {
   std::ofstream out(out_path, std::ios::binary);
-  out << run.result_json() << "\n";
+  out << run.result().dump(1) << "\n";
   out.close();
   if (!out) {
     std::fprintf(stderr, "%s: cannot write %s\n", command, out_path.c_str());

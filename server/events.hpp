@@ -28,7 +28,7 @@
 #include <optional>
 #include <string>
 
-#include "chute/run.hpp"
+#include "chute/run_events.hpp"
 #include "server/event_store.hpp"
 
 namespace chute::server::ev {

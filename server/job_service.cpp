@@ -11,6 +11,7 @@
 #include <nlohmann/json.hpp>
 #include <sstream>
 
+#include "chute/io/atomic_file.hpp"
 #include "server/events.hpp"
 #include "server/run_source.hpp"
 #include "server/sha256.hpp"
@@ -45,38 +46,11 @@ struct ResultText {
 };
 
 ResultText result_document(const Run& run, const std::string& id, bool unfinished) {
-  json j = json::parse(run.result_json());
+  json j = run.result();
   j["job"] = id;
   const bool provisional = unfinished || j.value("provisional", true);
   j["provisional"] = provisional;
   return {j.dump(1), provisional};
-}
-
-// Writes `text` to `path` so that a reader (or a crash) sees the old file or the new one.
-void write_file_atomic(const std::filesystem::path& path, const std::string& text) {
-  const std::filesystem::path tmp = path.string() + ".tmp";
-  const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
-  if (fd < 0) throw std::runtime_error("cannot write " + tmp.string() + ": " + std::strerror(errno));
-  std::size_t done = 0;
-  while (done < text.size()) {
-    const ssize_t n = ::write(fd, text.data() + done, text.size() - done);
-    if (n < 0 && errno == EINTR) continue;
-    if (n <= 0) {
-      const int err = errno;
-      ::close(fd);
-      throw std::runtime_error("cannot write " + tmp.string() + ": " + std::strerror(err));
-    }
-    done += static_cast<std::size_t>(n);
-  }
-  if (::fsync(fd) != 0 || ::close(fd) != 0) {
-    throw std::runtime_error("cannot write " + tmp.string() + ": " + std::strerror(errno));
-  }
-  std::filesystem::rename(tmp, path);
-  const int dir = ::open(path.parent_path().c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC);
-  if (dir >= 0) {
-    ::fsync(dir);
-    ::close(dir);
-  }
 }
 
 std::string read_file(const std::filesystem::path& path) {
@@ -508,7 +482,7 @@ void JobService::run_job(int worker, const Job& job, Running& running) {
       }
       if (cancel) {
         const ResultText doc = result_document(run, id, true);
-        write_file_atomic(dir / kResultFile, doc.text);
+        write_file_atomically(dir / kResultFile, doc.text);
         end.push_back(ev::result_published(kResultFile, doc.text.size(), sha256_hex(doc.text), true));
         end.push_back(ev::finished(Status::interrupted, at));
       } else {
@@ -518,7 +492,7 @@ void JobService::run_job(int worker, const Job& job, Running& running) {
       return;
     }
     const ResultText doc = result_document(run, id, false);
-    write_file_atomic(dir / kResultFile, doc.text);
+    write_file_atomically(dir / kResultFile, doc.text);
     append(id, {ev::progress(observer.final_progress(true)),
                 ev::result_published(kResultFile, doc.text.size(), sha256_hex(doc.text), doc.provisional),
                 status == Status::failed && !run.diagnostic().empty() ? ev::failed(run.diagnostic(), at)

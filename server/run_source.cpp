@@ -7,26 +7,14 @@ namespace chute::server {
 namespace fs = std::filesystem;
 
 OpenedRun open_run(const Spec& spec, const fs::path& job_dir) {
+  Resumed r = open_or_resume(spec, job_dir);
   OpenedRun o;
-  const std::uint64_t hash = spec_hash(spec);
-  std::vector<fs::path> refused;
-  for (const fs::path& p : list_checkpoints(job_dir)) {
-    try {
-      Checkpoint ck = read_checkpoint(p, hash);
-      o.run = ck.make_run();
-      o.restored_from = CheckpointRef{p.filename().string(), ck.state.step, ck.state.time, ck.digest};
-      break;
-    } catch (const CheckpointError& e) {
-      o.rejected.emplace_back(p.filename().string(), e.what());
-      refused.push_back(p);
-    }
+  o.run = std::move(r.run);
+  if (!r.path.empty()) {
+    o.restored_from = CheckpointRef{r.path.filename().string(), r.checkpoint.state.step, r.checkpoint.state.time,
+                                    r.checkpoint.digest};
   }
-  // set refused files aside, as the core's directory layout asks, so that nothing tries them again
-  for (const fs::path& p : refused) {
-    std::error_code ec;
-    fs::rename(p, fs::path(p.string() + ".rejected"), ec);
-  }
-  if (!o.run) o.run = std::make_unique<Run>(spec);
+  for (const Rejected& rej : r.rejected) o.rejected.emplace_back(rej.path.filename().string(), rej.reason);
   return o;
 }
 
@@ -46,7 +34,7 @@ Status execute_checkpointed(Run& run, const fs::path& job_dir, const std::atomic
     }
     on_note(n);
   });
-  return ck.execute(stop);
+  return run.execute(stop);
 }
 
 std::optional<std::string> checkpoint_problem(const fs::path& path) {

@@ -7,7 +7,8 @@
 #include <nlohmann/json.hpp>
 
 #include "chute/measure/profiles.hpp"
-#include "chute/measure/results.hpp"
+#include "chute/measure/results_json.hpp"
+#include "chute/scene/chute.hpp"
 #include "chute/spec_json.hpp"
 
 namespace chute {
@@ -35,6 +36,21 @@ const char* to_string(Status s) {
   return "?";
 }
 
+std::optional<Phase> phase_from(std::string_view name) {
+  for (Phase p : {Phase::spinup, Phase::transient, Phase::sampling, Phase::done}) {
+    if (name == to_string(p)) return p;
+  }
+  return std::nullopt;
+}
+
+std::optional<Status> status_from(std::string_view name) {
+  for (Status s : {Status::running, Status::steady, Status::jammed, Status::not_steady, Status::capped,
+                   Status::interrupted, Status::failed}) {
+    if (name == to_string(s)) return s;
+  }
+  return std::nullopt;
+}
+
 namespace {
 constexpr double kUnstableOverlap = 0.5;  ///< deepest grain–grain overlap a run may reach [d]
 constexpr double kSoftOverlap = 0.01;     ///< mean overlap above which volume fractions are biased [d]
@@ -59,15 +75,7 @@ Run::Run(Spec spec) : spec_(std::move(spec)), dt_(time_step(spec_)) {
   validate(spec_);
   ChuteScene scene = build_chute(spec_);
   rng_state_ = scene.rng_state;
-  EngineParams params;
-  params.material = Material{spec_.material.kn, spec_.material.kt_over_kn, spec_.material.en,
-                             spec_.material.mu_gg, spec_.material.mu_gw};
-  params.box = scene.box;
-  params.gravity = gravity_for(spec_.protocol.theta_start);
-  params.dt = dt_;
-  params.skin = spec_.numerics.skin;
-  params.threads = resolved_threads(spec_);
-  sim_ = std::make_unique<Simulation>(std::move(scene.particles), params);
+  sim_ = std::make_unique<Simulation>(std::move(scene.particles), engine_params(spec_, scene.box));
   sampler_ = std::make_unique<measure::ProfileSampler>(measure::sampler_config(spec_));
   observers_.push_back(sampler_.get());
   // diagnostics every 0.5 time units (at least every step)
@@ -278,6 +286,62 @@ Progress Run::progress(double steps_per_s) const {
   return p;
 }
 
+// Steps from now up to the next boundary at which something may happen: a guard check, a
+// diagnostic point, a sample, the end of the spin-up or of sampling, the cap, a boundary an
+// observer asked for, and at most 64 steps (the stop flag and the wall clock are looked at
+// in between); one step at a time while the stiffness ramps. The stretch runs in one call
+// (one team of threads); how the steps are cut never changes their bits.
+std::uint64_t Run::stretch(std::uint64_t cap, std::uint64_t every) const {
+  const auto& pr = spec_.protocol;
+  auto steps_for = [&](double t) { return static_cast<std::uint64_t>(std::llround(t / dt_)); };
+  const std::uint64_t now = sim_->step_count();
+  std::uint64_t chunk = ramp_time_ > 0 ? 1 : 64 - (steps_run_ & 63);
+  chunk = std::min({chunk, guard_steps_ - now % guard_steps_, diag_steps_ - now % diag_steps_, cap - now});
+  if (phase_ == Phase::spinup) chunk = std::min(chunk, phase_start_step_ + steps_for(pr.t_start) - now);
+  if (phase_ == Phase::sampling) {
+    chunk = std::min({chunk, every - (now - phase_start_step_) % every, phase_start_step_ + steps_for(pr.t_sample) - now});
+  }
+  for (const auto* o : observers_) {
+    const std::uint64_t at = o->next_boundary(now);
+    if (at > now) chunk = std::min(chunk, at - now);
+  }
+  return chunk;
+}
+
+// What the protocol does at the end of a stretch: the energy guard, the diagnostic point
+// with the health check and the transient's decision, the sample. False: the run ends here
+// (status_ says why).
+bool Run::after_steps(std::uint64_t every) {
+  const std::uint64_t in_phase = sim_->step_count() - phase_start_step_;
+  if (sim_->step_count() % guard_steps_ == 0 && !energy_guard()) {
+    record_series();
+    status_ = Status::failed;
+    return false;
+  }
+  if (sim_->step_count() % diag_steps_ == 0) {
+    record_series();
+    if (!health_check()) {
+      status_ = Status::failed;
+      return false;
+    }
+    if (phase_ == Phase::transient && transient_decision()) {
+      if (status_ != Status::running) {
+        enter(Phase::done);
+        return false;
+      }
+      enter(Phase::sampling);
+    }
+  }
+  if (phase_ == Phase::sampling && in_phase % every == 0) {
+    for (auto* o : observers_) o->on_sample(*sim_);
+  }
+  return true;
+}
+
+// The phases, one stretch of steps at a time. Each pass of the loop begins at a step
+// boundary where the state is whole: the phase changes due there are made, then the
+// observers' on_boundary is called (a checkpoint taken there continues bit for bit), then
+// the stop flag is looked at.
 Status Run::execute(const std::atomic<bool>* stop) {
   using clock = std::chrono::steady_clock;
   const auto& pr = spec_.protocol;
@@ -288,6 +352,7 @@ Status Run::execute(const std::atomic<bool>* stop) {
   auto steps_for = [&](double t) { return static_cast<std::uint64_t>(std::llround(t / dt_)); };
   const std::uint64_t every = static_cast<std::uint64_t>(spec_.sampling.every);
 
+  if (status_ == Status::interrupted) status_ = Status::running;
   if (sim_->step_count() == 0 && series_.empty()) {
     record_series();
     enter(Phase::spinup);
@@ -306,6 +371,7 @@ Status Run::execute(const std::atomic<bool>* stop) {
       status_ = Status::capped;
       break;
     }
+    for (auto* o : observers_) o->on_boundary(*sim_);
     if (stop && stop->load(std::memory_order_relaxed)) {
       status_ = Status::interrupted;
       break;
@@ -319,42 +385,10 @@ Status Run::execute(const std::atomic<bool>* stop) {
         ramp_time_ = 0;
       }
     }
-    // Steps up to the next one after which something below may happen run in one call
-    // (one team of threads); while the stiffness ramps, one at a time.
-    const std::uint64_t now = sim_->step_count();
-    std::uint64_t chunk = ramp_time_ > 0 ? 1 : 64 - (steps_run_ & 63);
-    chunk = std::min({chunk, guard_steps_ - now % guard_steps_, diag_steps_ - now % diag_steps_, cap - now});
-    if (phase_ == Phase::spinup) chunk = std::min(chunk, phase_start_step_ + steps_for(pr.t_start) - now);
-    if (phase_ == Phase::sampling) {
-      chunk = std::min({chunk, every - (now - phase_start_step_) % every,
-                        phase_start_step_ + steps_for(pr.t_sample) - now});
-    }
+    const std::uint64_t chunk = stretch(cap, every);
     sim_->run(chunk);
     steps_run_ += chunk;
-    const std::uint64_t in_phase = sim_->step_count() - phase_start_step_;
-    if (sim_->step_count() % guard_steps_ == 0 && !energy_guard()) {
-      record_series();
-      status_ = Status::failed;
-      break;
-    }
-    if (sim_->step_count() % diag_steps_ == 0) {
-      record_series();
-      if (!health_check()) {
-        status_ = Status::failed;
-        break;
-      }
-      if (phase_ == Phase::transient && transient_decision()) {
-        if (status_ == Status::running) {
-          enter(Phase::sampling);
-        } else {
-          enter(Phase::done);
-          break;
-        }
-      }
-    }
-    if (phase_ == Phase::sampling && in_phase % every == 0) {
-      for (auto* o : observers_) o->on_sample(*sim_);
-    }
+    if (!after_steps(every)) break;
     if ((steps_run_ & 63) == 0) {
       const auto now = clock::now();
       const double since = std::chrono::duration<double>(now - last_report).count();
@@ -368,10 +402,11 @@ Status Run::execute(const std::atomic<bool>* stop) {
     }
   }
   wall_s_ += std::chrono::duration<double>(clock::now() - t0).count();
+  for (auto* o : observers_) o->on_end(status_, *sim_);
   return status_;
 }
 
-std::string Run::result_json() const {
+nlohmann::json Run::result() const {
   using nlohmann::json;
   json j;
   j["spec"] = to_json_value(spec_);
@@ -403,9 +438,8 @@ std::string Run::result_json() const {
                       {"lanes", sim_->lanes()},
                       {"neighbour_builds", sim_->neighbours().builds}};
   const bool provisional = status_ != Status::steady;
-  const json measured = json::parse(measure::profiles_json(*sampler_, spec_, provisional));
-  for (auto it = measured.begin(); it != measured.end(); ++it) j[it.key()] = it.value();
-  return j.dump(1);
+  j.update(measure::profiles_json_value(*sampler_, spec_, provisional));
+  return j;
 }
 
 }  // namespace chute

@@ -125,8 +125,4 @@ void Run::start_from(const RunState& s, double ramp_time) {
   enter(Phase::transient);
 }
 
-void Run::clear_interrupt() {
-  if (status_ == Status::interrupted) status_ = Status::running;
-}
-
 }  // namespace chute

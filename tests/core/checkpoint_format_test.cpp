@@ -55,6 +55,14 @@ std::pair<CheckpointCheck, std::string> refusal(const fs::path& file, std::optio
 
 bool contains(const std::string& s, const std::string& part) { return s.find(part) != std::string::npos; }
 
+// The file is refused by the check `want`, with a message that holds `text`.
+void expect_refused(const fs::path& file, CheckpointCheck want, const std::string& text,
+                    std::optional<std::uint64_t> hash = {}) {
+  const auto [check, msg] = refusal(file, hash);
+  EXPECT_EQ(check, want) << msg;
+  EXPECT_TRUE(contains(msg, text)) << msg;
+}
+
 // edits a file in place through HDF5
 class Edit {
  public:
@@ -270,25 +278,19 @@ TEST(CheckpointFile, RoundTripKeepsEveryByte) {
 TEST(CheckpointFile, TruncatedFileIsRefused) {
   const Written w = small_checkpoint();
   fs::resize_file(w.file, fs::file_size(w.file) - 1000);
-  const auto [check, msg] = refusal(w.file);
-  EXPECT_EQ(check, CheckpointCheck::truncated) << msg;
-  EXPECT_TRUE(contains(msg, "shorter than HDF5 recorded")) << msg;
+  expect_refused(w.file, CheckpointCheck::truncated, "shorter than HDF5 recorded");
 }
 
 TEST(CheckpointFile, EmptyFileIsRefused) {
   const fs::path f = scratch_dir() / "empty.h5";
   std::ofstream(f).close();
-  const auto [check, msg] = refusal(f);
-  EXPECT_EQ(check, CheckpointCheck::truncated) << msg;
-  EXPECT_TRUE(contains(msg, "empty")) << msg;
+  expect_refused(f, CheckpointCheck::truncated, "empty");
 }
 
 TEST(CheckpointFile, FileThatIsNotHdf5IsRefused) {
   const fs::path f = scratch_dir() / "text.h5";
   std::ofstream(f) << "{\"this is\": \"not HDF5\"}\n";
-  const auto [check, msg] = refusal(f);
-  EXPECT_EQ(check, CheckpointCheck::unreadable) << msg;
-  EXPECT_TRUE(contains(msg, "not an HDF5 file")) << msg;
+  expect_refused(f, CheckpointCheck::unreadable, "not an HDF5 file");
 }
 
 TEST(CheckpointFile, FlippedByteInADatasetIsRefused) {
@@ -304,9 +306,7 @@ TEST(CheckpointFile, FlippedByteInADatasetIsRefused) {
   io.seekp(at);
   io.write(&c, 1);
   io.close();
-  const auto [check, msg] = refusal(w.file);
-  EXPECT_EQ(check, CheckpointCheck::checksum) << msg;
-  EXPECT_TRUE(contains(msg, "checksum mismatch in /particles/grains/position/value")) << msg;
+  expect_refused(w.file, CheckpointCheck::checksum, "checksum mismatch in /particles/grains/position/value");
 }
 
 TEST(CheckpointFile, FileOfAnotherSpecIsRefused) {
@@ -314,17 +314,13 @@ TEST(CheckpointFile, FileOfAnotherSpecIsRefused) {
   Spec other = w.spec;
   other.name = "another";
   other.protocol.theta = 40;
-  const auto [check, msg] = refusal(w.file, spec_hash(other));
-  EXPECT_EQ(check, CheckpointCheck::spec_mismatch) << msg;
-  EXPECT_TRUE(contains(msg, "belongs to spec 'ckpt_tiny'")) << msg;
+  expect_refused(w.file, CheckpointCheck::spec_mismatch, "belongs to spec 'ckpt_tiny'", spec_hash(other));
 }
 
 TEST(CheckpointFile, FutureSchemaVersionIsRefused) {
   const Written w = small_checkpoint();
   Edit(w.file).set_int_attr("chute_schema_version", kCheckpointSchema + 1);
-  const auto [check, msg] = refusal(w.file);
-  EXPECT_EQ(check, CheckpointCheck::future_schema) << msg;
-  EXPECT_TRUE(contains(msg, "written by a newer chute")) << msg;
+  expect_refused(w.file, CheckpointCheck::future_schema, "written by a newer chute");
 }
 
 TEST(CheckpointFile, FileWithoutSchemaVersionIsNotACheckpoint) {
@@ -333,25 +329,20 @@ TEST(CheckpointFile, FileWithoutSchemaVersionIsNotACheckpoint) {
     Edit e(w.file);
     H5Adelete(e.file(), "chute_schema_version");
   }
-  const auto [check, msg] = refusal(w.file);
-  EXPECT_EQ(check, CheckpointCheck::not_a_checkpoint) << msg;
+  expect_refused(w.file, CheckpointCheck::not_a_checkpoint, "");
 }
 
 TEST(CheckpointFile, NonFiniteValueIsRefused) {
   const Written w = small_checkpoint();
   Edit(w.file).rewrite_doubles("/particles/grains/velocity/value",
                                [](std::vector<double>& v) { v[5] = std::numeric_limits<double>::quiet_NaN(); });
-  const auto [check, msg] = refusal(w.file);
-  EXPECT_EQ(check, CheckpointCheck::not_finite) << msg;
-  EXPECT_TRUE(contains(msg, "/particles/grains/velocity/value element 5")) << msg;
+  expect_refused(w.file, CheckpointCheck::not_finite, "/particles/grains/velocity/value element 5");
 }
 
 TEST(CheckpointFile, DatasetOfTheWrongShapeIsRefused) {
   const Written w = small_checkpoint();
   Edit(w.file).replace_u32("/contacts/offset", std::vector<std::uint32_t>(w.state.particles.n, 0));
-  const auto [check, msg] = refusal(w.file);
-  EXPECT_EQ(check, CheckpointCheck::shape) << msg;
-  EXPECT_TRUE(contains(msg, "/contacts/offset has shape")) << msg;
+  expect_refused(w.file, CheckpointCheck::shape, "/contacts/offset has shape");
 }
 
 TEST(CheckpointFile, MissingDatasetIsRefused) {
@@ -360,9 +351,7 @@ TEST(CheckpointFile, MissingDatasetIsRefused) {
     Edit e(w.file);
     H5Ldelete(e.file(), "/state/rng_state", H5P_DEFAULT);
   }
-  const auto [check, msg] = refusal(w.file);
-  EXPECT_EQ(check, CheckpointCheck::missing) << msg;
-  EXPECT_TRUE(contains(msg, "/state/rng_state")) << msg;
+  expect_refused(w.file, CheckpointCheck::missing, "/state/rng_state");
 }
 
 TEST(CheckpointFile, ContradictoryContactListIsRefused) {
@@ -372,9 +361,7 @@ TEST(CheckpointFile, ContradictoryContactListIsRefused) {
   ASSERT_GT(offset[i - 1], 0u);
   offset[i] = offset[i - 1] - 1;  // grain i - 1 would end before it starts
   Edit(w.file).replace_u32("/contacts/offset", offset);
-  const auto [check, msg] = refusal(w.file);
-  EXPECT_EQ(check, CheckpointCheck::inconsistent) << msg;
-  EXPECT_TRUE(contains(msg, "/contacts/offset decreases at grain " + std::to_string(i - 1))) << msg;
+  expect_refused(w.file, CheckpointCheck::inconsistent, "/contacts/offset decreases at grain " + std::to_string(i - 1));
 }
 
 // A write killed half-way leaves only DIR/ckpt-<step>.h5.tmp: it is never taken for a

@@ -30,7 +30,7 @@ struct Observed {
 
 // The result document without its wall-clock fields.
 nlohmann::json result_without_timing(const Run& run) {
-  nlohmann::json j = nlohmann::json::parse(run.result_json());
+  nlohmann::json j = run.result();
   j["performance"].erase("wall_s");
   j["performance"].erase("particle_steps_per_s");
   return j;
@@ -121,7 +121,7 @@ TEST(Checkpointer, FrequentCheckpointsDoNotChangeTheTrajectory) {
   b.run->set_progress_interval(0);
   Checkpointer ck(*b.run, CheckpointOptions::from_spec(spec, dir));
   for (const StateSection& s : b.sections()) ck.add_section(s);
-  EXPECT_EQ(ck.execute(), Status::steady);
+  EXPECT_EQ(b.run->execute(), Status::steady);
 
   expect_identical(a->run->export_state(), b.run->export_state());
   expect_same_observers(*a, b);
@@ -149,7 +149,7 @@ TEST(Checkpointer, StopRequestSavesAndResumeFinishesTheRun) {
     b.run->set_progress_interval(0);
     Checkpointer ck(*b.run, CheckpointOptions::from_spec(spec, dir));
     for (const StateSection& s : b.sections()) ck.add_section(s);
-    EXPECT_EQ(ck.execute(&stop), Status::interrupted);
+    EXPECT_EQ(b.run->execute(&stop), Status::interrupted);
     stopped_at = b.run->simulation().step_count();
     ASSERT_TRUE(ck.last().has_value());
     EXPECT_EQ(ck.last()->step, stopped_at);
@@ -161,7 +161,7 @@ TEST(Checkpointer, StopRequestSavesAndResumeFinishesTheRun) {
   for (const StateSection& s : b.sections()) r.checkpoint.restore(s);
   Checkpointer ck(*b.run, CheckpointOptions::from_spec(spec, dir));
   for (const StateSection& s : b.sections()) ck.add_section(s);
-  EXPECT_EQ(ck.execute(), Status::steady);
+  EXPECT_EQ(b.run->execute(), Status::steady);
 
   expect_identical(a->run->export_state(), b.run->export_state());
   expect_same_observers(*a, b);
@@ -178,7 +178,7 @@ TEST(Checkpointer, ResumeFallsBackPastADamagedNewestFile) {
   {
     chute::Run run(spec);
     Checkpointer ck(run, CheckpointOptions::from_spec(spec, dir));
-    ASSERT_EQ(ck.execute(), Status::capped);
+    ASSERT_EQ(run.execute(), Status::capped);
   }
   const auto held = list_checkpoints(dir);
   ASSERT_GE(held.size(), 2u);
@@ -193,6 +193,36 @@ TEST(Checkpointer, ResumeFallsBackPastADamagedNewestFile) {
   EXPECT_TRUE(fs::exists(held[0].string() + ".rejected"));
   EXPECT_EQ(r.run->execute(), Status::capped);
   EXPECT_EQ(r.run->simulation().step_count(), 1500u);
+}
+
+// open_or_resume, the daemon's way to a job's Run: fresh in an empty directory; in one that
+// holds checkpoints of the spec, continued from the newest; a directory of only another
+// spec's files starts afresh and sets them aside.
+TEST(Checkpointer, OpenOrResumeStartsFreshOrContinuesTheNewestFile) {
+  Spec spec = tiny_chute(1);
+  spec.numerics.max_steps = 300;
+  const fs::path dir = scratch_dir();
+  Resumed fresh = open_or_resume(spec, dir);
+  ASSERT_TRUE(fresh.run);
+  EXPECT_TRUE(fresh.path.empty());
+  EXPECT_EQ(fresh.run->simulation().step_count(), 0u);
+  {
+    Checkpointer ck(*fresh.run, CheckpointOptions::from_spec(spec, dir));
+    ASSERT_EQ(fresh.run->execute(), Status::capped);
+  }
+  Resumed again = open_or_resume(spec, dir);
+  EXPECT_EQ(again.path, checkpoint_path(dir, 300));
+  EXPECT_EQ(again.run->simulation().step_count(), 300u);
+  EXPECT_TRUE(again.rejected.empty());
+
+  Spec other = spec;
+  other.seed = 9;
+  Resumed elsewhere = open_or_resume(other, dir);
+  EXPECT_TRUE(elsewhere.path.empty());
+  EXPECT_EQ(elsewhere.run->simulation().step_count(), 0u);
+  ASSERT_FALSE(elsewhere.rejected.empty());
+  EXPECT_NE(elsewhere.rejected[0].reason.find("spec"), std::string::npos) << elsewhere.rejected[0].reason;
+  EXPECT_TRUE(list_checkpoints(dir).empty());
 }
 
 TEST(Checkpointer, RefusesADirectoryOfAnotherSpec) {
@@ -221,7 +251,7 @@ TEST(Checkpointer, FreshRunRefusesADirectoryWithLaterCheckpoints) {
   {
     chute::Run run(spec);
     Checkpointer ck(run, CheckpointOptions::from_spec(spec, dir));
-    ASSERT_EQ(ck.execute(), Status::capped);
+    ASSERT_EQ(run.execute(), Status::capped);
   }
   chute::Run fresh(spec);
   try {

@@ -60,7 +60,7 @@ TEST(ChuteScene, ShortRunKeepsEveryGrainInsideTheWallsAndAboveTheBase) {
     ASSERT_TRUE(std::isfinite(p.x[i] + p.vx[i] + p.wx[i]));
   }
   EXPECT_GT(run.simulation().outflow_mass(), 0.0) << "at 70 degrees the pile flows downstream";
-  const auto result = nlohmann::json::parse(run.result_json());
+  const auto result = run.result();
   EXPECT_EQ(result.at("spec").at("geometry").at("N"), 500);
   EXPECT_GT(result.at("performance").at("particle_steps_per_s").get<double>(), 0.0);
 }

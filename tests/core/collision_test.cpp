@@ -25,6 +25,20 @@ double crossing_time(double t0, double gap0, double gap1, double dt) {
   return t0 + dt * gap0 / (gap0 - gap1);
 }
 
+// Steps until `gap` has closed and opened again; returns the time in between.
+template <class Gap>
+double contact_time(Simulation& sim, Gap gap, double dt) {
+  double t_in = -1, t_out = -1;
+  for (int s = 0; s < 200000 && t_out < 0; ++s) {
+    const double g0 = gap(), t0 = sim.time();
+    sim.step();
+    const double g1 = gap();
+    if (g0 > 0 && g1 <= 0) t_in = crossing_time(t0, g0, g1, dt);
+    if (g0 <= 0 && g1 > 0) t_out = crossing_time(t0, g0, g1, dt);
+  }
+  return t_out - t_in;
+}
+
 // Two equal grains approach head-on along x at relative speed 1.
 CollisionOutcome grain_grain(double radius, double dt_over_tc) {
   const double m_eff = 0.5 * grain_mass(radius);
@@ -37,16 +51,9 @@ CollisionOutcome grain_grain(double radius, double dt_over_tc) {
   p.vx[1] = -0.5;
   Simulation sim(p, free_space(kKn, kEn, 0.5, dt));
   auto gap = [&] { return sim.particles().x[1] - sim.particles().x[0] - 2 * radius; };
-  double t_in = -1, t_out = -1;
-  for (int s = 0; s < 200000 && t_out < 0; ++s) {
-    const double g0 = gap(), t0 = sim.time();
-    sim.step();
-    const double g1 = gap();
-    if (g0 > 0 && g1 <= 0) t_in = crossing_time(t0, g0, g1, dt);
-    if (g0 <= 0 && g1 > 0) t_out = crossing_time(t0, g0, g1, dt);
-  }
+  const double duration = contact_time(sim, gap, dt);
   const double v_rel = sim.particles().vx[1] - sim.particles().vx[0];
-  return {v_rel / 1.0, t_out - t_in};
+  return {v_rel / 1.0, duration};
 }
 
 // One grain hits the sidewall at y = -W/2 at normal speed 1.
@@ -62,15 +69,8 @@ CollisionOutcome grain_wall(double radius, double dt_over_tc) {
   ep.box.half_w = 5.0;
   Simulation sim(p, ep);
   auto gap = [&] { return sim.particles().y[0] + 5.0 - radius; };
-  double t_in = -1, t_out = -1;
-  for (int s = 0; s < 200000 && t_out < 0; ++s) {
-    const double g0 = gap(), t0 = sim.time();
-    sim.step();
-    const double g1 = gap();
-    if (g0 > 0 && g1 <= 0) t_in = crossing_time(t0, g0, g1, dt);
-    if (g0 <= 0 && g1 > 0) t_out = crossing_time(t0, g0, g1, dt);
-  }
-  return {sim.particles().vy[0] / 1.0, t_out - t_in};
+  const double duration = contact_time(sim, gap, dt);
+  return {sim.particles().vy[0] / 1.0, duration};
 }
 
 }  // namespace

@@ -19,13 +19,7 @@ Spec small_spec() {
 
 Simulation make(const Spec& spec, int threads, bool wide_lanes = true) {
   ChuteScene scene = build_chute(spec);
-  EngineParams ep;
-  ep.material = Material{spec.material.kn, spec.material.kt_over_kn, spec.material.en, spec.material.mu_gg,
-                         spec.material.mu_gw};
-  ep.box = scene.box;
-  ep.gravity = gravity_for(spec.protocol.theta_start);
-  ep.dt = time_step(spec);
-  ep.skin = spec.numerics.skin;
+  EngineParams ep = engine_params(spec, scene.box);
   ep.threads = threads;
   ep.wide_lanes = wide_lanes;
   return Simulation(std::move(scene.particles), ep);

@@ -96,14 +96,7 @@ std::string result_digest(const nlohmann::json& result) {
 
 Simulation engine(const Spec& spec, bool wide_lanes) {
   ChuteScene scene = build_chute(spec);
-  EngineParams ep;
-  ep.material = Material{spec.material.kn, spec.material.kt_over_kn, spec.material.en, spec.material.mu_gg,
-                         spec.material.mu_gw};
-  ep.box = scene.box;
-  ep.gravity = gravity_for(spec.protocol.theta_start);
-  ep.dt = time_step(spec);
-  ep.skin = spec.numerics.skin;
-  ep.threads = resolved_threads(spec);
+  EngineParams ep = engine_params(spec, scene.box);
   ep.wide_lanes = wide_lanes;
   return Simulation(std::move(scene.particles), ep);
 }
@@ -145,7 +138,7 @@ TEST(GoldenDigest, RunStateAndResultMatchTheCommittedDigests) {
     const Status st = run.execute();
     ASSERT_EQ(st, Status::steady) << g.threads << " threads";
     EXPECT_EQ(state_digest(run.simulation()), g.state) << g.threads << " threads";
-    EXPECT_EQ(result_digest(nlohmann::json::parse(run.result_json())), g.result) << g.threads << " threads";
+    EXPECT_EQ(result_digest(run.result()), g.result) << g.threads << " threads";
   }
 }
 
@@ -162,11 +155,11 @@ TEST(GoldenDigest, CheckpointingDoesNotChangeTheDigests) {
     opt.every_t = 0.5;
     opt.keep = 2;
     Checkpointer ck(run, opt);
-    const Status st = ck.execute();
+    const Status st = run.execute();
     ASSERT_EQ(st, Status::steady);
     EXPECT_GT(ck.files_written(), 10u);
     EXPECT_EQ(state_digest(run.simulation()), g.state) << g.threads << " threads";
-    EXPECT_EQ(result_digest(nlohmann::json::parse(run.result_json())), g.result) << g.threads << " threads";
+    EXPECT_EQ(result_digest(run.result()), g.result) << g.threads << " threads";
     std::filesystem::remove_all(dir);
   }
 }

@@ -48,6 +48,16 @@ SamplerConfig small_config() {
   return c;
 }
 
+// The lattice sampled over a whole sampling period of 8 samples.
+ProfileSampler sampled_lattice() {
+  Simulation sim = lattice_sim();
+  ProfileSampler sampler(small_config());
+  sampler.begin(sim);
+  for (int s = 0; s < 8; ++s) sampler.sample(sim);
+  sampler.finish();
+  return sampler;
+}
+
 TEST(MeasureResults, RunWithoutSamplingPeriodGivesNullProfilesAndReasons) {
   ProfileSampler sampler(small_config());
   const json j = json::parse(profiles_json(sampler, small_spec(), false));
@@ -84,11 +94,7 @@ TEST(MeasureResults, ProfilesStayProvisionalUntilTheSamplerFinishes) {
 }
 
 TEST(MeasureResults, CsvHasOneRowPerSlabAndPerCell) {
-  Simulation sim = lattice_sim();
-  ProfileSampler sampler(small_config());
-  sampler.begin(sim);
-  for (int s = 0; s < 8; ++s) sampler.sample(sim);
-  sampler.finish();
+  ProfileSampler sampler = sampled_lattice();
   const std::string text = profiles_json(sampler, small_spec(), false);
   const json j = json::parse(text);
   const std::size_t nz = j["profiles"]["z"].size(), ny = j["transverse"]["y"].size();
@@ -120,11 +126,7 @@ TEST(MeasureResults, CsvHasOneRowPerSlabAndPerCell) {
 
 // `chute profiles` and `chute plot`: files written, and the exit code of each failure
 TEST(MeasureResults, ExportCommandsWriteFilesAndReportFailuresByExitCode) {
-  Simulation sim = lattice_sim();
-  ProfileSampler sampler(small_config());
-  sampler.begin(sim);
-  for (int s = 0; s < 8; ++s) sampler.sample(sim);
-  sampler.finish();
+  ProfileSampler sampler = sampled_lattice();
   const auto dir = std::filesystem::temp_directory_path() / ("chute-cmds-" + std::to_string(::getpid()));
   std::filesystem::create_directories(dir);
   const std::string result = (dir / "result.json").string();

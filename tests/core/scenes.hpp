@@ -4,6 +4,7 @@
 
 #include "chute/material.hpp"
 #include "chute/particles.hpp"
+#include "chute/free_space.hpp"
 #include "chute/simulation.hpp"
 
 namespace chute::testing {
@@ -15,15 +16,9 @@ inline constexpr const char* kDriftingSpec = R"({"geometry": {"W": 5, "Lx": 6, "
                  "steady_tol": 0.3},
     "numerics": {"threads": 1}})";
 
-/// Free space: no walls, no periodic boundary, no gravity.
+/// Free space (chute::free_space) for a material of one friction coefficient.
 inline EngineParams free_space(double kn, double en, double mu, double dt, int threads = 1) {
-  EngineParams p;
-  p.material = Material{kn, 2.0 / 7.0, en, mu, mu};
-  p.box.periodic_x = false;
-  p.box.walls = false;
-  p.gravity = {0, 0, 0};
-  p.dt = dt;
-  p.skin = 0.2;
+  EngineParams p = chute::free_space(Material{kn, 2.0 / 7.0, en, mu, mu}, dt);
   p.threads = threads;
   return p;
 }

@@ -15,7 +15,17 @@ namespace {
 nlohmann::json run_spec(const std::string& text, Status expect) {
   Run run(parse_spec(text));
   EXPECT_EQ(run.execute(), expect) << run.diagnostic();
-  return nlohmann::json::parse(run.result_json());
+  return run.result();
+}
+
+// A soft 400-grain pile at 60 degrees with its own sampling period and steady test.
+std::string soft_pile_at_sixty(double t_sample, double steady_window, double steady_tol) {
+  const nlohmann::json j = {{"geometry", {{"W", 5}, {"Lx", 6}, {"N", 400}}},
+                            {"material", {{"kn", 2e3}}},
+                            {"protocol", {{"t_start", 2}, {"theta", 60}, {"t_transient_max", 80}, {"t_sample", t_sample},
+                                          {"steady_window", steady_window}, {"steady_tol", steady_tol}}},
+                            {"numerics", {{"threads", 1}}}};
+  return j.dump();
 }
 
 }  // namespace
@@ -30,11 +40,7 @@ TEST(Outcome, SoftPileAtLowAngleJams) {
 }
 
 TEST(Outcome, SoftPileAtSixtyDegreesReachesSteadyFlow) {
-  const auto r = run_spec(R"({"geometry": {"W": 5, "Lx": 6, "N": 400}, "material": {"kn": 2e3},
-      "protocol": {"t_start": 2, "theta": 60, "t_transient_max": 80, "t_sample": 2, "steady_window": 4,
-                   "steady_tol": 0.1},
-      "numerics": {"threads": 1}})",
-                          Status::steady);
+  const auto r = run_spec(soft_pile_at_sixty(2, 4, 0.1), Status::steady);
   EXPECT_GT(r.at("steady_at").get<double>(), 0.0);
   EXPECT_GT(r.at("scalars").at("Q_star").at("value").get<double>(), 0.0);
 }
@@ -80,11 +86,7 @@ TEST(Outcome, FlowStillSlowingDownWhenDeclaredSteadyIsWarnedAbout) {
 
 // The same loose test on a flow that is steady by then: no warning.
 TEST(Outcome, SteadyFlowHasNoDriftWarning) {
-  const auto r = run_spec(R"({"geometry": {"W": 5, "Lx": 6, "N": 400}, "material": {"kn": 2e3},
-      "protocol": {"t_start": 2, "theta": 60, "t_transient_max": 80, "t_sample": 10, "steady_window": 1,
-                   "steady_tol": 0.3},
-      "numerics": {"threads": 1}})",
-                          Status::steady);
+  const auto r = run_spec(soft_pile_at_sixty(10, 1, 0.3), Status::steady);
   EXPECT_TRUE(r.at("warnings").empty()) << r.at("warnings").dump();
 }
 

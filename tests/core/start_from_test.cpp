@@ -2,6 +2,8 @@
 // stiffness ramped (a jump in k_n at fixed overlaps launches the bed; a ramp does not).
 #include <gtest/gtest.h>
 
+#include <memory>
+
 #include <algorithm>
 #include <stdexcept>
 #include <string>
@@ -54,6 +56,14 @@ Continued continue_stiffer(double kn, double ramp, double t) {
   return c;
 }
 
+// A run of `s` begun from the settled state (a stiffness ramp of one time unit), executed.
+std::unique_ptr<chute::Run> executed_from_settled(const Spec& s) {
+  auto run = std::make_unique<chute::Run>(s);
+  run->start_from(settled_state(), 1.0);
+  run->execute();
+  return run;
+}
+
 }  // namespace
 
 TEST(StartFrom, RampedStiffnessKeepsTheBedInPlaceWhereAJumpLaunchesIt) {
@@ -98,21 +108,16 @@ TEST(StartFrom, AnotherSkinTakesEffectAtTheFirstStep) {
   Spec s = settled_spec();
   s.numerics.skin = 0.5;
   s.numerics.max_steps = 1;
-  chute::Run run(s);
-  run.start_from(settled_state(), 1.0);
-  const std::uint64_t builds = settled_state().contacts.builds;
-  run.execute();
-  EXPECT_EQ(run.simulation().neighbours().skin, 0.5);
-  EXPECT_EQ(run.simulation().neighbours().builds, builds + 1);
+  const auto run = executed_from_settled(s);
+  EXPECT_EQ(run->simulation().neighbours().skin, 0.5);
+  EXPECT_EQ(run->simulation().neighbours().builds, settled_state().contacts.builds + 1);
 }
 
 TEST(StartFrom, NoCheckpointInsideTheRamp) {
   Spec s = settled_spec();
   s.material.kn = 2e5;
   s.numerics.max_steps = 10;
-  chute::Run run(s);
-  run.start_from(settled_state(), 1.0);
-  run.execute();
-  EXPECT_TRUE(run.ramping());
-  EXPECT_THROW(run.export_state(), std::logic_error);
+  const auto run = executed_from_settled(s);
+  EXPECT_TRUE(run->ramping());
+  EXPECT_THROW(run->export_state(), std::logic_error);
 }

@@ -2,9 +2,10 @@
 // The chute protocol driver: spin-up at theta_start, transient at theta until the
 // flow is steady (or jams, or the budget runs out), then sampling.
 //
-// The driver owns the Simulation and calls its observers at fixed step intervals;
-// observers never change the state. Every decision depends on the state only
-// (never on wall-clock time), so a run is reproducible step for step.
+// The driver owns the Simulation and calls its observers (chute/run_events.hpp) at step
+// boundaries; observers never change the state. Every decision depends on the state only
+// (never on wall-clock time), so a run is reproducible step for step, and a checkpointer
+// observing it saves at any boundary it asks for without changing the trajectory.
 #include <array>
 #include <atomic>
 #include <cstdint>
@@ -12,48 +13,13 @@
 #include <string>
 #include <vector>
 
-#include "chute/scene/chute.hpp"
+#include <nlohmann/json.hpp>
+
+#include "chute/run_events.hpp"
 #include "chute/simulation.hpp"
 #include "chute/spec.hpp"
 
 namespace chute {
-
-enum class Phase { spinup, transient, sampling, done };
-enum class Status { running, steady, jammed, not_steady, capped, interrupted, failed };
-
-const char* to_string(Phase p);
-const char* to_string(Status s);
-
-/// One point of the diagnostic series, taken every `diag_interval` of simulated time.
-struct SeriesPoint {
-  double t;            ///< simulated time [sqrt(d/g)]
-  double ke_per_grain; ///< kinetic energy per mobile grain [mgd]
-  double outflow;      ///< net mass through the periodic boundary since t = 0 [m]
-  double contacts_per_grain;  ///< grain–grain contacts per grain (2 x pairs / grains)
-};
-
-struct Progress {
-  Phase phase;
-  double t;            ///< simulated time
-  double t_target;     ///< simulated time at which the run is expected to end
-  std::uint64_t step;
-  double fraction;     ///< 0..1
-  double steps_per_s;
-  double eta_s;
-  double ke_per_grain;
-  double q_star;       ///< outflow rate over the last window, Q/(d sqrt(gd))
-};
-
-class RunObserver {
- public:
-  virtual ~RunObserver() = default;
-  virtual void on_phase(Phase, const Simulation&) {}
-  /// Called every sampling.every steps of the sampling phase.
-  virtual void on_sample(const Simulation&) {}
-  virtual void on_series(const SeriesPoint&) {}
-  /// Called about every progress_interval_s of wall time.
-  virtual void on_progress(const Progress&) {}
-};
 
 struct RunState;  // chute/run_state.hpp
 namespace measure {
@@ -70,7 +36,9 @@ class Run {
   void add_observer(RunObserver* o) { observers_.push_back(o); }
   void set_progress_interval(double seconds) { progress_interval_s_ = seconds; }
 
-  /// Runs to the end of the protocol, to max_steps, or until *stop becomes true.
+  /// Runs to the end of the protocol, to max_steps, or until *stop becomes true (checked at
+  /// every step boundary, about every 64 steps: Status::interrupted). A later execute()
+  /// continues an interrupted run.
   Status execute(const std::atomic<bool>* stop = nullptr);
 
   const Spec& spec() const { return spec_; }
@@ -89,9 +57,10 @@ class Run {
   const measure::ProfileSampler& sampler() const { return *sampler_; }
   measure::ProfileSampler& sampler() { return *sampler_; }
 
-  /// Result document (JSON text): spec, status, series, performance, and the
-  /// measurement (profiles, transverse, scalars; provisional unless the run is steady).
-  std::string result_json() const;
+  /// Result document: spec, status, series, performance, and the measurement (profiles,
+  /// transverse, scalars; provisional unless the run is steady). A JSON value: text only
+  /// where it is written to a file or sent.
+  nlohmann::json result() const;
   /// The result's warnings: springs too soft for the load, a flow that drifted while sampled.
   std::vector<std::string> warnings() const;
 
@@ -100,8 +69,6 @@ class Run {
   RunState export_state() const;
   /// Replaces the state by one exported from a Run of the same spec; not while executing.
   void import_state(const RunState& state);
-  /// After execute() returned Status::interrupted: the next execute() continues the run.
-  void clear_interrupt();
 
   /// Starts this run from the engine state of another run with the same grains (a steady
   /// state, say): positions, velocities, spins, forces and contact history are taken
@@ -123,11 +90,15 @@ class Run {
   bool transient_decision();  // true when the transient phase is over
   /// Empty, or the warning that the sampling period so far fails the steady test.
   std::string sampling_drift() const;
-  /// warnings() for the overlaps of the current state, which result_json reports too.
+  /// warnings() for the overlaps of the current state, which result() reports too.
   std::vector<std::string> warnings_for(const Simulation::OverlapStats& ov) const;
   bool health_check();
   bool energy_guard();
   Progress progress(double steps_per_s) const;
+  /// The protocol's decision after the steps that end at this boundary; false: the run ends.
+  bool after_steps(std::uint64_t every);
+  /// Steps from now to the next boundary at which something may happen.
+  std::uint64_t stretch(std::uint64_t cap, std::uint64_t every) const;
 
   Spec spec_;
   double dt_;

@@ -6,9 +6,8 @@
 //
 //   write_checkpoint    one file, atomically (temporary file, fsync, rename, fsync dir)
 //   read_checkpoint     one file, verified; a bad file throws CheckpointError naming the check
-//   find_latest_checkpoint / resume_from   a directory: newest valid file, older ones as fallback
-//   Checkpointer        runs a Run and writes checkpoints on the spec's schedule
-#include <atomic>
+//   open_or_resume      a job directory: newest valid file (older ones as fallback), or a fresh run
+//   Checkpointer        an observer of a Run that writes checkpoints on the spec's schedule
 #include <cstdint>
 #include <filesystem>
 #include <functional>
@@ -200,13 +199,20 @@ FoundCheckpoint find_latest_checkpoint(const std::filesystem::path& dir,
 
 struct Resumed {
   std::unique_ptr<Run> run;
-  Checkpoint checkpoint;           ///< for restoring the observers' sections
-  std::filesystem::path path;
+  Checkpoint checkpoint;           ///< what was restored, for the observers' sections (default when fresh)
+  std::filesystem::path path;      ///< the file continued from; empty: a fresh run
   std::vector<Rejected> rejected;  ///< renamed to *.rejected so that they are not tried again
 };
 
-/// Continues the job in `dir`: the newest valid checkpoint of the spec in DIR/spec.json
-/// (of any spec when there is none), as a Run.
+/// The one way to a job's Run (the daemon's workers; `chute resume` through resume_from):
+/// continued from the newest checkpoint in `dir` that passes verification and belongs to
+/// `spec`, newer files that fail set aside as *.rejected; a fresh Run of `spec` when there
+/// is none.
+Resumed open_or_resume(const Spec& spec, const std::filesystem::path& dir);
+
+/// `chute resume DIR`: the same for the spec in DIR/spec.json (of any spec when there is
+/// none), but a directory without a valid checkpoint throws CheckpointError (missing),
+/// listing every rejection.
 Resumed resume_from(const std::filesystem::path& dir);
 
 // ---- schedule ------------------------------------------------------------------------
@@ -228,13 +234,13 @@ struct CheckpointEvent {
   CheckpointInfo info;  ///< for `written`
 };
 
-/// Executes a Run and checkpoints it: at the start of a fresh run, every `every_t` of
-/// simulated time or `every_wall_s` of wall time (whichever comes first), at the end of
-/// each protocol phase, when the run ends and when *stop is set.
-///
-/// It stops Run::execute at a step boundary (through the stop flag Run::execute checks
-/// before each step), writes the file and calls execute again, so where and when it saves
-/// never changes the trajectory. Keep it alive while the Run executes.
+/// Checkpoints a Run as one of its observers: at the first boundary of a fresh run, every
+/// `every_t` of simulated time (the run ends a stretch of steps exactly there) or
+/// `every_wall_s` of wall time (at the next boundary), at the start of each protocol phase,
+/// and when Run::execute returns (at the end, at the cap, or stopped), unless the run failed.
+/// It only reads the state, so where and when it saves never changes the trajectory. A
+/// failed write is reported as an event and the run goes on. Keep it alive while the Run
+/// executes.
 class Checkpointer : public RunObserver {
  public:
   /// Registers itself as an observer of `run`. Creates the directory and DIR/spec.json;
@@ -249,16 +255,13 @@ class Checkpointer : public RunObserver {
   void add_section(StateSection section);
   void set_event_handler(std::function<void(const CheckpointEvent&)> handler);
 
-  /// Like Run::execute: runs to the end of the protocol, to max_steps, or until *stop.
-  /// A failed write is reported as an event and the run goes on.
-  Status execute(const std::atomic<bool>* stop = nullptr);
-
   std::size_t files_written() const { return written_; }
   const std::optional<CheckpointInfo>& last() const { return last_; }
 
   void on_phase(Phase p, const Simulation& sim) override;
-  void on_series(const SeriesPoint& point) override;
-  void on_progress(const Progress& progress) override;
+  std::uint64_t next_boundary(std::uint64_t step) const override;
+  void on_boundary(const Simulation& sim) override;
+  void on_end(Status status, const Simulation& sim) override;
 
  private:
   void save();
@@ -269,11 +272,11 @@ class Checkpointer : public RunObserver {
   CheckpointOptions opt_;
   std::vector<StateSection> sections_;
   std::function<void(const CheckpointEvent&)> handler_;
-  std::atomic<bool> break_{false};
-  std::atomic<bool> armed_{false};       // wall-clock breaks allowed (the run has taken a step)
   std::uint64_t next_step_ = 0;          // simulated-time schedule
   std::uint64_t saved_step_ = UINT64_MAX;
-  std::atomic<std::int64_t> last_save_ns_{0};  // steady-clock time of the last save
+  bool phase_due_ = false;               // a phase has begun since the last save
+  std::int64_t last_save_ns_ = 0;        // steady-clock time of the last save
+  std::int64_t wall_ns_ = 0;             // every_wall_s in ns
   std::size_t written_ = 0;
   std::optional<CheckpointInfo> last_;
 };

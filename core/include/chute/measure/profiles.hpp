@@ -43,7 +43,7 @@
 #include <string>
 #include <vector>
 
-#include "chute/run.hpp"
+#include "chute/run_events.hpp"
 #include "chute/simulation.hpp"
 #include "chute/spec.hpp"
 

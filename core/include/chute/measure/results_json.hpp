@@ -1,6 +1,6 @@
 #pragma once
 // profiles_json as an nlohmann::json value, for .cpp files that assemble a result
-// document (Run::result_json, the daemon). Kept apart from results.hpp so that the JSON
+// document (Run::result). Kept apart from results.hpp so that the JSON
 // header stays out of widely included headers.
 #include <nlohmann/json.hpp>
 

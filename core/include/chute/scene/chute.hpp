@@ -7,6 +7,7 @@
 
 #include "chute/box.hpp"
 #include "chute/particles.hpp"
+#include "chute/simulation.hpp"
 #include "chute/spec.hpp"
 #include "chute/vec3.hpp"
 
@@ -23,5 +24,9 @@ ChuteScene build_chute(const Spec& spec);
 
 /// Gravity for an inclination theta [deg]: g = (sin theta, 0, -cos theta).
 Vec3 gravity_for(double theta_deg);
+
+/// The engine's parameters for a validated spec in `box`: its material, time step, skin and
+/// (resolved) thread count, gravity at the spin-up angle theta_start.
+EngineParams engine_params(const Spec& spec, const Box& box);
 
 }  // namespace chute

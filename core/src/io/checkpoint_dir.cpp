@@ -1,18 +1,15 @@
 // A checkpoint directory (spec.json, ckpt-<step>.h5, newest K kept) and the Checkpointer
 // that executes a Run and saves on schedule.
-#include <fcntl.h>
-#include <unistd.h>
-
 #include <algorithm>
-#include <cerrno>
 #include <chrono>
 #include <cmath>
 #include <cstring>
 #include <fstream>
 #include <sstream>
-#include <thread>
 
 #include "chute/io/checkpoint.hpp"
+
+#include "chute/io/atomic_file.hpp"
 
 namespace chute {
 
@@ -38,32 +35,6 @@ std::optional<std::uint64_t> step_of(const fs::path& p) {
     step = step * 10 + static_cast<std::uint64_t>(name[i] - '0');
   }
   return step;
-}
-
-void sync(const fs::path& p, int flags) {
-  const int fd = ::open(p.c_str(), flags);
-  if (fd < 0) throw std::runtime_error("cannot open " + p.string() + ": " + std::strerror(errno));
-  const int rc = ::fsync(fd);
-  const int err = errno;
-  ::close(fd);
-  if (rc != 0) throw std::runtime_error("fsync of " + p.string() + " failed: " + std::strerror(err));
-}
-
-// temporary file, fsync, rename, fsync of the directory
-void write_text_atomically(const fs::path& path, const std::string& text) {
-  fs::path tmp = path;
-  tmp += ".tmp";
-  {
-    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
-    out << text;
-    out.close();
-    if (!out) throw std::runtime_error("cannot write " + tmp.string());
-  }
-  sync(tmp, O_RDONLY);
-  if (std::rename(tmp.c_str(), path.c_str()) != 0) {
-    throw std::runtime_error("cannot rename " + tmp.string() + ": " + std::strerror(errno));
-  }
-  sync(path.parent_path().empty() ? fs::path(".") : path.parent_path(), O_RDONLY | O_DIRECTORY);
 }
 
 std::int64_t now_ns() {
@@ -101,25 +72,27 @@ std::optional<Spec> read_directory_spec(const fs::path& dir) {
   return parse_spec(ss.str());
 }
 
-FoundCheckpoint find_latest_checkpoint(const fs::path& dir, std::optional<std::uint64_t> expected_spec_hash) {
+namespace {
+
+// The newest file in `dir` that passes verification (of the spec with `hash`, when given);
+// `found.path` stays empty when none does. Every newer file that failed is in `rejected`.
+FoundCheckpoint scan(const fs::path& dir, std::optional<std::uint64_t> hash) {
   FoundCheckpoint found;
   for (const fs::path& p : list_checkpoints(dir)) {
     try {
-      found.checkpoint = read_checkpoint(p, expected_spec_hash);
+      found.checkpoint = read_checkpoint(p, hash);
       found.path = p;
       return found;
     } catch (const CheckpointError& e) {
       found.rejected.push_back(Rejected{p, e.what()});
     }
   }
-  std::string why = found.rejected.empty() ? "the directory holds no ckpt-*.h5 file" : "every file was refused:";
-  for (const Rejected& r : found.rejected) why += "\n  " + r.reason;
-  throw CheckpointError(CheckpointCheck::missing, dir.string(), "no valid checkpoint: " + why);
+  return found;
 }
 
-Resumed resume_from(const fs::path& dir) {
-  const std::optional<Spec> spec = read_directory_spec(dir);
-  FoundCheckpoint found = find_latest_checkpoint(dir, spec ? std::optional(spec_hash(*spec)) : std::nullopt);
+// Continues from what scan found, with the refused files set aside as *.rejected so that
+// nothing tries them again.
+Resumed continue_from(FoundCheckpoint found) {
   for (const Rejected& r : found.rejected) {
     fs::path aside = r.path;
     aside += ".rejected";
@@ -127,10 +100,31 @@ Resumed resume_from(const fs::path& dir) {
     fs::rename(r.path, aside, ec);
   }
   Resumed out;
-  out.run = found.checkpoint.make_run();
+  if (!found.path.empty()) out.run = found.checkpoint.make_run();
   out.checkpoint = std::move(found.checkpoint);
   out.path = std::move(found.path);
   out.rejected = std::move(found.rejected);
+  return out;
+}
+
+}  // namespace
+
+FoundCheckpoint find_latest_checkpoint(const fs::path& dir, std::optional<std::uint64_t> expected_spec_hash) {
+  FoundCheckpoint found = scan(dir, expected_spec_hash);
+  if (!found.path.empty()) return found;
+  std::string why = found.rejected.empty() ? "the directory holds no ckpt-*.h5 file" : "every file was refused:";
+  for (const Rejected& r : found.rejected) why += "\n  " + r.reason;
+  throw CheckpointError(CheckpointCheck::missing, dir.string(), "no valid checkpoint: " + why);
+}
+
+Resumed resume_from(const fs::path& dir) {
+  const std::optional<Spec> spec = read_directory_spec(dir);
+  return continue_from(find_latest_checkpoint(dir, spec ? std::optional(spec_hash(*spec)) : std::nullopt));
+}
+
+Resumed open_or_resume(const Spec& spec, const fs::path& dir) {
+  Resumed out = continue_from(scan(dir, spec_hash(spec)));
+  if (!out.run) out.run = std::make_unique<Run>(spec);
   return out;
 }
 
@@ -157,7 +151,7 @@ Checkpointer::Checkpointer(Run& run, CheckpointOptions options) : run_(run), opt
                                "', not of this run's spec '" + run_.spec().name + "'");
     }
   } else {
-    write_text_atomically(opt_.dir / "spec.json", spec_to_json(run_.spec()));
+    write_file_atomically(opt_.dir / "spec.json", spec_to_json(run_.spec()));
   }
   const std::uint64_t step = run_.simulation().step_count();
   const std::vector<fs::path> held = list_checkpoints(opt_.dir);
@@ -173,10 +167,11 @@ Checkpointer::Checkpointer(Run& run, CheckpointOptions options) : run_(run), opt
   }
   prune();
   if (fs::exists(checkpoint_path(opt_.dir, step))) saved_step_ = step;
+  // a fresh run is saved at its first boundary (step 0); one continued, every_t from here
   const double every_steps = std::max(1.0, std::round(opt_.every_t / run_.dt()));
-  next_step_ = step + static_cast<std::uint64_t>(every_steps);
-  last_save_ns_.store(now_ns());
-  armed_.store(step > 0);
+  next_step_ = (step == 0 && run_.series().empty()) ? 0 : step + static_cast<std::uint64_t>(every_steps);
+  last_save_ns_ = now_ns();
+  wall_ns_ = static_cast<std::int64_t>(std::min(opt_.every_wall_s, 1e9) * 1e9);
   run_.add_observer(this);
 }
 
@@ -192,24 +187,29 @@ void Checkpointer::emit(const CheckpointEvent& e) {
   if (handler_) handler_(e);
 }
 
-// A break must not come at step 0 unless the run stops there: Run::execute treats a run
-// at step 0 as fresh and would record the first series point again. Breaks for the wall
-// clock are therefore armed only once the run has taken a step.
-void Checkpointer::on_phase(Phase, const Simulation& sim) {
-  if (sim.step_count() > 0) break_.store(true);  // the phase before this one has ended
+// A phase has begun: the state at the next boundary is saved. (At step 0 the fresh run's
+// first boundary saves anyway.)
+void Checkpointer::on_phase(Phase, const Simulation&) { phase_due_ = true; }
+
+std::uint64_t Checkpointer::next_boundary(std::uint64_t) const { return next_step_; }
+
+// Saves when the schedule's step is reached, a phase has begun, or every_wall_s of wall
+// time has passed since the last save; a boundary the file already holds is not saved twice.
+void Checkpointer::on_boundary(const Simulation& sim) {
+  const bool wall_due = now_ns() - last_save_ns_ >= wall_ns_;
+  if (sim.step_count() >= next_step_ || phase_due_ || wall_due) save();
 }
 
-void Checkpointer::on_progress(const Progress& p) {
-  if (p.step > 0) armed_.store(true);
-}
-
-void Checkpointer::on_series(const SeriesPoint&) {
-  if (run_.simulation().step_count() >= next_step_) break_.store(true);
+// The run has stopped (at the end, at the cap, or because it was asked to): its last state
+// is saved so that it can continue. A failed run is not.
+void Checkpointer::on_end(Status status, const Simulation&) {
+  if (status != Status::failed) save();
 }
 
 void Checkpointer::save() {
   const std::uint64_t step = run_.simulation().step_count();
-  last_save_ns_.store(now_ns());
+  last_save_ns_ = now_ns();
+  phase_due_ = false;
   const double every_steps = std::max(1.0, std::round(opt_.every_t / run_.dt()));
   next_step_ = step + static_cast<std::uint64_t>(every_steps);
   if (step == saved_step_) return;
@@ -231,42 +231,6 @@ void Checkpointer::prune() {
   for (std::size_t k = static_cast<std::size_t>(opt_.keep); k < held.size(); ++k) {
     std::error_code ec;
     if (fs::remove(held[k], ec)) emit(CheckpointEvent{CheckpointEvent::Kind::removed, held[k], "", {}});
-  }
-}
-
-Status Checkpointer::execute(const std::atomic<bool>* stop) {
-  if (run_.simulation().step_count() == 0 && run_.series().empty()) save();
-  last_save_ns_.store(now_ns());
-
-  // watches the caller's stop flag and the wall clock; only ever asks for a break
-  std::atomic<bool> finished{false};
-  const auto wall_ns = static_cast<std::int64_t>(std::min(opt_.every_wall_s, 1e9) * 1e9);
-  std::thread watcher([&] {
-    while (!finished.load()) {
-      const bool wall_due = armed_.load() && now_ns() - last_save_ns_.load() >= wall_ns;
-      if ((stop && stop->load()) || wall_due) break_.store(true);
-      std::this_thread::sleep_for(std::chrono::milliseconds(10));
-    }
-  });
-  struct Join {
-    std::atomic<bool>& done;
-    std::thread& t;
-    ~Join() {
-      done.store(true);
-      t.join();
-    }
-  } join{finished, watcher};
-
-  for (;;) {
-    break_.store(false);
-    const Status status = run_.execute(&break_);
-    if (status != Status::interrupted) {
-      if (status != Status::failed) save();
-      return status;
-    }
-    save();  // a step boundary: the next execute() continues exactly from here
-    if (stop && stop->load()) return status;
-    run_.clear_interrupt();
   }
 }
 

@@ -84,4 +84,16 @@ ChuteScene build_chute(const Spec& spec) {
   return scene;
 }
 
+EngineParams engine_params(const Spec& spec, const Box& box) {
+  const MaterialSpec& m = spec.material;
+  EngineParams ep;
+  ep.material = Material{m.kn, m.kt_over_kn, m.en, m.mu_gg, m.mu_gw};
+  ep.box = box;
+  ep.gravity = gravity_for(spec.protocol.theta_start);
+  ep.dt = time_step(spec);
+  ep.skin = spec.numerics.skin;
+  ep.threads = resolved_threads(spec);
+  return ep;
+}
+
 }  // namespace chute

@@ -2,6 +2,8 @@
 // docs/checkpoint.md. HDF5's C API, default (oldest compatible) file format.
 #include "chute/io/checkpoint.hpp"
 
+#include "chute/io/atomic_file.hpp"
+
 #include <fcntl.h>
 #include <hdf5.h>
 #include <unistd.h>
@@ -302,20 +304,6 @@ std::string author_name() {
   return u && *u ? u : "chute";
 }
 
-void fsync_path(const fs::path& p, bool directory, const std::string& file_for_errors) {
-  const int fd = ::open(p.c_str(), directory ? (O_RDONLY | O_DIRECTORY) : O_RDONLY);
-  if (fd < 0) {
-    throw CheckpointError(CheckpointCheck::io, file_for_errors,
-                          "cannot open " + p.string() + " to fsync it: " + std::strerror(errno));
-  }
-  const int rc = ::fsync(fd);
-  const int err = errno;
-  ::close(fd);
-  if (rc != 0) {
-    throw CheckpointError(CheckpointCheck::io, file_for_errors, "fsync of " + p.string() + " failed: " + std::strerror(err));
-  }
-}
-
 const char* kElementPaths[] = {"id", "position", "velocity", "angular_velocity", "force", "torque",
                                "image", "radius", "mass", "inverse_mass", "inverse_inertia", "frozen"};
 
@@ -473,8 +461,7 @@ CheckpointInfo write_checkpoint(const RunState& state, const Spec& spec, const f
     for (const auto& c : sec.counters) ok = ok && valid_name(c.name) && c.get;
     if (!ok) throw CheckpointError(CheckpointCheck::io, where, "observer section '" + sec.name + "' has an invalid name or null entry");
   }
-  fs::path tmp = path;
-  tmp += ".tmp";
+  const fs::path tmp = temporary_path(path);
   std::error_code ec;
   fs::remove(tmp, ec);
   QuietHdf5 quiet;
@@ -489,12 +476,11 @@ CheckpointInfo write_checkpoint(const RunState& state, const Spec& spec, const f
     digest = digest_of(w.sums());
     if (H5Fflush(file.get(), H5F_SCOPE_GLOBAL) < 0) w.fail("flush failed");
     if (!file.close()) throw CheckpointError(CheckpointCheck::io, where, "close failed: " + hdf5_error_text());
-    fsync_path(tmp, false, where);
-    if (std::rename(tmp.c_str(), path.c_str()) != 0) {
-      throw CheckpointError(CheckpointCheck::io, where, std::string("rename failed: ") + std::strerror(errno));
+    try {
+      commit_file(tmp, path);
+    } catch (const std::runtime_error& e) {
+      throw CheckpointError(CheckpointCheck::io, where, e.what());
     }
-    const fs::path dir = path.has_parent_path() ? path.parent_path() : fs::path(".");
-    fsync_path(dir, true, where);
   } catch (...) {
     fs::remove(tmp, ec);
     throw;

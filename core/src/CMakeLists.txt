@@ -1,0 +1,20 @@
+# the engine (simulation, neighbours, particles), the protocol driver (run, run_state), the spec
+target_sources(chute_core PRIVATE
+  particles.cpp
+  neighbours.cpp
+  simulation.cpp
+  spec.cpp
+  run.cpp
+  run_state.cpp
+)
+# the four-lane contact law: one file compiled for AVX2 (without FMA, so that it gives the
+# bits of the two-lane law), chosen at run time on CPUs that have it
+if(CMAKE_SYSTEM_PROCESSOR MATCHES "^(x86_64|AMD64|amd64)$")
+  target_sources(chute_core PRIVATE pair_lanes_avx2.cpp)
+  set_source_files_properties(pair_lanes_avx2.cpp TARGET_DIRECTORY chute_core
+                              PROPERTIES COMPILE_OPTIONS "-mavx2;-mno-fma;-ffp-contract=off")
+endif()
+add_subdirectory(scene)
+add_subdirectory(measure)
+add_subdirectory(analysis)
+add_subdirectory(io)

@@ -1,0 +1,2 @@
+# the paper's chute scene from a spec
+target_sources(chute_core PRIVATE chute.cpp)

@@ -1,0 +1,41 @@
+chute_add_test(engine_tests
+  contact_law_test.cpp
+  collision_test.cpp
+  neighbour_test.cpp
+  conservation_test.cpp
+  determinism_test.cpp
+  spec_test.cpp
+  chute_scene_test.cpp
+  stability_test.cpp
+  start_from_test.cpp
+)
+chute_add_test(no_allocation_tests no_allocation_test.cpp)
+# the committed digests of a fixed run (scripts/digest-builds.sh runs it in the scalar build too)
+chute_add_test(golden_digest_tests golden_digest_test.cpp)
+
+# checkpoint / restart: bit-identical resume, file format and corruption modes, the client
+chute_add_test(checkpoint_tests
+  checkpoint_test.cpp
+  checkpoint_format_test.cpp
+  checkpoint_cli_test.cpp
+)
+find_program(CHUTE_H5DUMP_PROGRAM h5dump)
+if(NOT CHUTE_H5DUMP_PROGRAM)
+  set(CHUTE_H5DUMP_PROGRAM "")
+endif()
+target_compile_definitions(checkpoint_tests PRIVATE CHUTE_CLI="$<TARGET_FILE:chute>"
+                           CHUTE_H5DUMP="${CHUTE_H5DUMP_PROGRAM}")
+add_dependencies(checkpoint_tests chute)
+
+# measurement: geometry, sampler, fits, result JSON, and the client's export commands
+chute_add_test(measure_tests
+  measure_geometry_test.cpp
+  measure_profiles_test.cpp
+  fits_test.cpp
+  measure_results_test.cpp
+  measure_run_test.cpp
+  ${PROJECT_SOURCE_DIR}/client/results_cmds.cpp
+  ${PROJECT_SOURCE_DIR}/client/run_output.cpp
+)
+target_include_directories(measure_tests PRIVATE ${PROJECT_SOURCE_DIR}/client)
+chute_add_test(measure_no_allocation_tests measure_no_allocation_test.cpp)

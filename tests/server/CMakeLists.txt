@@ -1,0 +1,9 @@
+# the daemon's parts: hashing, event store, job projection, job service, options
+chute_add_test(server_tests
+  sha256_test.cpp
+  event_store_test.cpp
+  job_fold_test.cpp
+  job_service_test.cpp
+  options_test.cpp
+)
+target_link_libraries(server_tests PRIVATE chute_server PkgConfig::SQLITE3 nlohmann_json::nlohmann_json)
