@@ -9,6 +9,7 @@
 #include <nlohmann/json.hpp>
 
 #include "chute/spec_json.hpp"
+#include "server/http_front.hpp"
 #include "server/job_json.hpp"
 #include "server/job_service.hpp"
 #include "server/run_source.hpp"
@@ -217,6 +218,23 @@ bool same_secret(const std::string& given, const std::string& expected) {
   return diff == 0;
 }
 
+// The credentials of an "Authorization: <scheme> <credentials>" header whose scheme is
+// Bearer, in any case (RFC 7235); nothing for another scheme.
+std::optional<std::string> bearer_credentials(const std::string& header) {
+  const auto blank = [](char c) { return c == ' ' || c == '\t'; };
+  std::size_t i = 0;
+  while (i < header.size() && blank(header[i])) ++i;
+  const std::size_t scheme = i;
+  while (i < header.size() && !blank(header[i])) ++i;
+  std::string name = header.substr(scheme, i - scheme);
+  std::transform(name.begin(), name.end(), name.begin(), [](unsigned char c) { return std::tolower(c); });
+  if (name != "bearer" || i == header.size()) return std::nullopt;
+  while (i < header.size() && blank(header[i])) ++i;
+  std::size_t end = header.size();
+  while (end > i && blank(header[end - 1])) --end;
+  return header.substr(i, end - i);
+}
+
 // A route and the methods it answers; every other method gets 405.
 struct Route {
   std::string pattern;
@@ -226,23 +244,29 @@ struct Route {
 }  // namespace
 
 void install_api(httplib::Server& svr, JobService& svc, const HttpOptions& opt) {
+  // connections, deadlines and framing are the front's (http_front.hpp); this is the API
   svr.set_payload_max_length(opt.max_body);
-  svr.set_keep_alive_timeout(1);       // an idle client holds shutdown at most this long
-  svr.set_keep_alive_max_count(1000);  // fewer reconnects: the listen backlog is only 5
-  svr.set_tcp_nodelay(true);           // else Nagle and delayed ACKs add 40 ms per keep-alive request
-  svr.set_read_timeout(5, 0);
-  svr.set_write_timeout(5, 0);
 
   if (!opt.token.empty()) {
-    const std::string expected = "Bearer " + opt.token;
+    const std::string expected = opt.token;
     svr.set_pre_routing_handler([expected](const Request& req, Response& res) {
-      if (same_secret(req.get_header_value("Authorization"), expected)) return httplib::Server::HandlerResponse::Unhandled;
+      const std::optional<std::string> given = bearer_credentials(req.get_header_value("Authorization"));
+      if (given && same_secret(*given, expected)) return httplib::Server::HandlerResponse::Unhandled;
       res.set_header("WWW-Authenticate", "Bearer realm=\"chuted\"");
       send_error(res, {401, "unauthorized", "this server needs 'Authorization: Bearer <token>'", ""});
       return httplib::Server::HandlerResponse::Handled;
     });
   }
   svr.set_error_handler([](const Request& req, Response& res) {
+    if (const int cut = cut_body_status(); cut != 0) {
+      // the library says 400 for a body the front cut; the connection closes after this answer
+      res.status = cut;
+      res.set_header("Connection", "close");
+      send(res, cut,
+           error_json(default_code(cut), cut == 413 ? "the request body exceeds this server's limit"
+                                                    : "the request body did not arrive in time"));
+      return;
+    }
     if (!res.body.empty()) return;
     std::string message;
     switch (res.status) {
@@ -276,7 +300,12 @@ void install_api(httplib::Server& svr, JobService& svc, const HttpOptions& opt) 
             const auto after = query_int<std::int64_t>(q, "after", 0, 0, INT64_MAX);
             const auto limit = query_int<std::size_t>(q, "limit", 1000, 1, 10000);
             const std::string jid = job_id(q);
-            send(r, 200, events_json(jid, svc.events(jid, after, limit)));
+            const std::vector<Event> page = svc.events(jid, after, limit);
+            // read after the page: the job's version is at least its last event's
+            const std::optional<JobSnapshot> s = svc.get(jid);
+            std::int64_t last = page.empty() ? 0 : page.back().version;
+            if (s) last = std::max(last, s->job.version);
+            send(r, 200, events_json(jid, page, last));
           }));
   svr.Get("/v1/jobs/" + id + "/profiles", guarded([&svc](const Request& q, Response& r) {
             const ResultDocument doc = svc.profiles(job_id(q));

@@ -80,7 +80,7 @@ std::string job_page_json(const JobPage& page, std::size_t offset, std::size_t l
       .dump();
 }
 
-std::string events_json(const std::string& id, const std::vector<Event>& events) {
+std::string events_json(const std::string& id, const std::vector<Event>& events, std::int64_t last_version) {
   json list = json::array();
   for (const Event& e : events) {
     list.push_back({{"version", e.version},
@@ -91,7 +91,7 @@ std::string events_json(const std::string& id, const std::vector<Event>& events)
   }
   return json{{"job", id},
               {"events", list},
-              {"last_version", events.empty() ? json(nullptr) : json(events.back().version)}}
+              {"last_version", last_version}}
       .dump();
 }
 

@@ -14,8 +14,9 @@ namespace chute::server {
 std::string job_json(const JobSnapshot& s, bool with_spec);
 /// A page of jobs, with the offset of the next page (null on the last one).
 std::string job_page_json(const JobPage& page, std::size_t offset, std::size_t limit);
-/// A job's events, each with its data as a JSON object.
-std::string events_json(const std::string& id, const std::vector<Event>& events);
+/// A page of a job's events, each with its data as a JSON object; `last_version` is the version of the stream's last event, which
+/// the page reaches only when nothing is left after it.
+std::string events_json(const std::string& id, const std::vector<Event>& events, std::int64_t last_version);
 /// {"error":{"code","message","field"}}; an empty field becomes null.
 std::string error_json(const std::string& code, const std::string& message, const std::string& field = {});
 /// Prometheus text exposition format 0.0.4.

@@ -2,18 +2,18 @@
 #include <fcntl.h>
 #include <pthread.h>
 #include <sys/file.h>
-#include <sys/socket.h>
+#include <sys/resource.h>
 #include <unistd.h>
 
-#include <atomic>
+#include <algorithm>
 #include <chrono>
 #include <csignal>
 #include <cstdio>
 #include <cstring>
-#include <httplib.h>
 #include <thread>
 
 #include "server/http_api.hpp"
+#include "server/http_front.hpp"
 #include "server/job_service.hpp"
 #include "server/options.hpp"
 #include "server/sqlite_store.hpp"
@@ -38,6 +38,22 @@ int lock_data_dir(const std::filesystem::path& dir) {
     return -1;
   }
   return fd;
+}
+
+// Every open connection holds a descriptor: raise the soft limit towards the hard one so
+// that max_connections fit with the store's and the jobs' files.
+void raise_descriptor_limit(int max_connections) {
+  rlimit lim{};
+  if (::getrlimit(RLIMIT_NOFILE, &lim) != 0) return;
+  const rlim_t want = static_cast<rlim_t>(max_connections) + 256;
+  if (lim.rlim_cur >= want) return;
+  lim.rlim_cur = lim.rlim_max == RLIM_INFINITY ? want : std::min(want, lim.rlim_max);
+  ::setrlimit(RLIMIT_NOFILE, &lim);
+  if (lim.rlim_cur < want) {
+    std::fprintf(stderr, "chuted: warning: %llu open files allowed, --max-connections %d needs about %llu\n",
+                 static_cast<unsigned long long>(lim.rlim_cur), max_connections,
+                 static_cast<unsigned long long>(want));
+  }
 }
 
 }  // namespace
@@ -85,45 +101,33 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "chuted: %s: %lld events, %zu queued jobs, %d workers\n", opt.service.data_dir.c_str(),
                  static_cast<long long>(m.log_position), m.queued, opt.service.workers);
 
-    httplib::Server svr;
-    const int http_threads = opt.http_threads;
-    svr.new_task_queue = [http_threads] { return new httplib::ThreadPool(static_cast<std::size_t>(http_threads)); };
+    FrontLimits limits;
+    limits.threads = opt.http_threads;
+    limits.max_connections = opt.max_connections;
+    limits.header_timeout_s = opt.header_timeout_s;
+    limits.keep_alive_idle_s = opt.keep_alive_idle_s;
+    limits.body_timeout_s = opt.body_timeout_s;
+    limits.max_body = opt.max_body;
+    raise_descriptor_limit(limits.max_connections);
+    HttpServer svr(limits);
     install_api(svr, service, HttpOptions{opt.max_body, token});
-    // Debian's library listens with a backlog of 5, so a burst of new connections overflows
-    // it and waits a second for the SYN to be retried; keep the socket to raise the backlog.
-    // Only SO_REUSEADDR: the library's default SO_REUSEPORT would let a second daemon share the port.
-    int listen_fd = -1;
-    svr.set_socket_options([&listen_fd](int sock) {
-      const int yes = 1;
-      ::setsockopt(sock, SOL_SOCKET, SO_REUSEADDR, &yes, sizeof yes);
-      listen_fd = sock;
-    });
-    int port = opt.port;
-    if (port == 0) {
-      port = svr.bind_to_any_port(opt.host);
-    } else if (!svr.bind_to_port(opt.host, port)) {
-      port = -1;
-    }
+    const int port = svr.bind(opt.host, opt.port);
     if (port < 0) {
-      std::fprintf(stderr, "chuted: cannot listen on %s:%d\n", opt.host.c_str(), opt.port);
+      std::fprintf(stderr, "chuted: cannot listen on %s:%d: %s\n", opt.host.c_str(), opt.port, std::strerror(errno));
       service.shutdown();
       return kExitFailure;
     }
-    if (listen_fd >= 0) ::listen(listen_fd, 256);  // on a listening socket, Linux updates the backlog
     std::fprintf(stderr, "chuted: listening on http://%s:%d\n", opt.host.c_str(), port);
 
-    // the signal thread: stop() is lost if it comes before the server runs, so wait for that
-    std::atomic<bool> serving_done{false};
+    // the signal thread; a stop() before serve() runs is kept
     std::thread signal_thread([&] {
       int sig = 0;
       sigwait(&signals, &sig);
       if (sig == SIGUSR1) return;
       std::fprintf(stderr, "chuted: %s, shutting down\n", sig == SIGTERM ? "SIGTERM" : "SIGINT");
-      while (!svr.is_running() && !serving_done.load()) std::this_thread::sleep_for(std::chrono::milliseconds(1));
       svr.stop();
     });
-    const bool served = svr.listen_after_bind();
-    serving_done = true;
+    const bool served = svr.serve();
     pthread_kill(signal_thread.native_handle(), SIGUSR1);
     signal_thread.join();
     service.shutdown();

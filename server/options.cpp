@@ -13,15 +13,30 @@ namespace chute::server {
 const char* const kDaemonUsage =
     "usage: chuted [--data DIR] [--listen HOST:PORT] [--workers K] [--token-file FILE]\n"
     "              [--progress-every S] [--max-body BYTES] [--max-grains N] [--max-time T]\n"
-    "              [--max-steps N] [--max-queued N] [--http-threads N] [--cores N]\n"
-    "              [--durability full|normal]\n"
-    "  --data DIR          event log and job files (default $CHUTE_DATA, else ~/.local/share/chute)\n"
-    "  --listen HOST:PORT  default 127.0.0.1:8080; port 0 picks a free one; a non-loopback\n"
-    "                      host needs --token-file\n"
-    "  --workers K         jobs run at once, sharing the cores (default 1; 0 queues only)\n"
-    "  --token-file FILE   require 'Authorization: Bearer <first line of FILE>' on every request\n"
-    "  --progress-every S  wall seconds between stored progress events (default 5)\n"
-    "  --durability        full: fsync every event (default); normal: survive crashes, not power cuts\n";
+    "              [--max-steps N] [--max-queued N] [--cores N] [--durability full|normal]\n"
+    "              [--http-threads N] [--max-connections N] [--header-timeout S]\n"
+    "              [--keep-alive-idle S] [--body-timeout S]\n"
+    "  --data DIR           event log and job files (default $CHUTE_DATA, else ~/.local/share/chute)\n"
+    "  --listen HOST:PORT   default 127.0.0.1:8080; port 0 picks a free one; a non-loopback\n"
+    "                       host needs --token-file\n"
+    "  --workers K          jobs run at once, sharing the cores (default 1; 0 queues only)\n"
+    "  --cores N            cores the workers share (default: all)\n"
+    "  --token-file FILE    require 'Authorization: Bearer <first line of FILE>' on every request\n"
+    "  --progress-every S   wall seconds between stored progress events (default 5)\n"
+    "  --durability         full: fsync every event (default); normal: survive crashes, not power cuts\n"
+    "limits on jobs (past them a submission gets 400 limit_exceeded):\n"
+    "  --max-grains N       grains of one job (geometry.N)\n"
+    "  --max-time T         simulated time of one job\n"
+    "  --max-steps N        steps of one job (numerics.max_steps)\n"
+    "  --max-queued N       jobs waiting at once (past it: 503)\n"
+    "limits on HTTP clients:\n"
+    "  --max-body BYTES     request bodies past this get 413, however framed (default 262144)\n"
+    "  --http-threads N     requests answered at once; an open streaming answer holds one (default 16)\n"
+    "  --max-connections N  open at once; past it the one waiting longest is closed (default 512)\n"
+    "  --header-timeout S   a request line and headers must arrive within S seconds of the\n"
+    "                       connection or of their first byte, else 408 and close (default 5)\n"
+    "  --keep-alive-idle S  a connection with no new request for S seconds is closed (default 5)\n"
+    "  --body-timeout S     a request body must arrive within S seconds of its headers (default 30)\n";
 
 namespace {
 
@@ -108,6 +123,14 @@ DaemonOptions parse_daemon_options(const std::vector<std::string>& args) {
       o.service.limits.max_queued = parse_number<std::size_t>(a, value(), 1, std::size_t{1} << 30);
     } else if (a == "--http-threads") {
       o.http_threads = parse_number<int>(a, value(), 1, 1024);
+    } else if (a == "--max-connections") {
+      o.max_connections = parse_number<int>(a, value(), 1, 65536);
+    } else if (a == "--header-timeout") {
+      o.header_timeout_s = parse_number<double>(a, value(), 0.1, 3600.0);
+    } else if (a == "--keep-alive-idle") {
+      o.keep_alive_idle_s = parse_number<double>(a, value(), 0.1, 3600.0);
+    } else if (a == "--body-timeout") {
+      o.body_timeout_s = parse_number<double>(a, value(), 0.1, 3600.0);
     } else if (a == "--durability") {
       const std::string& d = value();
       if (d == "full") o.durability = Durability::full;

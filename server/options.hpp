@@ -17,7 +17,12 @@ struct DaemonOptions {
   int port = 8080;                    ///< 0: any free port (printed at start)
   std::filesystem::path token_file;   ///< empty: no token
   std::size_t max_body = 256 * 1024;  ///< request body limit [bytes]
-  int http_threads = 8;
+  // the HTTP front (http_front.hpp)
+  int http_threads = 16;              ///< requests answered at once
+  int max_connections = 512;          ///< open connections at once
+  double header_timeout_s = 5;        ///< a request head must be complete within this
+  double keep_alive_idle_s = 5;       ///< an idle keep-alive connection is closed after this
+  double body_timeout_s = 30;         ///< a request body must be complete within this after its head
   Durability durability = Durability::full;
 };
 
