@@ -12,6 +12,7 @@
 #include <algorithm>
 #include <atomic>
 #include <chrono>
+#include <csignal>
 #include <cstdio>
 #include <fstream>
 #include <mutex>
@@ -33,17 +34,24 @@ namespace {
 
 double seconds_since(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
 
-int connect_to(int port) {
+// A connection to the daemon, or -1.
+int try_connect(int port) {
   const int fd = socket(AF_INET, SOCK_STREAM | SOCK_CLOEXEC, 0);
-  if (fd < 0) throw std::runtime_error("socket failed");
+  if (fd < 0) return -1;
   sockaddr_in addr{};
   addr.sin_family = AF_INET;
   addr.sin_port = htons(static_cast<std::uint16_t>(port));
   addr.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
   if (connect(fd, reinterpret_cast<sockaddr*>(&addr), sizeof addr) != 0) {
     close(fd);
-    throw std::runtime_error("connect failed");
+    return -1;
   }
+  return fd;
+}
+
+int connect_to(int port) {
+  const int fd = try_connect(port);
+  if (fd < 0) throw std::runtime_error("connect failed");
   return fd;
 }
 
@@ -99,31 +107,28 @@ class Tricklers {
     stop_ = true;
     for (auto& t : threads_) t.join();
   }
-  int reconnects() const { return reconnects_; }
 
  private:
   void run(int i) {
     std::mt19937 rng(static_cast<unsigned>(i));
     std::uniform_real_distribution<double> gap(2.0, 4.0);
     const std::string request = "GET /v1/health HTTP/1.1\r\nHost: 127.0.0.1\r\nX-Slow: " + std::string(200, 'x');
-    int fd = connect_to(port_);
+    int fd = try_connect(port_);
     std::size_t at = 0;
     while (!stop_) {
-      if (send(fd, &request[at % request.size()], 1, MSG_NOSIGNAL) != 1) {
-        close(fd);
-        fd = connect_to(port_);
-        ++reconnects_;
+      if (fd < 0 || send(fd, &request[at % request.size()], 1, MSG_NOSIGNAL) != 1) {
+        if (fd >= 0) close(fd);
+        fd = try_connect(port_);  // -1 once the daemon is gone
       }
       ++at;
       const auto until = Clock::now() + std::chrono::duration<double>(gap(rng));
       while (!stop_ && Clock::now() < until) std::this_thread::sleep_for(std::chrono::milliseconds(20));
     }
-    close(fd);
+    if (fd >= 0) close(fd);
   }
 
   int port_;
   std::atomic<bool> stop_{false};
-  std::atomic<int> reconnects_{0};
   std::vector<std::thread> threads_;
 };
 
@@ -396,4 +401,20 @@ TEST(HttpLimits, AnEventsPageSaysTheStreamsLastVersion) {
   const json none = get_json(c, "/v1/jobs/" + id + "/events?after=" + std::to_string(last));
   EXPECT_EQ(none["events"].size(), 0u);
   EXPECT_EQ(none["last_version"], last);
+}
+
+TEST(HttpLimits, ShutdownIsNotHeldByIdleTricklingOrKeptAliveConnections) {
+  chute::test::TempDir dir;
+  Daemon d(dir.path() / "data", {"--workers", "0"});
+  d.start();
+  std::vector<int> idle = idle_connections(d.port(), 50);
+  const int kept = connect_to(d.port());
+  ASSERT_TRUE(send_all(kept, "GET /v1/health HTTP/1.1\r\nHost: 127.0.0.1\r\n\r\n"));
+  Tricklers slow(d.port(), 3);
+  std::this_thread::sleep_for(std::chrono::milliseconds(300));
+  const auto start = Clock::now();
+  EXPECT_EQ(d.stop(SIGTERM, 20), 0);
+  EXPECT_LT(seconds_since(start), 3.0);
+  close(kept);
+  close_all(idle);
 }
