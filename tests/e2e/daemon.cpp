@@ -166,17 +166,23 @@ nlohmann::json post_json(httplib::Client& c, const std::string& path, const std:
   return nlohmann::json::parse(r->body);
 }
 
-std::string raw_http(int port, const std::string& request) {
+int connect_loopback(int port) {
   const int fd = socket(AF_INET, SOCK_STREAM | SOCK_CLOEXEC, 0);
-  if (fd < 0) throw std::runtime_error("socket failed");
+  if (fd < 0) return -1;
   sockaddr_in addr{};
   addr.sin_family = AF_INET;
   addr.sin_port = htons(static_cast<std::uint16_t>(port));
   addr.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
   if (connect(fd, reinterpret_cast<sockaddr*>(&addr), sizeof addr) != 0) {
     close(fd);
-    throw std::runtime_error("connect failed");
+    return -1;
   }
+  return fd;
+}
+
+std::string raw_http(int port, const std::string& request) {
+  const int fd = connect_loopback(port);
+  if (fd < 0) throw std::runtime_error("connect failed");
   timeval tv{10, 0};
   setsockopt(fd, SOL_SOCKET, SO_RCVTIMEO, &tv, sizeof tv);
   std::size_t sent = 0;

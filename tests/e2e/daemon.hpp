@@ -54,6 +54,8 @@ class Daemon {
 nlohmann::json get_json(httplib::Client& c, const std::string& path, int status = 200);
 /// POST path with a JSON body, expecting `status`.
 nlohmann::json post_json(httplib::Client& c, const std::string& path, const std::string& body, int status);
+/// A TCP connection to 127.0.0.1:port, or -1.
+int connect_loopback(int port);
 /// Sends `request` as is to 127.0.0.1:port and returns the whole response.
 std::string raw_http(int port, const std::string& request);
 /// Polls until done() or the timeout; true when done.

@@ -2,9 +2,7 @@
 // clients, idle keep-alive connections and too many connections must not keep a fresh client
 // waiting; incomplete headers are dropped at their deadline; bodies past --max-body get 413
 // however they are framed; the bearer scheme is case-insensitive.
-#include <arpa/inet.h>
 #include <gtest/gtest.h>
-#include <netinet/in.h>
 #include <poll.h>
 #include <sys/socket.h>
 #include <unistd.h>
@@ -34,23 +32,8 @@ namespace {
 
 double seconds_since(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
 
-// A connection to the daemon, or -1.
-int try_connect(int port) {
-  const int fd = socket(AF_INET, SOCK_STREAM | SOCK_CLOEXEC, 0);
-  if (fd < 0) return -1;
-  sockaddr_in addr{};
-  addr.sin_family = AF_INET;
-  addr.sin_port = htons(static_cast<std::uint16_t>(port));
-  addr.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
-  if (connect(fd, reinterpret_cast<sockaddr*>(&addr), sizeof addr) != 0) {
-    close(fd);
-    return -1;
-  }
-  return fd;
-}
-
 int connect_to(int port) {
-  const int fd = try_connect(port);
+  const int fd = chute::e2e::connect_loopback(port);
   if (fd < 0) throw std::runtime_error("connect failed");
   return fd;
 }
@@ -65,13 +48,15 @@ bool send_all(int fd, const std::string& s) {
   return true;
 }
 
-// Reads what the peer sends until it closes or `timeout_s` passes; `closed` says which.
-std::string read_until_close(int fd, double timeout_s, bool& closed) {
+// Reads what the peer sends until it closes or `timeout_s` passes (`closed` says which), or
+// until what it read ends with `enough` when that is given.
+std::string read_until_close(int fd, double timeout_s, bool& closed, const std::string& enough = "") {
   std::string out;
   closed = false;
   const auto start = Clock::now();
   char buf[16 * 1024];
   while (seconds_since(start) < timeout_s) {
+    if (!enough.empty() && out.size() >= enough.size() && out.compare(out.size() - enough.size(), enough.size(), enough) == 0) break;
     pollfd p{fd, POLLIN, 0};
     if (poll(&p, 1, 20) <= 0) continue;
     const ssize_t n = recv(fd, buf, sizeof buf, 0);
@@ -113,12 +98,12 @@ class Tricklers {
     std::mt19937 rng(static_cast<unsigned>(i));
     std::uniform_real_distribution<double> gap(2.0, 4.0);
     const std::string request = "GET /v1/health HTTP/1.1\r\nHost: 127.0.0.1\r\nX-Slow: " + std::string(200, 'x');
-    int fd = try_connect(port_);
+    int fd = chute::e2e::connect_loopback(port_);
     std::size_t at = 0;
     while (!stop_) {
       if (fd < 0 || send(fd, &request[at % request.size()], 1, MSG_NOSIGNAL) != 1) {
         if (fd >= 0) close(fd);
-        fd = try_connect(port_);  // -1 once the daemon is gone
+        fd = chute::e2e::connect_loopback(port_);  // -1 once the daemon is gone
       }
       ++at;
       const auto until = Clock::now() + std::chrono::duration<double>(gap(rng));
@@ -266,26 +251,30 @@ TEST(HttpLimits, IdleKeepAliveConnectionsHoldNoRequestThreadAndAreClosedWhenIdle
   chute::test::TempDir dir;
   Daemon d(dir.path() / "data", {"--workers", "0", "--http-threads", "2", "--keep-alive-idle", "2"});
   d.start();
-  // 100 keep-alive connections that each send one request and then stay silent
+  // 100 keep-alive connections that each get one answer and then stay silent
   std::vector<int> kept;
+  int answered = 0;
   for (int i = 0; i < 100; ++i) {
     kept.push_back(connect_to(d.port()));
     ASSERT_TRUE(send_all(kept.back(), "GET /v1/health HTTP/1.1\r\nHost: 127.0.0.1\r\n\r\n"));
   }
+  for (int fd : kept) {
+    bool closed = false;
+    answered += read_until_close(fd, 5, closed, "}").rfind("HTTP/1.1 200", 0) == 0;
+  }
+  EXPECT_EQ(answered, 100);
   Latencies health, jobs;
   measure_fresh_clients(d.port(), 20, health, jobs);
   expect_prompt("GET /v1/health", health, 20, 100);
   expect_prompt("GET /v1/jobs", jobs, 20, 100);
-  // each kept connection got its answer and is closed by the server after its idle time
+  // and the server closes each after its idle time
   const auto start = Clock::now();
-  int answered = 0, closed_count = 0;
+  int closed_count = 0;
   for (int fd : kept) {
     bool closed = false;
-    const std::string reply = read_until_close(fd, std::max(0.1, 6.0 - seconds_since(start)), closed);
-    answered += reply.rfind("HTTP/1.1 200", 0) == 0;
+    read_until_close(fd, std::max(0.1, 6.0 - seconds_since(start)), closed);
     closed_count += closed;
   }
-  EXPECT_EQ(answered, 100);
   EXPECT_EQ(closed_count, 100);
   close_all(kept);
 }
