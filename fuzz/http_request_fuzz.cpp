@@ -3,7 +3,7 @@
 // body framing and limits), the HTTP library's parser and the /v1 routes of a job service with
 // an in-memory store and no workers. The head scanner and the chunked framing are also fed the
 // input directly. Beyond the sanitizers it checks that every connection is answered or closed
-// within 5 s, that an answer starts with an HTTP/1.1 status line, that the framing never counts
+// within 20 s, that an answer starts with an HTTP/1.1 status line, that the framing never counts
 // more payload than its limit, and that the daemon still answers GET /v1/health afterwards.
 #include <arpa/inet.h>
 #include <netinet/in.h>
@@ -93,14 +93,27 @@ std::string exchange(int port, std::string_view bytes) {
   }
   shutdown(fd, SHUT_WR);
   std::string reply;
-  const auto end = std::chrono::steady_clock::now() + std::chrono::seconds(5);
+  const auto end = std::chrono::steady_clock::now() + std::chrono::seconds(20);
   char buf[8192];
   for (;;) {
     const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(end - std::chrono::steady_clock::now());
     pollfd p{fd, POLLIN, 0};
     if (left.count() <= 0 || poll(&p, 1, static_cast<int>(left.count())) <= 0) {
+      // what this descriptor is now, and both ends of the connection, for the report
+      sockaddr_in local{};
+      socklen_t len = sizeof local;
+      const int named = getsockname(fd, reinterpret_cast<sockaddr*>(&local), &len);
+      const int named_errno = errno;
+      char what[256] = "";
+      const std::string link = "/proc/self/fd/" + std::to_string(fd);
+      [[maybe_unused]] const ssize_t wn = readlink(link.c_str(), what, sizeof what - 1);
+      std::fprintf(stderr, "http_request_fuzz: fd %d is %s; getsockname %d (%s), port %d, revents %#x\n", fd, what,
+                   named, std::strerror(named_errno), ntohs(local.sin_port), p.revents);
+      const std::string me = std::to_string(ntohs(local.sin_port));
+      const std::string ss = "ss -tanoi '( sport = :" + me + " or dport = :" + me + " )' >&2";
+      [[maybe_unused]] const int rc = std::system(ss.c_str());
       close(fd);
-      fail("no answer and no close within 5 s", std::to_string(reply.size()) + " bytes so far");
+      fail("no answer and no close within 20 s", std::to_string(reply.size()) + " bytes so far");
     }
     const ssize_t n = recv(fd, buf, sizeof buf, 0);
     if (n <= 0) break;

@@ -15,6 +15,35 @@ TEST(DaemonOptions, DefaultsToLoopbackPort8080AndOneWorker) {
   EXPECT_EQ(o.service.workers, 1);
   EXPECT_EQ(o.service.data_dir, "/tmp/x");
   EXPECT_EQ(o.durability, Durability::full);
+  EXPECT_EQ(o.http_threads, 16);
+  EXPECT_EQ(o.max_connections, 512);
+  EXPECT_DOUBLE_EQ(o.header_timeout_s, 5);
+  EXPECT_DOUBLE_EQ(o.keep_alive_idle_s, 5);
+  EXPECT_DOUBLE_EQ(o.body_timeout_s, 30);
+}
+
+TEST(DaemonOptions, ParsesTheHttpClientLimitsAndRefusesBadOnes) {
+  const DaemonOptions o = parse_daemon_options({"--max-connections", "64", "--header-timeout", "1.5",
+                                                "--keep-alive-idle", "0.5", "--body-timeout", "12"});
+  EXPECT_EQ(o.max_connections, 64);
+  EXPECT_DOUBLE_EQ(o.header_timeout_s, 1.5);
+  EXPECT_DOUBLE_EQ(o.keep_alive_idle_s, 0.5);
+  EXPECT_DOUBLE_EQ(o.body_timeout_s, 12);
+  for (const std::vector<std::string>& args : std::vector<std::vector<std::string>>{
+           {"--max-connections", "0"}, {"--header-timeout", "0"}, {"--keep-alive-idle", "-1"},
+           {"--body-timeout", "forever"}, {"--http-threads", "0"}}) {
+    EXPECT_THROW(parse_daemon_options(args), UsageError) << args[0];
+  }
+}
+
+TEST(DaemonOptions, TheUsageDescribesEveryFlag) {
+  for (const char* flag : {"--data", "--listen", "--workers", "--cores", "--token-file", "--progress-every",
+                           "--durability", "--max-grains", "--max-time", "--max-steps", "--max-queued", "--max-body",
+                           "--http-threads", "--max-connections", "--header-timeout", "--keep-alive-idle",
+                           "--body-timeout"}) {
+    // each flag has a line of its own that starts with it
+    EXPECT_NE(std::string(kDaemonUsage).find(std::string("\n  ") + flag + " "), std::string::npos) << flag;
+  }
 }
 
 TEST(DaemonOptions, ParsesEveryFlag) {
