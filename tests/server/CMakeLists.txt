@@ -5,5 +5,6 @@ chute_add_test(server_tests
   job_fold_test.cpp
   job_service_test.cpp
   options_test.cpp
+  http_head_test.cpp
 )
 target_link_libraries(server_tests PRIVATE chute_server PkgConfig::SQLITE3 nlohmann_json::nlohmann_json)
