@@ -16,3 +16,10 @@ target_link_libraries(chute_macro_sweep PRIVATE chute::core)
 add_executable(chute_sync_cost sync_cost.cpp)
 target_link_libraries(chute_sync_cost PRIVATE chute::core)
 target_include_directories(chute_sync_cost PRIVATE ${PROJECT_SOURCE_DIR}/core/src)
+
+# The soak test of the daemon under random kill -9 (bench/soak.sh runs it; not in CI).
+add_executable(chute_soak soak.cpp ${PROJECT_SOURCE_DIR}/tests/e2e/daemon.cpp)
+target_include_directories(chute_soak PRIVATE ${PROJECT_SOURCE_DIR}/tests)
+target_link_libraries(chute_soak PRIVATE httplib::httplib nlohmann_json::nlohmann_json Threads::Threads)
+target_compile_definitions(chute_soak PRIVATE CHUTED_BIN="$<TARGET_FILE:chuted>" CHUTE_BIN="$<TARGET_FILE:chute>")
+add_dependencies(chute_soak chuted chute)

@@ -86,9 +86,10 @@ NewEvent finished(Status status, At at) {
   return make(type, d);
 }
 
-NewEvent failed(const std::string& reason, At at) {
+NewEvent failed(const std::string& reason, At at, Cause cause) {
   json d = at_fields(at);
   d["reason"] = reason;
+  d["cause"] = cause == Cause::infrastructure ? "infrastructure" : "simulation";
   return make(kFailed, d);
 }
 

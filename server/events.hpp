@@ -8,17 +8,22 @@
 //   phase_changed       phase (spinup|transient|sampling|done), step, t
 //   progress            phase, step, t, t_target, fraction (0..1), steps_per_s, eta_s,
 //                       ke_per_grain [mgd], q_star
-//   checkpoint_written  file (name inside the job directory), step, t, checksum
-//   checkpoint_rejected file, reason (refused at a resume and set aside as file.rejected)
+//   checkpoint_written  file (name inside the job directory), step, t, checksum; a file
+//                       written again under the same name replaces its entry
+//   checkpoint_rejected file, reason (refused at a resume and set aside as file.rejected,
+//                       or file.rejected.N when that name is taken); the file leaves the list
 //   checkpoint_removed  file (pruned: only the spec's checkpoint.keep newest stay)
 //   checkpoint_failed   file, reason (a write that failed; the run goes on)
 //   steady_reached      step, t
 //   result_published    file, bytes, sha256, provisional (bool)
 //   completed | jammed | not_steady | capped | cancelled
 //                       status (the run's status), step, t
-//   failed              reason, step, t
+//   failed              reason, step, t, cause: "simulation" (the run itself failed) or
+//                       "infrastructure" (I/O, disk full, permission: retried, then left here)
 //   cancel_requested    (none)
-//   suspended           reason: "shutdown" (SIGTERM) or "crash_recovery" (found running at start)
+//   suspended           reason: "shutdown" (SIGTERM), "crash_recovery" (found running at start),
+//                       "infrastructure: ..." (a passing I/O fault; retried after a backoff) or
+//                       "store: ..." (the event store could not write; retried once it can)
 //   resume_requested    (none)
 //
 // A job's life: submitted → started → (phase_changed | progress | checkpoint_*)* →
@@ -73,7 +78,9 @@ NewEvent steady_reached(At at);
 NewEvent result_published(const std::string& file, std::uint64_t bytes, const std::string& sha256, bool provisional);
 /// The final event for a run that ended with `status` (steady → completed, interrupted → cancelled).
 NewEvent finished(Status status, At at);
-NewEvent failed(const std::string& reason, At at);
+/// How a job failed: its run failed (not retried), or the machine failed it (retried first).
+enum class Cause { simulation, infrastructure };
+NewEvent failed(const std::string& reason, At at, Cause cause = Cause::simulation);
 NewEvent cancel_requested();
 NewEvent suspended(const std::string& reason);
 NewEvent resume_requested();

@@ -58,7 +58,11 @@ httplib::Server::Handler guarded(F f) {
     } catch (const HttpError& e) {
       send_error(res, e);
     } catch (const ServiceError& e) {
+      if (e.kind() == ErrorKind::unavailable) res.set_header("Retry-After", "5");
       send_error(res, {status_of(e.kind()), e.code(), e.what(), e.field()});
+    } catch (const StoreError& e) {  // a read of the event store failed
+      res.set_header("Retry-After", "5");
+      send_error(res, {503, "store_unavailable", e.what(), ""});
     } catch (const SpecError& e) {
       send_error(res, {400, "invalid_spec", e.reason(), e.field()});
     }
@@ -297,8 +301,10 @@ void install_api(httplib::Server& svr, JobService& svc, const HttpOptions& opt) 
            }));
   svr.Get("/v1/health", guarded([&svc](const Request&, Response& r) {
             const Metrics m = svc.metrics();
+            const Health h = svc.health();
             send(r, 200,
-                 json{{"status", "ok"},
+                 json{{"status", h.degraded ? "degraded" : "ok"},
+                      {"cause", h.degraded ? json(h.cause) : json(nullptr)},
                       {"version", "0.1.0"},
                       {"workers", m.workers},
                       {"busy_workers", m.busy_workers},

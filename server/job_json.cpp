@@ -43,6 +43,7 @@ std::string job_json(const JobSnapshot& s, bool with_spec) {
       {"resumes", j.resumes},
       {"cancel_requested", j.cancel_requested},
       {"error", text_or_null(j.error)},
+      {"failure", text_or_null(j.failure)},
       {"suspended_reason", text_or_null(j.suspended_reason)},
       {"result",
        {{"available", j.result_file.has_value() || s.provisional_result},

@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <cerrno>
 #include <chrono>
+#include <cstdio>
 #include <cstring>
 #include <fstream>
 #include <nlohmann/json.hpp>
@@ -23,7 +24,8 @@ struct JobService::Running {
   explicit Running(int w) : worker(w) {}
   int worker;
   std::atomic<bool> stop{false};
-  bool cancel = false;  // under mu_: the stop is a cancel, not a shutdown
+  bool cancel = false;      // under mu_: the stop is a cancel, not a shutdown
+  std::string store_error;  // worker thread only: an append inside the run failed; the run stops
 };
 
 namespace {
@@ -79,6 +81,12 @@ void write_file_atomic(const std::filesystem::path& path, const std::string& tex
   }
 }
 
+void log_line(const std::string& line) {
+  const std::string text = "chuted: " + line + "\n";
+  std::fwrite(text.data(), 1, text.size(), stderr);
+  std::fflush(stderr);
+}
+
 std::string read_file(const std::filesystem::path& path) {
   std::ifstream in(path, std::ios::binary);
   if (!in) throw std::runtime_error("cannot read " + path.string());
@@ -99,14 +107,14 @@ bool plain_file_name(const std::string& name) {
 // provisional results to the service. Runs on the worker's thread, inside Run::execute.
 class JobService::Observer : public RunObserver {
  public:
-  Observer(JobService& svc, std::string id, const Run& run)
-      : svc_(svc), id_(std::move(id)), run_(run), last_event_(std::chrono::steady_clock::now()) {}
+  Observer(JobService& svc, std::string id, const Run& run, Running& running)
+      : svc_(svc), id_(std::move(id)), run_(run), running_(running), last_event_(std::chrono::steady_clock::now()) {}
 
   void on_phase(Phase p, const Simulation& sim) override {
     const ev::At at{sim.step_count(), sim.time()};
     std::vector<NewEvent> evs{ev::phase_changed(p, at)};
     if (p == Phase::sampling) evs.push_back(ev::steady_reached(at));
-    svc_.append(id_, evs);
+    svc_.append_in_run(id_, evs, running_);
   }
 
   void on_progress(const Progress& p) override {
@@ -115,7 +123,7 @@ class JobService::Observer : public RunObserver {
     const bool report = std::chrono::duration<double>(now - last_event_).count() >= svc_.opt_.progress_event_s;
     svc_.set_live(id_, p, report ? result_document(run_, id_, true).text : std::string());
     if (report) {
-      svc_.append(id_, {ev::progress(p)});
+      svc_.append_in_run(id_, {ev::progress(p)}, running_);
       last_event_ = now;
     }
   }
@@ -124,6 +132,7 @@ class JobService::Observer : public RunObserver {
   JobService& svc_;
   std::string id_;
   const Run& run_;
+  Running& running_;
   std::chrono::steady_clock::time_point last_event_;
   std::optional<Progress> last_;
 
@@ -162,7 +171,14 @@ std::filesystem::path JobService::job_dir(const std::string& id) const { return 
 
 const Job& JobService::append_locked(const std::string& id, const std::vector<NewEvent>& events) {
   const Job* j = table_.find(id);
-  const std::vector<Event> stored = store_.append(id, j ? j->version : 0, events);
+  std::vector<Event> stored;
+  try {
+    stored = store_.append(id, j ? j->version : 0, events);
+  } catch (const StoreError& e) {
+    note_fault(true, id, std::string("cannot store event '") + events.front().type + "': " + e.what());
+    throw;
+  }
+  clear_fault(true);
   events_appended_ += stored.size();
   std::unique_lock lock(table_mu_);
   for (const Event& e : stored) table_.apply(e);
@@ -172,6 +188,89 @@ const Job& JobService::append_locked(const std::string& id, const std::vector<Ne
 void JobService::append(const std::string& id, const std::vector<NewEvent>& events) {
   std::lock_guard lock(mu_);
   append_locked(id, events);
+}
+
+const Job& JobService::request_append_locked(const std::string& id, const std::vector<NewEvent>& events) {
+  try {
+    return append_locked(id, events);
+  } catch (const StoreError& e) {
+    throw ServiceError(ErrorKind::unavailable, "store_unavailable",
+                       std::string("the event store cannot write (") + e.what() + "); nothing was changed, try again later");
+  }
+}
+
+bool JobService::append_retrying(const std::string& id, const std::vector<NewEvent>& events) {
+  for (int attempt = 1;; ++attempt) {
+    std::unique_lock lock(mu_);
+    try {
+      append_locked(id, events);
+      return true;
+    } catch (const StoreError&) {
+      // logged by append_locked; wait and try again, unless the service stops
+    }
+    const auto wait = std::chrono::duration<double>(backoff_s(attempt));
+    if (cv_.wait_for(lock, wait, [&] { return stopping_; })) return false;
+  }
+}
+
+void JobService::append_in_run(const std::string& id, const std::vector<NewEvent>& events, Running& running) {
+  if (!running.store_error.empty()) return;  // the run is stopping; later events would be out of order
+  try {
+    append(id, events);
+  } catch (const StoreError& e) {
+    running.store_error = e.what();
+    running.stop = true;
+  }
+}
+
+double JobService::backoff_s(int attempt) const {
+  double d = opt_.retry_backoff_s;
+  for (int k = 1; k < attempt && d < opt_.retry_backoff_max_s; ++k) d *= 2;
+  return std::min(d, opt_.retry_backoff_max_s);
+}
+
+void JobService::note_fault(bool store, const std::string& id, const std::string& what) {
+  log_line("job " + id + ": " + what);
+  std::lock_guard lock(fault_mu_);
+  (store ? store_fault_ : disk_fault_) = what + " (job " + id + ")";
+}
+
+void JobService::clear_fault(bool store) {
+  std::lock_guard lock(fault_mu_);
+  (store ? store_fault_ : disk_fault_).clear();
+}
+
+Health JobService::health() const {
+  std::lock_guard lock(fault_mu_);
+  Health h;
+  if (!store_fault_.empty()) h.cause = "event store: " + store_fault_;
+  if (!disk_fault_.empty()) h.cause += (h.cause.empty() ? "" : "; ") + std::string("job directory: ") + disk_fault_;
+  h.degraded = !h.cause.empty();
+  return h;
+}
+
+void JobService::hold_locked(const std::string& id, double delay_s) {
+  held_[id] = std::chrono::steady_clock::now() +
+              std::chrono::duration_cast<std::chrono::steady_clock::duration>(std::chrono::duration<double>(delay_s));
+  cv_.notify_all();
+}
+
+void JobService::release_held_locked() {
+  const auto now = std::chrono::steady_clock::now();
+  for (auto it = held_.begin(); it != held_.end();) {
+    if (it->second > now || running_.count(it->first)) {  // a worker still holds it: released after
+      ++it;
+      continue;
+    }
+    const Job* j = table_.find(it->first);
+    if (j && j->status == JobStatus::queued) queue_.insert(queue_key(*j));
+    it = held_.erase(it);
+  }
+}
+
+bool JobService::cancel_asked(Running& running) {
+  std::lock_guard lock(mu_);
+  return running.cancel;
 }
 
 void JobService::start() {
@@ -268,7 +367,7 @@ SubmitOutcome JobService::submit(const Spec& spec, int priority) {
     throw ServiceError(ErrorKind::unavailable, "queue_full",
                        "the queue holds " + std::to_string(queue_.size()) + " jobs, the most this server accepts");
   }
-  const Job& job = append_locked(id, {ev::submitted(canonical, priority, key)});
+  const Job& job = request_append_locked(id, {ev::submitted(canonical, priority, key)});
   queue_.insert(queue_key(job));
   SubmitOutcome out{snapshot(job), true};
   cv_.notify_one();
@@ -370,13 +469,16 @@ JobSnapshot JobService::cancel(const std::string& id) {
   switch (j->status) {
     case JobStatus::queued:
       if (running == running_.end()) {
-        queue_.erase(queue_key(*j));
-        return snapshot(append_locked(
-            id, {ev::cancel_requested(), ev::finished(Status::interrupted, {j->progress.step, j->progress.t})}));
+        const QueueKey key = queue_key(*j);
+        const Job& after = request_append_locked(
+            id, {ev::cancel_requested(), ev::finished(Status::interrupted, {j->progress.step, j->progress.t})});
+        queue_.erase(key);
+        held_.erase(id);
+        return snapshot(after);
       }
       [[fallthrough]];  // taken by a worker that has not started it yet
     case JobStatus::running: {
-      const Job& after = append_locked(id, {ev::cancel_requested()});
+      const Job& after = request_append_locked(id, {ev::cancel_requested()});
       if (running != running_.end()) {
         running->second->cancel = true;
         running->second->stop = true;
@@ -395,12 +497,14 @@ JobSnapshot JobService::resume(const std::string& id) {
   std::lock_guard lock(mu_);
   const Job* j = table_.find(id);
   if (!j) throw ServiceError(ErrorKind::not_found, "not_found", "no job " + id);
-  if (j->status != JobStatus::cancelled) {
+  if (j->status != JobStatus::cancelled && j->status != JobStatus::failed) {
     throw ServiceError(ErrorKind::conflict, "invalid_transition",
-                       std::string("job ") + id + " is " + to_string(j->status) + "; only cancelled jobs can be resumed");
+                       std::string("job ") + id + " is " + to_string(j->status) +
+                           "; only cancelled or failed jobs can be resumed");
   }
   if (stopping_) throw ServiceError(ErrorKind::unavailable, "shutting_down", "the daemon is shutting down");
-  const Job& after = append_locked(id, {ev::resume_requested()});
+  const Job& after = request_append_locked(id, {ev::resume_requested()});
+  infra_failures_.erase(id);
   queue_.insert(queue_key(after));
   cv_.notify_one();
   return snapshot(after);
@@ -441,13 +545,23 @@ void JobService::worker_main(int worker) {
     Running* running = nullptr;
     {
       std::unique_lock lock(mu_);
-      cv_.wait(lock, [&] { return stopping_ || !queue_.empty(); });
-      if (stopping_) return;
+      for (;;) {
+        if (stopping_) return;
+        release_held_locked();
+        if (!queue_.empty()) break;
+        if (held_.empty()) {
+          cv_.wait(lock);
+        } else {
+          auto first = held_.begin()->second;
+          for (const auto& [hid, when] : held_) first = std::min(first, when);
+          cv_.wait_until(lock, first);
+        }
+      }
       const std::string id = std::get<2>(*queue_.begin());
       queue_.erase(queue_.begin());
       job = *table_.find(id);
       running = running_.emplace(id, std::make_unique<Running>(worker)).first->second.get();
-      if (job.status == JobStatus::cancelling) running->cancel = running->stop = true;
+      if (job.status == JobStatus::cancelling || job.cancel_requested) running->cancel = running->stop = true;
       ++busy_;
     }
     run_job(worker, job, *running);
@@ -464,6 +578,7 @@ void JobService::worker_main(int worker) {
 void JobService::run_job(int worker, const Job& job, Running& running) {
   const std::string& id = job.id;
   ev::At at{job.progress.step, job.progress.t};
+  bool begun = false;  // the started or resumed event is stored: the log says running
   try {
     Spec spec = parse_spec(job.spec_json);
     const int threads = job.threads > 0                  ? job.threads
@@ -477,6 +592,23 @@ void JobService::run_job(int worker, const Job& job, Running& running) {
     Run& run = *opened.run;
     std::vector<NewEvent> begin;
     for (const auto& [file, why] : opened.rejected) begin.push_back(ev::checkpoint_rejected(file, why));
+    // the list follows the directory, also where the store missed a write or a removal
+    const std::vector<std::string> on_disk = checkpoint_files(dir);
+    for (const CheckpointRef& c : job.checkpoints) {
+      const bool rejected = std::any_of(opened.rejected.begin(), opened.rejected.end(),
+                                        [&](const auto& r) { return r.first == c.file; });
+      if (!rejected && std::find(on_disk.begin(), on_disk.end(), c.file) == on_disk.end()) {
+        begin.push_back(ev::checkpoint_removed(c.file));
+      }
+    }
+    for (const std::string& file : on_disk) {
+      const bool listed = std::any_of(job.checkpoints.begin(), job.checkpoints.end(),
+                                      [&](const CheckpointRef& c) { return c.file == file; });
+      if (listed) continue;
+      const std::optional<CheckpointRef> ref =
+          opened.restored_from && opened.restored_from->file == file ? opened.restored_from : checkpoint_ref(dir / file);
+      if (ref) begin.push_back(ev::checkpoint_written(ref->file, {ref->step, ref->t}, ref->checksum));
+    }
     if (job.starts == 0 && !opened.restored_from) {
       begin.push_back(ev::started(worker, threads));
     } else {
@@ -484,52 +616,110 @@ void JobService::run_job(int worker, const Job& job, Running& running) {
                                   opened.restored_from ? std::optional(opened.restored_from->file) : std::nullopt,
                                   at_of(run), run.phase()));
     }
-    append(id, begin);
+    try {
+      append(id, begin);
+    } catch (const StoreError&) {
+      // the job is still queued in the log: back to the queue once the store may write again
+      std::lock_guard lock(mu_);
+      hold_locked(id, backoff_s(1));
+      return;
+    }
+    begun = true;
 
-    Observer observer(*this, id, run);
+    Observer observer(*this, id, run, running);
     run.add_observer(&observer);
     run.set_progress_interval(std::min(0.5, opt_.progress_event_s));
     const Status status = execute_checkpointed(run, dir, &running.stop, [&](const CheckpointNote& n) {
       switch (n.kind) {
         case CheckpointNote::Kind::written:
-          append(id, {ev::checkpoint_written(n.ref.file, {n.ref.step, n.ref.t}, n.ref.checksum)});
+          clear_fault(false);
+          append_in_run(id, {ev::checkpoint_written(n.ref.file, {n.ref.step, n.ref.t}, n.ref.checksum)}, running);
           break;
-        case CheckpointNote::Kind::removed: append(id, {ev::checkpoint_removed(n.ref.file)}); break;
-        case CheckpointNote::Kind::failed: append(id, {ev::checkpoint_failed(n.ref.file, n.detail)}); break;
+        case CheckpointNote::Kind::removed: append_in_run(id, {ev::checkpoint_removed(n.ref.file)}, running); break;
+        case CheckpointNote::Kind::failed:
+          note_fault(false, id, "checkpoint " + n.ref.file + " failed: " + n.detail);
+          append_in_run(id, {ev::checkpoint_failed(n.ref.file, n.detail)}, running);
+          break;
       }
     });
     at = at_of(run);
+    const bool cancel = cancel_asked(running);
+    if (status == Status::interrupted && !cancel && !running.store_error.empty()) {
+      throw StoreError(running.store_error);
+    }
     if (status == Status::interrupted) {
       std::vector<NewEvent> end{ev::progress(observer.final_progress(false))};
-      bool cancel = false;
-      {
-        std::lock_guard lock(mu_);
-        cancel = running.cancel;
-      }
       if (cancel) {
+        // a cancel ends cancelled even where the directory cannot take the partial result
         const ResultText doc = result_document(run, id, true);
-        write_file_atomic(dir / kResultFile, doc.text);
-        end.push_back(ev::result_published(kResultFile, doc.text.size(), sha256_hex(doc.text), true));
+        try {
+          write_file_atomic(dir / kResultFile, doc.text);
+          end.push_back(ev::result_published(kResultFile, doc.text.size(), sha256_hex(doc.text), true));
+        } catch (const std::exception& e) {
+          note_fault(false, id, std::string("the partial result of the cancelled job is not saved: ") + e.what());
+        }
         end.push_back(ev::finished(Status::interrupted, at));
       } else {
         end.push_back(ev::suspended("shutdown"));
       }
-      append(id, end);
+      append_retrying(id, end);
       return;
     }
     const ResultText doc = result_document(run, id, false);
     write_file_atomic(dir / kResultFile, doc.text);
-    append(id, {ev::progress(observer.final_progress(true)),
-                ev::result_published(kResultFile, doc.text.size(), sha256_hex(doc.text), doc.provisional),
-                status == Status::failed && !run.diagnostic().empty() ? ev::failed(run.diagnostic(), at)
-                                                                      : ev::finished(status, at)});
-  } catch (const std::exception& e) {
-    try {
-      append(id, {ev::failed(e.what(), at)});
-    } catch (const std::exception&) {
-      // the store itself failed; the job stays running in the log and is resumed at the next start
+    clear_fault(false);
+    const bool stored =
+        append_retrying(id, {ev::progress(observer.final_progress(true)),
+                             ev::result_published(kResultFile, doc.text.size(), sha256_hex(doc.text), doc.provisional),
+                             status == Status::failed && !run.diagnostic().empty() ? ev::failed(run.diagnostic(), at)
+                                                                                   : ev::finished(status, at)});
+    if (stored) {
+      std::lock_guard lock(mu_);
+      infra_failures_.erase(id);
     }
+  } catch (const SpecError& e) {
+    append_retrying(id, {ev::failed(e.what(), at)});
+  } catch (const std::logic_error& e) {
+    append_retrying(id, {ev::failed(e.what(), at)});
+  } catch (const StoreError& e) {
+    // the run stopped because the store could not write; suspend it once the store writes again
+    log_line("job " + id + ": suspended, the event store cannot write: " + e.what());
+    if (!append_retrying(id, {ev::suspended(std::string("store: ") + e.what())})) return;
+    std::lock_guard lock(mu_);
+    hold_locked(id, 0);
+  } catch (const std::exception& e) {
+    infrastructure_failure(job, running, e.what(), begun, at);
   }
+}
+
+void JobService::infrastructure_failure(const Job& job, Running& running, const std::string& what, bool begun,
+                                        ev::At at) {
+  const std::string& id = job.id;
+  note_fault(false, id, what);
+  if (cancel_asked(running)) {
+    append_retrying(id, {ev::finished(Status::interrupted, at)});
+    return;
+  }
+  int attempt = 0;
+  {
+    std::lock_guard lock(mu_);
+    attempt = ++infra_failures_[id];
+  }
+  if (attempt > opt_.infra_retries) {
+    log_line("job " + id + ": failed after " + std::to_string(opt_.infra_retries) +
+             " retries; POST /v1/jobs/" + id + "/resume runs it again");
+    if (append_retrying(id, {ev::failed("infrastructure: " + what, at, ev::Cause::infrastructure)})) {
+      std::lock_guard lock(mu_);
+      infra_failures_.erase(id);
+    }
+    return;
+  }
+  const double delay = backoff_s(attempt);
+  log_line("job " + id + ": retry " + std::to_string(attempt) + " of " + std::to_string(opt_.infra_retries) +
+           " in " + std::to_string(delay) + " s");
+  if (begun && !append_retrying(id, {ev::suspended("infrastructure: " + what)})) return;
+  std::lock_guard lock(mu_);
+  hold_locked(id, delay);
 }
 
 }  // namespace chute::server

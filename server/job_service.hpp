@@ -4,6 +4,7 @@
 // critical section, so the table always equals a replay of the log. Handlers call this;
 // it calls the core Run.
 #include <atomic>
+#include <chrono>
 #include <condition_variable>
 #include <cstdint>
 #include <filesystem>
@@ -21,6 +22,7 @@
 
 #include "chute/spec.hpp"
 #include "server/event_store.hpp"
+#include "server/events.hpp"
 #include "server/jobs.hpp"
 
 namespace chute {
@@ -43,6 +45,13 @@ struct ServiceOptions {
   int workers = 1;                       ///< jobs run at once (0: queue only)
   int cores = 0;                         ///< cores shared by the workers (0: all)
   double progress_event_s = 5.0;         ///< wall time between stored progress events [s]
+  /// An infrastructure failure (I/O, disk full, permission in the job directory) suspends the
+  /// job and queues it again after a backoff, at most this many times in a row; then it fails
+  /// with cause "infrastructure" and can be resumed (POST /resume). Store failures (the event
+  /// log cannot write) are retried without a bound: nothing can be recorded until it can.
+  int infra_retries = 5;
+  double retry_backoff_s = 1.0;          ///< the first backoff; it doubles at each retry [s]
+  double retry_backoff_max_s = 15.0;     ///< the longest backoff [s]
   Limits limits;
 };
 
@@ -79,6 +88,13 @@ struct SubmitOutcome {
 struct JobPage {
   std::vector<JobSnapshot> jobs;  ///< newest first
   std::size_t total = 0;          ///< matching jobs over all pages
+};
+
+/// Whether the service can record what it does: degraded while the event store cannot write
+/// or a job directory failed since the last successful write there, with the cause.
+struct Health {
+  bool degraded = false;
+  std::string cause;  ///< empty when not degraded
 };
 
 struct ResultDocument {
@@ -119,9 +135,10 @@ class JobService {
   std::filesystem::path checkpoint_file(const std::string& id) const;
   /// Queued: cancelled at once. Running: stops at its next step (status cancelling).
   JobSnapshot cancel(const std::string& id);
-  /// Cancelled: queued again, to continue from its newest checkpoint.
+  /// Cancelled or failed: queued again, to continue from its newest checkpoint.
   JobSnapshot resume(const std::string& id);
   Metrics metrics() const;
+  Health health() const;
   /// A copy of the job table (the projection only, no live progress).
   JobTable table() const;
 
@@ -141,8 +158,24 @@ class JobService {
 
   static QueueKey queue_key(const Job& j) { return {-j.priority, j.queue_position, j.id}; }
   // under mu_: append to the job's stream and fold the stored events into the table
+  // StoreError: noted as the store's fault and logged with the job id, then rethrown
   const Job& append_locked(const std::string& id, const std::vector<NewEvent>& events);
   void append(const std::string& id, const std::vector<NewEvent>& events);
+  // append_locked for a request: a store that cannot write answers `unavailable`
+  const Job& request_append_locked(const std::string& id, const std::vector<NewEvent>& events);
+  // append, retried with backoff while the store cannot write; false if the service stopped first
+  bool append_retrying(const std::string& id, const std::vector<NewEvent>& events);
+  // append from inside a run: a store failure stops the run (it is suspended once the store writes)
+  void append_in_run(const std::string& id, const std::vector<NewEvent>& events, Running& running);
+  // an infrastructure failure of a run: suspend and retry after a backoff, or fail when exhausted
+  void infrastructure_failure(const Job& job, Running& running, const std::string& what, bool begun, ev::At at);
+  // puts a queued job back in the queue after `delay_s`
+  void hold_locked(const std::string& id, double delay_s);
+  void release_held_locked();
+  double backoff_s(int attempt) const;
+  void note_fault(bool store, const std::string& id, const std::string& what);
+  void clear_fault(bool store);
+  bool cancel_asked(Running& running);
   void worker_main(int worker);
   void run_job(int worker, const Job& job, Running& running);
   void check_limits(const Spec& spec) const;
@@ -156,6 +189,8 @@ class JobService {
   std::mutex mu_;  // writes: the store's appends, the queue, the running set
   std::condition_variable cv_;
   std::set<QueueKey> queue_;
+  std::map<std::string, std::chrono::steady_clock::time_point> held_;  // queued jobs waiting out a backoff
+  std::map<std::string, int> infra_failures_;  // consecutive infrastructure failures per job
   std::map<std::string, std::unique_ptr<Running>> running_;
   bool stopping_ = false;
   bool started_ = false;
@@ -163,6 +198,10 @@ class JobService {
 
   mutable std::shared_mutex table_mu_;  // the table: written under mu_ too, read under this alone
   JobTable table_;
+
+  mutable std::mutex fault_mu_;
+  std::string store_fault_;  // why the last append failed; empty once one succeeds
+  std::string disk_fault_;   // why a job directory write failed; empty once one succeeds
 
   mutable std::mutex live_mu_;
   std::map<std::string, Live> live_;

@@ -103,6 +103,8 @@ void apply(Job& job, const Event& e) {
     job.started_at = e.time;
     job.progress = ProgressState{};
     job.suspended_reason.clear();
+    job.error.clear();
+    job.failure.clear();
   } else if (t == ev::kResumed) {
     job.status = live;
     ++job.resumes;
@@ -116,6 +118,8 @@ void apply(Job& job, const Event& e) {
     job.result_provisional = false;
     job.finished_at.clear();
     job.error.clear();
+    job.failure.clear();
+    job.suspended_reason.clear();
   } else if (t == ev::kPhaseChanged) {
     job.progress.phase = field<std::string>(d, "phase", job.progress.phase);
     take_position(job.progress, d);
@@ -130,11 +134,14 @@ void apply(Job& job, const Event& e) {
     p.ke_per_grain = field<double>(d, "ke_per_grain", p.ke_per_grain);
     p.q_star = field<double>(d, "q_star", p.q_star);
   } else if (t == ev::kCheckpointWritten) {
-    job.checkpoints.push_back(CheckpointRef{field<std::string>(d, "file", ""), field<std::uint64_t>(d, "step", 0),
-                                            field<double>(d, "t", 0.0), field<std::string>(d, "checksum", "")});
+    CheckpointRef ref{field<std::string>(d, "file", ""), field<std::uint64_t>(d, "step", 0), field<double>(d, "t", 0.0),
+                      field<std::string>(d, "checksum", "")};
+    std::erase_if(job.checkpoints, [&](const CheckpointRef& c) { return c.file == ref.file; });
+    job.checkpoints.push_back(std::move(ref));
   } else if (t == ev::kCheckpointRejected) {
-    job.rejected_checkpoints.push_back(field<std::string>(d, "file", "") + ": " +
-                                       field<std::string>(d, "reason", ""));
+    const std::string file = field<std::string>(d, "file", "");
+    job.rejected_checkpoints.push_back(file + ": " + field<std::string>(d, "reason", ""));
+    std::erase_if(job.checkpoints, [&](const CheckpointRef& c) { return c.file == file; });
   } else if (t == ev::kCheckpointRemoved) {
     const std::string file = field<std::string>(d, "file", "");
     std::erase_if(job.checkpoints, [&](const CheckpointRef& c) { return c.file == file; });
@@ -156,6 +163,7 @@ void apply(Job& job, const Event& e) {
   } else if (t == ev::kFailed) {
     finish(job, JobStatus::failed, e, d);
     job.error = field<std::string>(d, "reason", "failed");
+    job.failure = field<std::string>(d, "cause", "simulation");
   } else if (t == ev::kCancelRequested) {
     if (job.status == JobStatus::queued || job.status == JobStatus::running) {
       job.cancel_requested = true;

@@ -59,6 +59,7 @@ struct Job {
   bool result_provisional = false;
   std::optional<double> steady_at;  ///< simulated time at which the flow became steady
   std::string error;                ///< failure reason
+  std::string failure;              ///< "simulation" or "infrastructure" for a failed job, else empty
   std::string suspended_reason;     ///< last suspension, empty when none
   int threads = 0;                  ///< engine threads of the run (0 before it starts); kept on resume
   int starts = 0;                   ///< started events (a job runs from scratch once)

@@ -22,10 +22,7 @@ OpenedRun open_run(const Spec& spec, const fs::path& job_dir) {
     }
   }
   // set refused files aside, as the core's directory layout asks, so that nothing tries them again
-  for (const fs::path& p : refused) {
-    std::error_code ec;
-    fs::rename(p, fs::path(p.string() + ".rejected"), ec);
-  }
+  for (const fs::path& p : refused) set_aside_rejected(p);
   if (!o.run) o.run = std::make_unique<Run>(spec);
   return o;
 }
@@ -55,6 +52,21 @@ std::optional<std::string> checkpoint_problem(const fs::path& path) {
     return std::nullopt;
   } catch (const CheckpointError& e) {
     return std::string(e.what());
+  }
+}
+
+std::vector<std::string> checkpoint_files(const fs::path& job_dir) {
+  std::vector<std::string> out;
+  for (const fs::path& p : list_checkpoints(job_dir)) out.push_back(p.filename().string());
+  return out;
+}
+
+std::optional<CheckpointRef> checkpoint_ref(const fs::path& path) {
+  try {
+    const Checkpoint ck = read_checkpoint(path);
+    return CheckpointRef{path.filename().string(), ck.state.step, ck.state.time, ck.digest};
+  } catch (const CheckpointError&) {
+    return std::nullopt;
   }
 }
 

@@ -46,6 +46,11 @@ Status execute_checkpointed(Run& run, const std::filesystem::path& job_dir, cons
 /// Why the checkpoint file at `path` fails verification; empty when it is valid.
 std::optional<std::string> checkpoint_problem(const std::filesystem::path& path);
 
+/// The checkpoint files in `job_dir` (names, newest first).
+std::vector<std::string> checkpoint_files(const std::filesystem::path& job_dir);
+/// The step, time and digest of the checkpoint at `path`; empty when it fails verification.
+std::optional<CheckpointRef> checkpoint_ref(const std::filesystem::path& path);
+
 /// Whether this build checkpoints (GET /v1/health reports it).
 bool checkpointing_available();
 

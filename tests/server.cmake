@@ -4,6 +4,7 @@ chute_add_test(server_tests
   server/event_store_test.cpp
   server/job_fold_test.cpp
   server/job_service_test.cpp
+  server/job_faults_test.cpp
   server/options_test.cpp
 )
 target_link_libraries(server_tests PRIVATE chute_server PkgConfig::SQLITE3 nlohmann_json::nlohmann_json)

@@ -480,15 +480,44 @@ CheckpointInfo write_checkpoint(const RunState& state, const Spec& spec, const f
   QuietHdf5 quiet;
   std::string digest;
   try {
-    Hid file(H5Fcreate(tmp.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, H5P_DEFAULT), H5Fclose);
-    if (!file.ok()) {
-      throw CheckpointError(CheckpointCheck::io, where, "cannot create " + tmp.string() + ": " + hdf5_error_text());
+    // HDF5 builds the file in memory and this function writes it out: a write that fails
+    // (full disk, I/O error) is then an error of ours, not a file HDF5 can never close
+    // (its close would fail on the same write, leaving the file open in the library).
+    std::vector<char> image;
+    {
+      Hid fapl(H5Pcreate(H5P_FILE_ACCESS), H5Pclose);
+      if (!fapl.ok() || H5Pset_fapl_core(fapl.get(), std::size_t{1} << 20, false) < 0) {
+        throw CheckpointError(CheckpointCheck::io, where, "cannot set up HDF5's memory driver: " + hdf5_error_text());
+      }
+      Hid file(H5Fcreate(tmp.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, fapl.get()), H5Fclose);
+      if (!file.ok()) {
+        throw CheckpointError(CheckpointCheck::io, where, "cannot create " + tmp.string() + ": " + hdf5_error_text());
+      }
+      Writer w(file.get(), where);
+      write_contents(file.get(), w, state, spec, sections);
+      digest = digest_of(w.sums());
+      if (H5Fflush(file.get(), H5F_SCOPE_GLOBAL) < 0) w.fail("flush failed");
+      const ssize_t size = H5Fget_file_image(file.get(), nullptr, 0);
+      if (size <= 0) w.fail("cannot take the file image");
+      image.resize(static_cast<std::size_t>(size));
+      if (H5Fget_file_image(file.get(), image.data(), image.size()) != size) w.fail("cannot take the file image");
+      if (!file.close()) throw CheckpointError(CheckpointCheck::io, where, "close failed: " + hdf5_error_text());
     }
-    Writer w(file.get(), where);
-    write_contents(file.get(), w, state, spec, sections);
-    digest = digest_of(w.sums());
-    if (H5Fflush(file.get(), H5F_SCOPE_GLOBAL) < 0) w.fail("flush failed");
-    if (!file.close()) throw CheckpointError(CheckpointCheck::io, where, "close failed: " + hdf5_error_text());
+    const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
+    if (fd < 0) throw CheckpointError(CheckpointCheck::io, where, "cannot create " + tmp.string() + ": " + std::strerror(errno));
+    for (std::size_t done = 0; done < image.size();) {
+      const ssize_t n = ::write(fd, image.data() + done, image.size() - done);
+      if (n < 0 && errno == EINTR) continue;
+      if (n <= 0) {
+        const int err = n < 0 ? errno : EIO;
+        ::close(fd);
+        throw CheckpointError(CheckpointCheck::io, where, "cannot write " + tmp.string() + ": " + std::strerror(err));
+      }
+      done += static_cast<std::size_t>(n);
+    }
+    if (::close(fd) != 0) {
+      throw CheckpointError(CheckpointCheck::io, where, "cannot write " + tmp.string() + ": " + std::strerror(errno));
+    }
     fsync_path(tmp, false, where);
     if (std::rename(tmp.c_str(), path.c_str()) != 0) {
       throw CheckpointError(CheckpointCheck::io, where, std::string("rename failed: ") + std::strerror(errno));

@@ -92,6 +92,22 @@ std::vector<fs::path> list_checkpoints(const fs::path& dir) {
   return out;
 }
 
+fs::path set_aside_rejected(const fs::path& file) {
+  for (int n = 0; n < 10000; ++n) {
+    fs::path aside = file;
+    aside += n == 0 ? std::string(".rejected") : ".rejected." + std::to_string(n);
+    std::error_code ec;
+    if (fs::symlink_status(aside, ec).type() != fs::file_type::not_found) continue;
+    // link then unlink: unlike rename, link never replaces a file that appeared meanwhile
+    fs::create_hard_link(file, aside, ec);
+    if (ec == std::errc::file_exists) continue;
+    if (ec) return {};
+    fs::remove(file, ec);
+    return aside;
+  }
+  return {};
+}
+
 std::optional<Spec> read_directory_spec(const fs::path& dir) {
   const fs::path p = dir / "spec.json";
   std::ifstream in(p, std::ios::binary);
@@ -120,12 +136,7 @@ FoundCheckpoint find_latest_checkpoint(const fs::path& dir, std::optional<std::u
 Resumed resume_from(const fs::path& dir) {
   const std::optional<Spec> spec = read_directory_spec(dir);
   FoundCheckpoint found = find_latest_checkpoint(dir, spec ? std::optional(spec_hash(*spec)) : std::nullopt);
-  for (const Rejected& r : found.rejected) {
-    fs::path aside = r.path;
-    aside += ".rejected";
-    std::error_code ec;
-    fs::rename(r.path, aside, ec);
-  }
+  for (const Rejected& r : found.rejected) set_aside_rejected(r.path);
   Resumed out;
   out.run = found.checkpoint.make_run();
   out.checkpoint = std::move(found.checkpoint);

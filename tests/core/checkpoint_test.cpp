@@ -2,6 +2,10 @@
 // continued ends bit for bit where the uninterrupted run ends — in each protocol phase,
 // with 1 and with 2 threads — and the Checkpointer's schedule never changes the trajectory.
 #include <gtest/gtest.h>
+#include <hdf5.h>
+#include <sys/resource.h>
+
+#include <csignal>
 
 #include <filesystem>
 #include <memory>
@@ -257,4 +261,39 @@ TEST(Checkpointer, RestoreKeepsTheWrittenPartitionCount) {
   EXPECT_EQ(c->simulation().params().threads, 2);
   EXPECT_EQ(c->execute(), Status::capped);
   expect_identical(a.export_state(), c->export_state());
+}
+
+// A write that fails part-way (the file may grow no further, as on a full disk) leaves no
+// HDF5 object open: before the fix the failed close kept the file open, and the library
+// looped at exit ("HDF5: infinite loop closing library").
+TEST(Checkpointer, AFailedWriteLeavesNoHdf5ObjectOpenAndNoTemporaryFile) {
+  Spec spec = tiny_chute(1);
+  chute::Run run(spec);
+  const fs::path dir = scratch_dir();
+  fs::create_directories(dir);
+  const fs::path path = checkpoint_path(dir, 0);
+  ASSERT_EQ(H5Fget_obj_count(H5F_OBJ_ALL, H5F_OBJ_ALL), 0);
+  rlimit old{};
+  ASSERT_EQ(getrlimit(RLIMIT_FSIZE, &old), 0);
+  const auto old_handler = std::signal(SIGXFSZ, SIG_IGN);  // a write past the limit fails with EFBIG
+  rlimit small = old;
+  small.rlim_cur = 4096;  // far below one checkpoint of 200 grains
+  ASSERT_EQ(setrlimit(RLIMIT_FSIZE, &small), 0);
+  bool threw = false;
+  std::string what;
+  try {
+    write_checkpoint(run, path);
+  } catch (const CheckpointError& e) {
+    threw = true;
+    what = e.what();
+  }
+  setrlimit(RLIMIT_FSIZE, &old);
+  std::signal(SIGXFSZ, old_handler);
+  EXPECT_TRUE(threw);
+  EXPECT_EQ(H5Fget_obj_count(H5F_OBJ_ALL, H5F_OBJ_ALL), 0) << what;
+  EXPECT_FALSE(fs::exists(path));
+  EXPECT_FALSE(fs::exists(path.string() + ".tmp"));
+  // and the next write, with room again, succeeds
+  EXPECT_NO_THROW(write_checkpoint(run, path));
+  EXPECT_EQ(H5Fget_obj_count(H5F_OBJ_ALL, H5F_OBJ_ALL), 0);
 }

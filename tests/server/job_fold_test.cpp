@@ -214,3 +214,24 @@ TEST(JobFold, ReplayingTheLogRebuildsTheLiveTable) {
   EXPECT_EQ(replayed.find("b")->status, JobStatus::running);
   EXPECT_EQ(replayed.find("c")->status, JobStatus::queued);
 }
+
+TEST(JobFold, ARejectedCheckpointLeavesTheListAndARewrittenFileIsListedOnce) {
+  const Job j = fold("a", {ev::submitted(kSpec, 0, "k"), ev::started(0, 1),
+                           ev::checkpoint_written("ckpt-0.h5", {0, 0.0}, "a"),
+                           ev::checkpoint_written("ckpt-5.h5", {5, 0.5}, "b"), ev::suspended("shutdown"),
+                           ev::checkpoint_rejected("ckpt-5.h5", "checksum mismatch"),
+                           ev::checkpoint_rejected("ckpt-0.h5", "checksum mismatch"),
+                           ev::resumed(0, 1, std::nullopt, {0, 0.0}, Phase::spinup),
+                           ev::checkpoint_written("ckpt-0.h5", {0, 0.0}, "c")});
+  ASSERT_EQ(j.checkpoints.size(), 1u);
+  EXPECT_EQ(j.checkpoints[0].file, "ckpt-0.h5");
+  EXPECT_EQ(j.checkpoints[0].checksum, "c");
+  EXPECT_EQ(j.rejected_checkpoints.size(), 2u);
+}
+
+TEST(JobFold, TheSuspensionReasonClearsWhenTheJobRunsAgain) {
+  const Job j = fold("a", {ev::submitted(kSpec, 0, "k"), ev::started(0, 1), ev::suspended("shutdown"),
+                           ev::resumed(0, 1, std::string("ckpt-3.h5"), {3, 0.3}, Phase::spinup)});
+  EXPECT_EQ(j.status, JobStatus::running);
+  EXPECT_EQ(j.suspended_reason, "");
+}

@@ -173,11 +173,15 @@ Checkpoint read_checkpoint(const std::filesystem::path& path,
 //   DIR/spec.json                  the job's canonical spec (written once, atomically)
 //   DIR/ckpt-<step, 20 digits>.h5  checkpoints; the newest K are kept
 //   DIR/*.h5.tmp                   a write in progress (or killed): ignored, then removed
-//   DIR/*.h5.rejected              a file that failed verification, set aside
+//   DIR/*.h5.rejected[.N]          a file that failed verification, set aside (.N: the name was taken)
 
 std::filesystem::path checkpoint_path(const std::filesystem::path& dir, std::uint64_t step);
 /// Checkpoint files in `dir`, newest (highest step) first.
 std::vector<std::filesystem::path> list_checkpoints(const std::filesystem::path& dir);
+/// Renames a file that failed verification to FILE.rejected, or FILE.rejected.N (N = 1, 2,
+/// ...) when that name is taken, so that no earlier set-aside file is overwritten. Returns
+/// the new path; empty when the rename failed (the file then stays where it is).
+std::filesystem::path set_aside_rejected(const std::filesystem::path& file);
 /// The spec in DIR/spec.json, if there is one; throws SpecError if it does not parse.
 std::optional<Spec> read_directory_spec(const std::filesystem::path& dir);
 
