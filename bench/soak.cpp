@@ -3,6 +3,7 @@
 //
 //   chute_soak [--kills N] [--clients N] [--jobs-per-client N] [--seed S]
 //              [--min-gap S] [--max-gap S] [--dir DIR]
+//   (defaults: 100 kills, 8 clients, 6 jobs each, seed 1, gaps of 0.3 to 1.5 s)
 //
 // Each client thread submits small checkpointed jobs (distinct seeds) and polls jobs and
 // event pages; connection errors while the daemon is down are retried. The main thread
@@ -82,7 +83,7 @@ Options parse(int argc, char** argv) {
 }
 
 // ~3000 steps of 150 grains with a checkpoint every 0.2 time units (about 250 steps).
-std::string job_spec(int seed) { return chute::e2e::checkpointed_spec(seed, 3000, 0.2); }
+std::string job_spec(int seed) { return chute::e2e::checkpointed_spec(seed, 3000, 0.2); }  // ~0.5 s of CPU
 
 json physics(json result) {
   result.erase("performance");
@@ -130,8 +131,9 @@ std::optional<std::vector<json>> all_events(httplib::Client& c, const std::strin
   }
 }
 
-// Why the stream is not contiguous; empty when it is.
-std::string stream_problem(const std::vector<json>& events) {
+// Why the stream is not contiguous (or, with `ended`, does not hold one submitted and one
+// started event); empty when it is.
+std::string stream_problem(const std::vector<json>& events, bool ended) {
   std::int64_t position = 0;
   int submitted = 0, started = 0;
   for (std::size_t k = 0; k < events.size(); ++k) {
@@ -144,7 +146,7 @@ std::string stream_problem(const std::vector<json>& events) {
     submitted += e["type"] == "submitted";
     started += e["type"] == "started";
   }
-  if (submitted != 1 || started != 1) {
+  if (ended && (submitted != 1 || started != 1)) {
     return std::to_string(submitted) + " submitted and " + std::to_string(started) + " started events";
   }
   return {};
@@ -168,6 +170,8 @@ int main(int argc, char** argv) {
   std::map<std::string, int> acknowledged;  // id -> seed
   std::atomic<int> submit_attempts{0}, submit_errors{0}, polls{0}, poll_errors{0}, live_gaps{0};
   std::atomic<bool> done{false};
+  // submissions spread over the expected length of the kill schedule
+  const double period_s = std::max(1.0, opt.kills * 0.5 * (opt.min_gap_s + opt.max_gap_s) + 0.3 * opt.kills);
   std::vector<std::thread> clients;
   for (int c = 0; c < opt.clients; ++c) {
     clients.emplace_back([&, c] {
@@ -176,7 +180,9 @@ int main(int argc, char** argv) {
       std::vector<std::string> mine;
       while (!done.load()) {
         auto http = client_for(target.get());
-        if (next < opt.jobs_per_client && rng() % 3 == 0) {
+        const double since = std::chrono::duration<double>(Clock::now() - t0).count();
+        const double due = period_s * (next + static_cast<double>(c) / opt.clients) / opt.jobs_per_client;
+        if (next < opt.jobs_per_client && since >= due) {
           const int seed = 100000 + c * 1000 + next;
           ++submit_attempts;
           auto r = http.Post("/v1/jobs", job_spec(seed), "application/json");
@@ -196,7 +202,7 @@ int main(int argc, char** argv) {
           auto events = all_events(http, id);
           if (!r || r->status != 200 || !events) {
             ++poll_errors;
-          } else if (!stream_problem(*events).empty()) {
+          } else if (!stream_problem(*events, false).empty()) {
             ++live_gaps;
           }
         }
@@ -244,13 +250,15 @@ int main(int argc, char** argv) {
 
   auto c = d.client();
   json failures = json::array();
-  int finished = 0, identical = 0, events_checked = 0;
+  int finished = 0, identical = 0, events_checked = 0, resumes = 0, interrupted_jobs = 0;
   const json listing = chute::e2e::get_json(c, "/v1/jobs?limit=1000");
   std::set<std::string> listed;
   for (const json& j : listing["jobs"]) listed.insert(j["id"].get<std::string>());
   for (const std::string& id : listed) {
     const json j = chute::e2e::wait_final(c, id, 600);
     const std::string status = j["status"];
+    resumes += j["resumes"].get<int>();
+    interrupted_jobs += j["resumes"].get<int>() > 0;
     if (!final_status(status)) failures.push_back(id + ": not finished (" + status + ")");
     if (status == "failed") failures.push_back(id + ": failed: " + j["error"].dump());
     const auto events = all_events(c, id);
@@ -258,7 +266,7 @@ int main(int argc, char** argv) {
       failures.push_back(id + ": events unreadable");
     } else {
       events_checked += static_cast<int>(events->size());
-      if (const std::string why = stream_problem(*events); !why.empty()) failures.push_back(id + ": stream: " + why);
+      if (const std::string why = stream_problem(*events, true); !why.empty()) failures.push_back(id + ": stream: " + why);
     }
   }
   for (const auto& [id, seed] : acknowledged) {
@@ -293,6 +301,8 @@ int main(int argc, char** argv) {
                  {"polls_unanswered", poll_errors.load()},
                  {"live_pages_with_gaps", live_gaps.load()},
                  {"events_checked", events_checked},
+                 {"resumes", resumes},
+                 {"jobs_resumed_at_least_once", interrupted_jobs},
                  {"finished_jobs", finished},
                  {"results_identical", identical},
                  {"failures", failures}};

@@ -7,7 +7,7 @@ chute_add_test(server_tests
   server/job_faults_test.cpp
   server/options_test.cpp
 )
-target_link_libraries(server_tests PRIVATE chute_server PkgConfig::SQLITE3 nlohmann_json::nlohmann_json)
+target_link_libraries(server_tests PRIVATE chute_server PkgConfig::SQLITE3 httplib::httplib nlohmann_json::nlohmann_json)
 
 chute_add_test(e2e_tests
   e2e/daemon.cpp

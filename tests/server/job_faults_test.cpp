@@ -15,7 +15,12 @@
 #include <set>
 #include <thread>
 
+#include <httplib.h>
+
+#include <nlohmann/json.hpp>
+
 #include "server/events.hpp"
+#include "server/http_api.hpp"
 #include "server/job_service.hpp"
 #include "server/sqlite_store.hpp"
 #include "server/test_util.hpp"
@@ -170,6 +175,60 @@ TEST(JobFaults, AStoreThatCannotWriteDegradesHealthAndTheQueueDrainsWhenItCanAga
   EXPECT_NE(log.find("full"), std::string::npos) << log;
   svc.cancel(long_id);
   EXPECT_TRUE(wait_for([&] { return status_of(svc, long_id) == JobStatus::cancelled; }));
+}
+
+// Over HTTP: a POST (or cancel) the store cannot keep answers 503 with Retry-After, never
+// 500, and /v1/health says degraded with the cause until a write succeeds again.
+TEST(JobFaults, ARequestTheStoreCannotKeepAnswers503WithRetryAfterAndHealthSaysDegraded) {
+  using nlohmann::json;
+  chute::test::TempDir dir;
+  SqliteEventStore sqlite(dir.path() / "events.sqlite", Durability::normal);
+  FillableStore store(sqlite);
+  JobService svc(store, fast_retries(dir.path(), 0));
+  svc.start();
+  httplib::Server http;
+  install_api(http, svc, HttpOptions{});
+  const int port = http.bind_to_any_port("127.0.0.1");
+  ASSERT_GT(port, 0);
+  std::thread server([&] { http.listen_after_bind(); });
+  struct Stop {
+    httplib::Server& h;
+    std::thread& t;
+    ~Stop() {
+      h.stop();
+      t.join();
+    }
+  } stop{http, server};
+  httplib::Client c("127.0.0.1", port);
+  const auto health = [&] { return json::parse(c.Get("/v1/health")->body); };
+  EXPECT_EQ(health()["status"], "ok");
+  EXPECT_TRUE(health()["cause"].is_null());
+  auto first = c.Post("/v1/jobs", chute::spec_to_json(tiny(3)), "application/json");
+  ASSERT_TRUE(first);
+  ASSERT_EQ(first->status, 201);
+  const std::string id = json::parse(first->body)["id"];
+
+  testing::internal::CaptureStderr();
+  store.full = true;
+  auto refused = c.Post("/v1/jobs", chute::spec_to_json(tiny(4)), "application/json");
+  ASSERT_TRUE(refused);
+  EXPECT_EQ(refused->status, 503) << refused->body;
+  EXPECT_EQ(refused->get_header_value("Retry-After"), "5");
+  EXPECT_EQ(json::parse(refused->body)["error"]["code"], "store_unavailable");
+  auto cancel = c.Post("/v1/jobs/" + id + "/cancel", "", "application/json");
+  ASSERT_TRUE(cancel);
+  EXPECT_EQ(cancel->status, 503) << cancel->body;
+  const json degraded = health();
+  EXPECT_EQ(degraded["status"], "degraded");
+  EXPECT_NE(degraded["cause"].get<std::string>().find("full"), std::string::npos) << degraded.dump();
+  EXPECT_EQ(json::parse(c.Get("/v1/jobs/" + id)->body)["status"], "queued");
+  store.full = false;
+  const std::string log = testing::internal::GetCapturedStderr();
+  EXPECT_NE(log.find("job " + id), std::string::npos) << log;
+  auto again = c.Post("/v1/jobs", chute::spec_to_json(tiny(4)), "application/json");
+  ASSERT_TRUE(again);
+  EXPECT_EQ(again->status, 201);
+  EXPECT_EQ(health()["status"], "ok");
 }
 
 // The same with the real thing: the data directory on a 4 MB tmpfs, filled to the last
