@@ -23,6 +23,7 @@
 #include "server/http_api.hpp"
 #include "server/job_service.hpp"
 #include "server/sqlite_store.hpp"
+#include "server/job_specs.hpp"
 #include "server/test_util.hpp"
 
 using namespace chute::server;
@@ -30,29 +31,28 @@ namespace fs = std::filesystem;
 
 namespace {
 
-chute::Spec tiny(std::uint64_t seed, std::uint64_t max_steps = 1500) {
-  chute::Spec s = chute::parse_spec(R"({"geometry":{"W":3,"Lx":6,"N":150},"material":{"kn":1e4},
-    "protocol":{"t_start":1,"t_transient_max":2,"t_sample":1,"steady_window":0.5},"numerics":{"threads":1}})");
-  s.seed = seed;
-  s.numerics.max_steps = max_steps;
-  return s;
-}
+using chute::test::endless;
+using chute::test::tiny;
 
-chute::Spec endless(std::uint64_t seed) {
-  chute::Spec s = tiny(seed, 50000000);
-  s.protocol.t_transient_max = 40000;
-  s.protocol.t_sample = 40000;
-  return s;
-}
+bool wait_for(const std::function<bool()>& done) { return chute::test::wait_for(done, 60); }
+bool wait_for(const std::function<bool()>& done, double seconds) { return chute::test::wait_for(done, seconds); }
 
-bool wait_for(const std::function<bool()>& done, double seconds = 60) {
-  const auto end = std::chrono::steady_clock::now() + std::chrono::duration<double>(seconds);
-  while (std::chrono::steady_clock::now() < end) {
-    if (done()) return true;
-    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+// Makes a job directory unusable, for root too: the directory moves aside and a regular
+// file takes its place, so every write into it fails (ENOTDIR). mend() puts it back.
+class BrokenDirectory {
+ public:
+  BrokenDirectory(fs::path dir, fs::path aside) : dir_(std::move(dir)), aside_(std::move(aside)) {
+    fs::rename(dir_, aside_);
+    std::ofstream(dir_) << "in the way";
   }
-  return done();
-}
+  void mend() {
+    fs::remove(dir_);
+    fs::rename(aside_, dir_);
+  }
+
+ private:
+  fs::path dir_, aside_;
+};
 
 // The seam: an event store whose writes fail, as SQLite's do on a full disk, while `full` is set.
 class FillableStore : public EventStore {
@@ -338,13 +338,11 @@ TEST(JobFaults, ADirectoryThatBreaksWhileTheJobRunsSuspendsItAndItContinuesLater
   const fs::path jd = dir.path() / "jobs" / id;
   ASSERT_TRUE(wait_for([&] { return svc.get(id)->job.checkpoints.size() >= 2; }));
   testing::internal::CaptureStderr();
-  fs::rename(jd, dir.path() / "away");
-  std::ofstream(jd) << "in the way";
+  BrokenDirectory broken(jd, dir.path() / "away");
   ASSERT_TRUE(wait_for([&] { return svc.health().degraded; }));
   std::this_thread::sleep_for(std::chrono::milliseconds(500));
   EXPECT_NE(status_of(svc, id), JobStatus::failed);
-  fs::remove(jd);
-  fs::rename(dir.path() / "away", jd);
+  broken.mend();
   const bool ended = wait_for([&] { return is_final(status_of(svc, id)); }, 120);
   const std::string log = testing::internal::GetCapturedStderr();
   ASSERT_TRUE(ended) << log;
@@ -368,14 +366,12 @@ TEST(JobFaults, CancellingWhileTheDirectoryIsUnwritableEndsCancelled) {
   const fs::path jd = dir.path() / "jobs" / id;
   ASSERT_TRUE(wait_for([&] { return !svc.get(id)->job.checkpoints.empty(); }));
   testing::internal::CaptureStderr();
-  fs::rename(jd, dir.path() / "away");
-  std::ofstream(jd) << "in the way";
+  BrokenDirectory broken(jd, dir.path() / "away");
   svc.cancel(id);
   ASSERT_TRUE(wait_for([&] { return is_final(status_of(svc, id)); }));
   testing::internal::GetCapturedStderr();
   EXPECT_EQ(status_of(svc, id), JobStatus::cancelled) << svc.get(id)->job.error;
-  fs::remove(jd);
-  fs::rename(dir.path() / "away", jd);
+  broken.mend();
   svc.resume(id);
   ASSERT_TRUE(wait_for([&] {
     const Job j = svc.get(id)->job;

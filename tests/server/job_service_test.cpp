@@ -12,6 +12,7 @@
 #include "server/events.hpp"
 #include "server/job_service.hpp"
 #include "server/sqlite_store.hpp"
+#include "server/job_specs.hpp"
 #include "server/test_util.hpp"
 
 using namespace chute::server;
@@ -19,31 +20,9 @@ using nlohmann::json;
 
 namespace {
 
-// A few thousand steps of 150 grains on one thread: well under a second.
-chute::Spec tiny(std::uint64_t seed = 1, std::uint64_t max_steps = 1500) {
-  chute::Spec s = chute::parse_spec(R"({"geometry":{"W":3,"Lx":6,"N":150},"material":{"kn":1e4},
-    "protocol":{"t_start":1,"t_transient_max":2,"t_sample":1,"steady_window":0.5},"numerics":{"threads":1}})");
-  s.seed = seed;
-  s.numerics.max_steps = max_steps;
-  return s;
-}
-
-// Runs for minutes unless cancelled.
-chute::Spec endless(std::uint64_t seed = 1) {
-  chute::Spec s = tiny(seed, 50000000);
-  s.protocol.t_transient_max = 40000;
-  s.protocol.t_sample = 40000;
-  return s;
-}
-
-bool wait_for(const std::function<bool()>& done, double seconds = 30) {
-  const auto end = std::chrono::steady_clock::now() + std::chrono::duration<double>(seconds);
-  while (std::chrono::steady_clock::now() < end) {
-    if (done()) return true;
-    std::this_thread::sleep_for(std::chrono::milliseconds(10));
-  }
-  return done();
-}
+using chute::test::endless;
+using chute::test::tiny;
+using chute::test::wait_for;
 
 class JobServiceTest : public ::testing::Test {
  protected:
