@@ -2,8 +2,9 @@
 // and poll and jobs run, then a check of what survived.
 //
 //   chute_soak [--kills N] [--clients N] [--jobs-per-client N] [--seed S]
-//              [--min-gap S] [--max-gap S] [--dir DIR]
-//   (defaults: 100 kills, 8 clients, 6 jobs each, seed 1, gaps of 0.3 to 1.5 s)
+//              [--min-gap S] [--max-gap S] [--steps N] [--dir DIR]
+//   (defaults: 100 kills, 8 clients, 6 jobs each, seed 1, gaps of 0.3 to 1.5 s, jobs of
+//   3000 steps of 150 grains with a checkpoint about every 250 steps)
 //
 // Each client thread submits small checkpointed jobs (distinct seeds) and polls jobs and
 // event pages; connection errors while the daemon is down are retried. The main thread
@@ -47,13 +48,14 @@ struct Options {
   unsigned seed = 1;
   double min_gap_s = 0.3;
   double max_gap_s = 1.5;
+  int steps = 3000;
   fs::path dir;
 };
 
 [[noreturn]] void usage(const std::string& why) {
   std::cerr << "chute_soak: " << why
             << "\nusage: chute_soak [--kills N] [--clients N] [--jobs-per-client N] [--seed S] [--min-gap S]"
-               " [--max-gap S] [--dir DIR]\n";
+               " [--max-gap S] [--steps N] [--dir DIR]\n";
   std::exit(2);
 }
 
@@ -70,20 +72,22 @@ Options parse(int argc, char** argv) {
       else if (a == "--seed") o.seed = static_cast<unsigned>(std::stoul(v));
       else if (a == "--min-gap") o.min_gap_s = std::stod(v);
       else if (a == "--max-gap") o.max_gap_s = std::stod(v);
+      else if (a == "--steps") o.steps = std::stoi(v);
       else if (a == "--dir") o.dir = v;
       else usage("unknown option " + a);
     } catch (const std::logic_error&) {
       usage("bad value for " + a + ": " + v);
     }
   }
-  if (o.kills < 0 || o.clients < 1 || o.jobs_per_client < 1 || !(o.min_gap_s > 0) || o.max_gap_s < o.min_gap_s) {
+  if (o.kills < 0 || o.clients < 1 || o.jobs_per_client < 1 || o.steps < 1 || !(o.min_gap_s > 0) || o.max_gap_s < o.min_gap_s) {
     usage("counts must be positive and 0 < --min-gap <= --max-gap");
   }
   return o;
 }
 
-// ~3000 steps of 150 grains with a checkpoint every 0.2 time units (about 250 steps).
-std::string job_spec(int seed) { return chute::e2e::checkpointed_spec(seed, 3000, 0.2); }  // ~0.5 s of CPU
+// `steps` steps of 150 grains with a checkpoint every 0.2 time units (about 250 steps)
+int g_steps = 3000;
+std::string job_spec(int seed) { return chute::e2e::checkpointed_spec(seed, g_steps, 0.2); }
 
 json physics(json result) {
   result.erase("performance");
@@ -156,6 +160,7 @@ std::string stream_problem(const std::vector<json>& events, bool ended) {
 
 int main(int argc, char** argv) {
   const Options opt = parse(argc, argv);
+  g_steps = opt.steps;
   signal(SIGPIPE, SIG_IGN);
   const fs::path dir = opt.dir.empty() ? fs::temp_directory_path() / ("chute-soak-" + std::to_string(getpid())) : opt.dir;
   fs::create_directories(dir);
@@ -291,6 +296,7 @@ int main(int argc, char** argv) {
   const json out{{"kills", kills},
                  {"clients", opt.clients},
                  {"seed", opt.seed},
+                 {"steps_per_job", opt.steps},
                  {"soak_seconds", soak_s},
                  {"mean_restart_seconds", kills ? down_s / kills : 0.0},
                  {"submissions_attempted", submit_attempts.load()},
