@@ -46,6 +46,21 @@ std::optional<std::string> checkpoint_problem(const fs::path& path) {
   }
 }
 
+std::vector<std::string> checkpoint_files(const fs::path& job_dir) {
+  std::vector<std::string> out;
+  for (const fs::path& p : list_checkpoints(job_dir)) out.push_back(p.filename().string());
+  return out;
+}
+
+std::optional<CheckpointRef> checkpoint_ref(const fs::path& path) {
+  try {
+    const Checkpoint ck = read_checkpoint(path);
+    return CheckpointRef{path.filename().string(), ck.state.step, ck.state.time, ck.digest};
+  } catch (const CheckpointError&) {
+    return std::nullopt;
+  }
+}
+
 bool checkpointing_available() { return true; }
 
 }  // namespace chute::server

@@ -6,5 +6,6 @@ chute_add_test(server_tests
   job_service_test.cpp
   options_test.cpp
   http_head_test.cpp
+  job_faults_test.cpp
 )
-target_link_libraries(server_tests PRIVATE chute_server PkgConfig::SQLITE3 nlohmann_json::nlohmann_json)
+target_link_libraries(server_tests PRIVATE chute_server PkgConfig::SQLITE3 httplib::httplib nlohmann_json::nlohmann_json)
