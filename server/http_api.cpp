@@ -137,7 +137,7 @@ void submit(JobService& svc, const HttpOptions& opt, const Request& req, Respons
   }
   json body;
   try {
-    body = json::parse(req.body);
+    body = parse_spec_document(req.body);  // a number beyond a double: SpecError naming the field
   } catch (const json::parse_error& e) {
     throw HttpError{400, "malformed_json", std::string("the body is not JSON: ") + e.what(), ""};
   }
@@ -145,8 +145,11 @@ void submit(JobService& svc, const HttpOptions& opt, const Request& req, Respons
   if (body.is_object()) {
     if (auto it = body.find("priority"); it != body.end()) {
       constexpr std::int64_t kMax = 1000000;
-      if (!it->is_number_integer() || it->get<std::int64_t>() < -kMax || it->get<std::int64_t>() > kMax) {
-        throw HttpError{400, "invalid_spec", "must be an integer in [-1000000, 1000000] (higher runs first)",
+      // an unsigned value beyond INT64_MAX would read as a negative one
+      if (!it->is_number_integer() || (it->is_number_unsigned() && it->get<std::uint64_t>() > kMax) ||
+          it->get<std::int64_t>() < -kMax || it->get<std::int64_t>() > kMax) {
+        throw HttpError{400, "invalid_spec",
+                        "must be an integer in [-1000000, 1000000] (higher runs first), got " + excerpt(it->dump()),
                         "priority"};
       }
       priority = static_cast<int>(it->get<std::int64_t>());

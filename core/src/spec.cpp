@@ -4,6 +4,9 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <climits>
+#include <cstdint>
+#include <cstdio>
 #include <cmath>
 #include <set>
 #include <string>
@@ -42,13 +45,15 @@ class ObjectReader {
       if (!std::isfinite(out)) throw SpecError(field(key), "must be finite");
     }
   }
+  // Integers are range-checked before they are narrowed to the field's type, so that a value
+  // too large for it is refused as sent, never wrapped.
   template <class Int>
-  void integer(const std::string& key, Int& out) {
-    if (const json* v = find(key)) out = read_integer<Int>(key, *v);
+  void integer(const std::string& key, Int& out, std::int64_t lo, std::uint64_t hi, const char* note = "") {
+    if (const json* v = find(key)) out = read_integer<Int>(key, *v, lo, hi, note);
   }
   template <class Int>
-  void optional_integer(const std::string& key, std::optional<Int>& out) {
-    if (const json* v = find(key)) out = read_integer<Int>(key, *v);
+  void optional_integer(const std::string& key, std::optional<Int>& out, std::int64_t lo, std::uint64_t hi) {
+    if (const json* v = find(key)) out = read_integer<Int>(key, *v, lo, hi, "");
   }
   void string(const std::string& key, std::string& out) {
     if (const json* v = find(key)) {
@@ -66,18 +71,34 @@ class ObjectReader {
 
  private:
   template <class Int>
-  Int read_integer(const std::string& key, const json& v) {
+  Int read_integer(const std::string& key, const json& v, std::int64_t lo, std::uint64_t hi, const char* note) {
+    const auto refuse = [&](const std::string& sent, const char* why) {
+      throw SpecError(field(key), "must be an integer in [" + std::to_string(lo) + ", " + std::to_string(hi) + "]" +
+                                      note + ", got " + sent + why);
+    };
+    if (v.is_number_unsigned() || (v.is_number_integer() && v.get<std::int64_t>() >= 0)) {
+      const std::uint64_t u = v.is_number_unsigned() ? v.get<std::uint64_t>()
+                                                     : static_cast<std::uint64_t>(v.get<std::int64_t>());
+      if (u > hi || (lo > 0 && u < static_cast<std::uint64_t>(lo))) refuse(std::to_string(u), "");
+      return static_cast<Int>(u);
+    }
     if (v.is_number_integer()) {
-      if (std::is_unsigned_v<Int> && v.is_number_integer() && !v.is_number_unsigned() &&
-          v.get<std::int64_t>() < 0) {
-        throw SpecError(field(key), "must be >= 0");
-      }
-      return v.get<Int>();
+      const std::int64_t i = v.get<std::int64_t>();
+      if (i < lo) refuse(std::to_string(i), "");
+      return static_cast<Int>(i);
     }
     if (v.is_number_float()) {
       const double d = v.get<double>();
-      if (std::isfinite(d) && d == std::floor(d) && std::fabs(d) < 9e15) {
-        if (std::is_unsigned_v<Int> && d < 0) throw SpecError(field(key), "must be >= 0");
+      if (std::isfinite(d) && d == std::floor(d)) {
+        // beyond 2^53 a number with a point or an exponent is no longer exact
+        char sent[64];
+        std::snprintf(sent, sizeof sent, std::fabs(d) < 1e21 ? "%.0f" : "%.17g", d);
+        if (std::fabs(d) >= 9007199254740992.0) {
+          refuse(sent, d >= static_cast<double>(lo) && d <= static_cast<double>(hi)
+                           ? " (written with a point or an exponent, exact only up to 2^53)"
+                           : "");
+        }
+        if (d < static_cast<double>(lo) || d > static_cast<double>(hi)) refuse(sent, "");
         return static_cast<Int>(d);
       }
     }
@@ -89,8 +110,21 @@ class ObjectReader {
   std::set<std::string> seen_;
 };
 
+// Limits of the integer fields and of the name, shared by the reader and validate().
+constexpr int kMaxThreads = 256;
+constexpr int kMaxKeep = 1000;
+constexpr std::size_t kMaxNameLength = 128;
+constexpr double kMaxRunSteps = 1e15;  ///< beyond any machine: a run of more steps never ends
+constexpr double kBedSlabs = 5;        ///< slabs the volume-fraction fit needs (fits.cpp)
+
 void require(bool ok, const std::string& field, const std::string& reason) {
   if (!ok) throw SpecError(field, reason);
+}
+
+// <d^3> of diameters uniform in [1 - p, 1 + p]: ((1+p)^4 - (1-p)^4) / (8p)
+double mean_grain_volume(double p) {
+  const double d3 = p > 0 ? (std::pow(1 + p, 4) - std::pow(1 - p, 4)) / (8 * p) : 1.0;
+  return kPi / 6.0 * d3;
 }
 
 std::string fmt(double v) {
@@ -111,12 +145,12 @@ Spec from_json_value(const json& j) {
   Spec s;
   ObjectReader top(j, "");
   top.string("name", s.name);
-  top.integer("seed", s.seed);
+  top.integer("seed", s.seed, 0, UINT64_MAX);
   if (const json* g = top.object("geometry")) {
     ObjectReader r(*g, "geometry");
     r.number("W", s.geometry.W);
     r.number("Lx", s.geometry.Lx);
-    r.optional_integer("N", s.geometry.N);
+    r.optional_integer("N", s.geometry.N, 1, INT64_MAX);
     r.number("polydispersity", s.geometry.polydispersity);
     r.refuse_unknown();
   }
@@ -155,22 +189,22 @@ Spec from_json_value(const json& j) {
     r.number("tolerance", s.numerics.tolerance);
     r.number("dt_over_tc", s.numerics.dt_over_tc);
     r.number("skin", s.numerics.skin);
-    r.integer("threads", s.numerics.threads);
-    r.optional_integer("max_steps", s.numerics.max_steps);
+    r.integer("threads", s.numerics.threads, 0, kMaxThreads, " (0: all cores)");
+    r.optional_integer("max_steps", s.numerics.max_steps, 1, UINT64_MAX);
     r.refuse_unknown();
   }
   if (const json* sm = top.object("sampling")) {
     ObjectReader r(*sm, "sampling");
     r.number("dz", s.sampling.dz);
     r.number("dy", s.sampling.dy);
-    r.integer("every", s.sampling.every);
+    r.integer("every", s.sampling.every, 1, INT_MAX, " steps");
     r.refuse_unknown();
   }
   if (const json* c = top.object("checkpoint")) {
     ObjectReader r(*c, "checkpoint");
     r.number("every_t", s.checkpoint.every_t);
     r.number("every_wall_s", s.checkpoint.every_wall_s);
-    r.integer("keep", s.checkpoint.keep);
+    r.integer("keep", s.checkpoint.keep, 1, kMaxKeep);
     r.refuse_unknown();
   }
   top.refuse_unknown();
@@ -187,10 +221,79 @@ Spec from_json_value(const json& j) {
   return s;
 }
 
+namespace {
+
+// Follows a JSON text as far as it parses and keeps the path of the value where it stopped
+// (for a number beyond a double, which nlohmann reports without saying where).
+class PathFinder final : public json::json_sax_t {
+ public:
+  bool null() override { return value(); }
+  bool boolean(bool) override { return value(); }
+  bool number_integer(json::number_integer_t) override { return value(); }
+  bool number_unsigned(json::number_unsigned_t) override { return value(); }
+  bool number_float(json::number_float_t, const json::string_t&) override { return value(); }
+  bool string(json::string_t&) override { return value(); }
+  bool binary(json::binary_t&) override { return value(); }
+  bool start_object(std::size_t) override { return open(false); }
+  bool key(json::string_t& k) override {
+    frames_.back().key = k;
+    return true;
+  }
+  bool end_object() override { return close(); }
+  bool start_array(std::size_t) override { return open(true); }
+  bool end_array() override { return close(); }
+  bool parse_error(std::size_t, const std::string& last_token, const json::exception&) override {
+    for (const Frame& f : frames_) {
+      if (f.array) path_ += "[" + std::to_string(f.index) + "]";
+      else path_ += (path_.empty() ? "" : ".") + f.key;
+    }
+    token_ = last_token;
+    return false;
+  }
+  const std::string& path() const { return path_; }
+  const std::string& token() const { return token_; }
+
+ private:
+  struct Frame {
+    bool array;
+    std::string key;
+    std::size_t index;
+  };
+  bool value() {
+    if (!frames_.empty() && frames_.back().array) ++frames_.back().index;
+    return true;
+  }
+  bool open(bool array) {
+    frames_.push_back({array, {}, 0});
+    return true;
+  }
+  bool close() {
+    frames_.pop_back();
+    return value();
+  }
+  std::vector<Frame> frames_;
+  std::string path_, token_;
+};
+
+}  // namespace
+
+json parse_spec_document(const std::string& text) {
+  try {
+    return json::parse(text);
+  } catch (const json::out_of_range&) {
+    // a number that overflows a double: a second pass finds the field it was given for
+    PathFinder where;
+    json::sax_parse(text, &where);
+    std::string sent = where.token().substr(0, 40);
+    throw SpecError(where.path().empty() ? "spec" : where.path(),
+                    "the number " + sent + " is beyond the range of a double (about +-1.8e308)");
+  }
+}
+
 Spec parse_spec(const std::string& json_text) {
   json j;
   try {
-    j = json::parse(json_text);
+    j = parse_spec_document(json_text);
   } catch (const json::parse_error& e) {
     throw SpecError("spec", std::string("malformed JSON: ") + e.what());
   }
@@ -259,10 +362,7 @@ std::int64_t base_grain_count(const GeometrySpec& g) {
 
 std::int64_t default_grain_count(const GeometrySpec& g) {
   // a bed about 40 d deep at volume fraction 0.6; <d^3> = ((1+p)^4 - (1-p)^4) / (8p)
-  const double p = g.polydispersity;
-  const double d3 = p > 0 ? (std::pow(1 + p, 4) - std::pow(1 - p, 4)) / (8 * p) : 1.0;
-  const double grain_volume = kPi / 6.0 * d3;
-  return static_cast<std::int64_t>(std::llround(0.6 * 40.0 * g.W * g.Lx / grain_volume));
+  return static_cast<std::int64_t>(std::llround(0.6 * 40.0 * g.W * g.Lx / mean_grain_volume(g.polydispersity)));
 }
 
 std::int64_t grain_count(const Spec& s) {
@@ -273,8 +373,65 @@ int resolved_threads(const Spec& s) {
   return s.numerics.threads > 0 ? s.numerics.threads : std::max(1, omp_get_num_procs());
 }
 
+namespace {
+
+void validate_name(const std::string& name) {
+  require(!name.empty() && name.size() <= kMaxNameLength, "name",
+          "must be 1 to " + std::to_string(kMaxNameLength) + " characters, got " + std::to_string(name.size()));
+  for (unsigned char c : name) require(c >= 0x20 && c != 0x7f, "name", "must not contain control characters");
+}
+
+// Settings each valid alone that together can never give the run's result: a time step
+// longer than a phase, a transient too short for the steady test, no sample in the
+// sampling period, slabs as thick as the bed. The step counts are Run::execute's.
+void validate_reachable(const Spec& s) {
+  const auto& p = s.protocol;
+  const auto& g = s.geometry;
+  const double dt = time_step(s);
+  const double t_total = p.t_start + p.t_transient_max + p.t_sample;
+  const std::string step = "the time step dt = " + fmt(dt) + " (numerics.dt_over_tc x the contact duration at k_n = " +
+                           fmt(s.material.kn) + ")";
+  require(std::isfinite(dt) && dt <= t_total, "material.kn",
+          step + " is longer than the whole run (t_start + t_transient_max + t_sample = " + fmt(t_total) +
+              "): the springs are far too soft");
+  require(p.t_start == 0 || dt <= p.t_start, "material.kn",
+          step + " is longer than the spin-up protocol.t_start = " + fmt(p.t_start) +
+              ", which would take no step: stiffer springs or a longer spin-up");
+  require(t_total / dt <= kMaxRunSteps, "numerics.dt_over_tc",
+          "the run would take " + fmt(t_total / dt) + " steps of dt = " + fmt(dt) + ", more than " + fmt(kMaxRunSteps) +
+              ": it would never end (a larger dt_over_tc or softer material.kn)");
+  // the steady test compares the means over the last two windows of the diagnostic
+  // points, taken every max(1, round(0.5 / dt)) steps
+  const double diag = std::max(1.0, std::round(0.5 / dt)) * dt;
+  const double per_window = std::round(p.steady_window / diag);
+  require(per_window >= 1, "protocol.steady_window",
+          "must be at least half the diagnostic interval " + fmt(diag) +
+              " (the steady test compares means of points taken that far apart), got " + fmt(p.steady_window));
+  // the transient ends not_steady at the first point at or past t_transient_max
+  const double last_point = std::max(1.0, std::ceil((p.t_transient_max - 0.5 * dt) / diag));
+  require(last_point >= 2 * per_window, "protocol.t_transient_max",
+          "must be at least " + fmt(std::max(2 * p.steady_window, 2 * per_window * diag)) +
+              ", two steady windows (of " + fmt(p.steady_window) + " on diagnostic points every " + fmt(diag) +
+              "), for the flow ever to be judged steady, got " + fmt(p.t_transient_max));
+  require(p.t_sample > 0, "protocol.t_sample",
+          "must be > 0: the profiles are averages over the sampling period, and a period of 0 takes no sample");
+  const double sample_steps = std::round(p.t_sample / dt);
+  require(sample_steps >= s.sampling.every, "sampling.every",
+          "one sample every " + std::to_string(s.sampling.every) + " steps (" + fmt(s.sampling.every * dt) +
+              " time units) takes none within protocol.t_sample = " + fmt(p.t_sample) + " (" + fmt(sample_steps) +
+              " steps of dt = " + fmt(dt) + ")");
+  const double depth = static_cast<double>(grain_count(s)) * mean_grain_volume(g.polydispersity) / (0.6 * g.W * g.Lx);
+  require(depth >= kBedSlabs * s.sampling.dz, "sampling.dz",
+          "must be at most 1/" + fmt(kBedSlabs) + " of the bed's depth (about " + fmt(depth) +
+              " d at volume fraction 0.6): the volume-fraction fit needs " + fmt(kBedSlabs) +
+              " slabs across the bed, got " + fmt(s.sampling.dz));
+}
+
+}  // namespace
+
 void validate(const Spec& s) {
   validate_model(s.numerics);
+  validate_name(s.name);
   const auto& g = s.geometry;
   const auto& m = s.material;
   const auto& p = s.protocol;
@@ -309,8 +466,8 @@ void validate(const Spec& s) {
   require(n.dt_over_tc > 0 && n.dt_over_tc < limit, "numerics.dt_over_tc",
           "must be in (0, " + fmt(limit) + "): velocity Verlet is unstable in a dense bed above dt = 2/(sqrt(2) "
           "omega0) (a pair alone: 2/omega0), got " + fmt(n.dt_over_tc));
-  require(n.threads >= 0 && n.threads <= 256, "numerics.threads", "must be in [0, 256] (0: all cores), got " +
-                                                                       std::to_string(n.threads));
+  require(n.threads >= 0 && n.threads <= kMaxThreads, "numerics.threads",
+          "must be in [0, " + std::to_string(kMaxThreads) + "] (0: all cores), got " + std::to_string(n.threads));
   if (n.max_steps) require(*n.max_steps >= 1, "numerics.max_steps", "must be >= 1");
   require(sm.dz >= 0.01 && sm.dz <= 100, "sampling.dz", "must be in [0.01, 100] d, got " + fmt(sm.dz));
   require(sm.dy >= 0.01 && sm.dy <= g.W, "sampling.dy", "must be in [0.01, W] d, got " + fmt(sm.dy));
@@ -318,7 +475,8 @@ void validate(const Spec& s) {
   const auto& ck = s.checkpoint;
   require(ck.every_t > 0, "checkpoint.every_t", "must be > 0, got " + fmt(ck.every_t));
   require(ck.every_wall_s > 0, "checkpoint.every_wall_s", "must be > 0 s, got " + fmt(ck.every_wall_s));
-  require(ck.keep >= 1 && ck.keep <= 1000, "checkpoint.keep", "must be in [1, 1000], got " + std::to_string(ck.keep));
+  require(ck.keep >= 1 && ck.keep <= kMaxKeep, "checkpoint.keep",
+          "must be in [1, " + std::to_string(kMaxKeep) + "], got " + std::to_string(ck.keep));
 
   const std::int64_t base = base_grain_count(g);
   const std::int64_t count = grain_count(s);
@@ -332,6 +490,7 @@ void validate(const Spec& s) {
   const double phys = static_cast<double>(sysconf(_SC_PHYS_PAGES)) * static_cast<double>(sysconf(_SC_PAGE_SIZE));
   require(bytes < 0.5 * phys, "geometry.N",
           "needs about " + fmt(bytes / 1e9) + " GB, more than half of this machine's " + fmt(phys / 1e9) + " GB");
+  validate_reachable(s);
 }
 
 AutoNumerics auto_numerics(double tolerance) {

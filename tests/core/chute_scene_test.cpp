@@ -40,7 +40,7 @@ TEST(ChuteScene, InitialPackingHasNoOverlapsAndRespectsTheWalls) {
 
 TEST(ChuteScene, ShortRunKeepsEveryGrainInsideTheWallsAndAboveTheBase) {
   const Spec spec = parse_spec(R"({"geometry": {"W": 4, "Lx": 8, "N": 500}, "material": {"kn": 2e4},
-      "protocol": {"t_start": 3, "theta": 40, "t_transient_max": 3, "t_sample": 1},
+      "protocol": {"t_start": 3, "theta": 40, "t_transient_max": 3, "t_sample": 1, "steady_window": 1.5},
       "numerics": {"threads": 2}})");
   chute::Run run(spec);
   const Particles& p0 = run.simulation().particles();

@@ -10,7 +10,7 @@ TEST(NoAllocation, StepLoopDoesNotAllocateAfterWarmUp) {
   for (int threads : {1, 2}) {
     const chute::Spec spec = chute::parse_spec(
         R"({"geometry": {"W": 4, "Lx": 8, "N": 400}, "material": {"kn": 2e4},
-            "protocol": {"t_start": 2, "theta": 30, "t_transient_max": 2, "t_sample": 2},
+            "protocol": {"t_start": 2, "theta": 30, "t_transient_max": 2, "t_sample": 2, "steady_window": 1},
             "numerics": {"threads": )" + std::to_string(threads) + "}}");
     chute::Run run(spec);
     chute::Simulation& sim = const_cast<chute::Simulation&>(run.simulation());

@@ -5,6 +5,7 @@
 
 #include "chute/material.hpp"
 #include "chute/spec.hpp"
+#include "chute/spec_json.hpp"
 
 using namespace chute;
 
@@ -128,4 +129,84 @@ TEST(Spec, AutoModelOptionsAreValidated) {
   EXPECT_EQ(refused_field(R"({"numerics": {"model": 3}})"), "numerics.model");
   EXPECT_EQ(refused_field(R"({"numerics": {"model": "auto", "tolerance": 0}})"), "numerics.tolerance");
   EXPECT_EQ(refused_field(R"({"numerics": {"model": "auto", "tolerance": 1.5}})"), "numerics.tolerance");
+}
+
+TEST(Spec, OutOfRangeIntegersAreRefusedWithTheValueAsSent) {
+  struct Case { const char* json; const char* field; const char* sent; };
+  const Case cases[] = {
+      {R"({"numerics":{"threads":4294967297}})", "numerics.threads", "4294967297"},
+      {R"({"checkpoint":{"keep":4294967299}})", "checkpoint.keep", "4294967299"},
+      {R"({"sampling":{"every":4294967297}})", "sampling.every", "4294967297"},
+      {R"({"numerics":{"threads":-2147483649}})", "numerics.threads", "-2147483649"},
+      {R"({"seed":18446744073709551616})", "seed", "18446744073709551616"},  // 2^64: a double, exactly
+      {R"({"numerics":{"max_steps":-1}})", "numerics.max_steps", "-1"},
+      {R"({"geometry":{"N":9223372036854775808}})", "geometry.N", "9223372036854775808"},
+  };
+  for (const Case& c : cases) {
+    std::string reason;
+    EXPECT_EQ(refused_field(c.json, &reason), c.field) << c.json;
+    EXPECT_NE(reason.find(c.sent), std::string::npos) << c.json << ": " << reason;
+  }
+  // the wrapped values are not what the message reports
+  std::string reason;
+  refused_field(R"({"numerics":{"threads":4294967297}})", &reason);
+  EXPECT_EQ(reason.find("got 1,"), std::string::npos) << reason;
+  EXPECT_EQ(reason.find("got 1 "), std::string::npos) << reason;
+  // the largest seed is a seed
+  EXPECT_EQ(parse_spec(R"({"seed":18446744073709551615})").seed, 18446744073709551615ull);
+}
+
+TEST(Spec, NumberOverflowIsRefusedNamingTheField) {
+  std::string reason;
+  EXPECT_EQ(refused_field(R"({"material":{"kn":1e309}})", &reason), "material.kn");
+  EXPECT_NE(reason.find("1e309"), std::string::npos) << reason;
+  EXPECT_EQ(refused_field(R"({"geometry":{"W":5,"Lx":-1e999}})"), "geometry.Lx");
+  EXPECT_EQ(refused_field(R"({"name":"x","seed":1e400})"), "seed");
+  // the daemon parses the body itself: the same reader names the field there
+  try {
+    parse_spec_document(R"({"protocol":{"theta":45,"t_sample":[1,2e400]}})");
+    ADD_FAILURE() << "accepted";
+  } catch (const SpecError& e) {
+    EXPECT_EQ(e.field(), "protocol.t_sample[1]");
+  }
+  // malformed JSON stays a parse error of the whole document
+  EXPECT_EQ(refused_field(R"({"material":{"kn":1e30)"), "spec");
+}
+
+TEST(Spec, SpecsThatCanNeverReachTheirGoalAreRefused) {
+  struct Case { const char* json; const char* field; const char* why; };
+  const Case cases[] = {
+      // two steady windows of 20 do not fit in a transient of 15: never judged steady
+      {R"({"protocol":{"t_transient_max":15}})", "protocol.t_transient_max", "steady"},
+      {R"({"protocol":{"t_transient_max":0}})", "protocol.t_transient_max", "steady"},
+      // one time step longer than the whole run
+      {R"({"material":{"kn":1e-300}})", "material.kn", "time step"},
+      // a spin-up shorter than one step
+      {R"({"material":{"kn":1},"protocol":{"t_start":0.05}})", "material.kn", "t_start"},
+      // no sample within the sampling period
+      {R"({"protocol":{"t_sample":1},"sampling":{"every":100000}})", "sampling.every", "t_sample"},
+      {R"({"protocol":{"t_sample":0}})", "protocol.t_sample", "sample"},
+      // steady windows shorter than the spacing of the points the test compares
+      {R"({"protocol":{"steady_window":0.1}})", "protocol.steady_window", "diagnostic"},
+      // slabs as thick as the bed: no profile to fit
+      {R"({"sampling":{"dz":20}})", "sampling.dz", "bed"},
+  };
+  for (const Case& c : cases) {
+    std::string reason;
+    EXPECT_EQ(refused_field(c.json, &reason), c.field) << c.json;
+    EXPECT_NE(reason.find(c.why), std::string::npos) << c.json << ": " << reason;
+  }
+  // just enough: two windows exactly, a bed of over 5 slabs
+  EXPECT_EQ(refused_field(R"({"protocol":{"t_transient_max":40}})"), "");
+  EXPECT_EQ(refused_field(R"({"sampling":{"dz":7.5}})"), "");
+  EXPECT_EQ(refused_field(R"({"protocol":{"t_transient_max":1,"steady_window":0.5}})"), "");
+}
+
+TEST(Spec, NameHasALengthLimitAndNoControlCharacters) {
+  EXPECT_EQ(refused_field(R"({"name":")" + std::string(128, 'a') + R"("})"), "");
+  std::string reason;
+  EXPECT_EQ(refused_field(R"({"name":")" + std::string(129, 'a') + R"("})", &reason), "name");
+  EXPECT_NE(reason.find("128"), std::string::npos) << reason;
+  EXPECT_EQ(refused_field(R"({"name":""})"), "name");
+  EXPECT_EQ(refused_field(R"({"name":"a\nb"})"), "name");
 }

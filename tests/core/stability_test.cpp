@@ -41,7 +41,8 @@ TEST(Outcome, SoftPileAtSixtyDegreesReachesSteadyFlow) {
 
 TEST(Outcome, TooSoftStiffnessIsWarnedAbout) {
   const auto r = run_spec(R"({"geometry": {"W": 4, "Lx": 6, "N": 600}, "material": {"kn": 800},
-      "protocol": {"t_start": 1, "theta": 10, "t_transient_max": 20, "t_sample": 1},
+      "protocol": {"t_start": 1, "theta": 10, "t_transient_max": 20, "t_sample": 1, "steady_window": 10,
+                   "steady_tol": 1e-3},
       "numerics": {"threads": 1}})",
                           Status::not_steady);
   ASSERT_FALSE(r.at("warnings").empty());
@@ -51,7 +52,7 @@ TEST(Outcome, TooSoftStiffnessIsWarnedAbout) {
 
 TEST(Outcome, StiffEnoughPileHasNoWarning) {
   const auto r = run_spec(R"({"geometry": {"W": 4, "Lx": 6, "N": 300}, "material": {"kn": 5e4},
-      "protocol": {"t_start": 1, "theta": 30, "t_transient_max": 20, "t_sample": 1},
+      "protocol": {"t_start": 1, "theta": 30, "t_transient_max": 20, "t_sample": 1, "steady_window": 10},
       "numerics": {"threads": 1, "max_steps": 3000}})",
                           Status::capped);
   EXPECT_TRUE(r.at("warnings").empty());
@@ -93,7 +94,7 @@ TEST(Outcome, SteadyFlowHasNoDriftWarning) {
 // names the cause, the step, the deepest pair and a time step to try.
 TEST(Outcome, UnstableIntegrationFailsWithinAFewSteps) {
   Spec spec = parse_spec(R"({"geometry": {"W": 5, "Lx": 6, "N": 400}, "material": {"kn": 2e4},
-      "protocol": {"t_start": 2, "theta": 12, "t_transient_max": 20, "t_sample": 1},
+      "protocol": {"t_start": 2, "theta": 12, "t_transient_max": 20, "t_sample": 1, "steady_window": 10},
       "numerics": {"threads": 1}})");
   spec.numerics.max_steps = static_cast<std::uint64_t>(3.0 / time_step(spec));
   chute::Run settle(spec);

@@ -9,5 +9,9 @@ namespace chute {
 nlohmann::json to_json_value(const Spec& spec);
 /// Reads a JSON value into a validated spec; throws SpecError naming the field.
 Spec from_json_value(const nlohmann::json& j);
+/// Parses a JSON document that is to hold a spec (or a request around one). Throws
+/// nlohmann::json::parse_error when it is not JSON, and SpecError naming the field (its
+/// dotted path, array elements as [i]) for a number beyond the range of a double.
+nlohmann::json parse_spec_document(const std::string& text);
 
 }  // namespace chute
