@@ -1,26 +1,25 @@
 #include "checkpoint_cmds.hpp"
 
-#include "run_output.hpp"
-
 #include <unistd.h>
 
+#include <cerrno>
 #include <csignal>
 #include <cstdio>
-#include <fstream>
+#include <cstring>
 
+#include "chute/spec.hpp"
+#include "exit_codes.hpp"
 #include "progress_bar.hpp"
+#include "run_output.hpp"
 
 namespace chute::cli {
 
 namespace {
 
-constexpr int kExitOk = 0;
-constexpr int kExitUsage = 2;
-constexpr int kExitIo = 4;
+std::atomic<bool> g_stop{false};
+void on_signal(int) { g_stop.store(true); }
 
-std::atomic<bool> g_resume_stop{false};
-void on_resume_signal(int) { g_resume_stop.store(true); }
-
+const char* kRunUsage = "usage: chute run SPEC.json [-o RESULT.json] [--quiet] [--checkpoint-dir DIR]\n";
 const char* kResumeUsage = "usage: chute resume DIR [-o RESULT.json] [--quiet]\n";
 const char* kInspectUsage = "usage: chute inspect FILE.h5\n";
 
@@ -28,6 +27,52 @@ void report_failed_writes(Checkpointer& ck) {
   ck.set_event_handler([](const CheckpointEvent& e) {
     if (e.kind == CheckpointEvent::Kind::failed) std::fprintf(stderr, "\nchute: checkpoint not written: %s\n", e.detail.c_str());
   });
+}
+
+// The arguments of run and resume: INPUT [-o RESULT.json] [--quiet] (and, for run,
+// [--checkpoint-dir DIR]); false after saying what is wrong and the usage.
+struct RunArgs {
+  std::string input, out_path, checkpoint_dir;
+  bool quiet = false;
+};
+bool parse_run_args(const char* command, const char* usage, const std::vector<std::string>& args,
+                    bool checkpoint_flag, RunArgs& a) {
+  for (std::size_t i = 0; i < args.size(); ++i) {
+    if (args[i] == "-o" && i + 1 < args.size()) a.out_path = args[++i];
+    else if (args[i] == "--quiet") a.quiet = true;
+    else if (checkpoint_flag && args[i] == "--checkpoint-dir" && i + 1 < args.size()) a.checkpoint_dir = args[++i];
+    else if (a.input.empty() && !args[i].empty() && args[i][0] != '-') a.input = args[i];
+    else {
+      std::fprintf(stderr, "%s: unexpected argument '%s'\n%s", command, args[i].c_str(), usage);
+      return false;
+    }
+  }
+  if (a.input.empty()) std::fprintf(stderr, "%s", usage);
+  return !a.input.empty();
+}
+
+// run and resume once they hold the Run: the result file checked first (a run's result
+// is not lost at its end), then the run under the signals and the progress bar,
+// checkpointed into a.checkpoint_dir when given, and its result written.
+int execute_and_write(const char* command, Run& run, RunArgs a) {
+  if (a.out_path.empty()) a.out_path = file_stem(run.spec().name) + ".result.json";
+  if (const std::string why = unwritable(a.out_path); !why.empty()) {
+    std::fprintf(stderr, "%s: cannot write the result to %s: %s\n", command, a.out_path.c_str(), why.c_str());
+    return kIo;
+  }
+  ProgressBar bar(!a.quiet && isatty(STDERR_FILENO));
+  run.add_observer(&bar);
+  std::signal(SIGINT, on_signal);
+  std::signal(SIGTERM, on_signal);
+  Status status;
+  try {
+    status = a.checkpoint_dir.empty() ? run.execute(&g_stop) : execute_with_checkpoints(run, a.checkpoint_dir, &g_stop);
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "%s: %s\n", command, e.what());
+    return kIo;
+  }
+  bar.finish();
+  return write_result(command, run, status, a.out_path);
 }
 
 }  // namespace
@@ -40,67 +85,59 @@ Status execute_with_checkpoints(Run& run, const std::string& dir, const std::ato
   return ck.execute(stop);
 }
 
+int cmd_run(const std::vector<std::string>& args) {
+  RunArgs a;
+  if (!parse_run_args("chute run", kRunUsage, args, true, a)) return kUsage;
+  std::string text;
+  if (!read_text_file(a.input, text)) {
+    std::fprintf(stderr, "chute run: cannot read %s: %s\n", a.input.c_str(), std::strerror(errno));
+    return kIo;
+  }
+  Spec spec;
+  try {
+    spec = parse_spec(text);
+  } catch (const SpecError& e) {
+    std::fprintf(stderr, "chute run: invalid spec: %s\n", e.what());
+    return kBadSpec;
+  }
+  Run run(spec);
+  return execute_and_write("chute run", run, a);
+}
+
 int cmd_resume(const std::vector<std::string>& args) {
-  std::string dir, out_path;
-  bool quiet = false;
-  for (std::size_t i = 0; i < args.size(); ++i) {
-    if (args[i] == "-o" && i + 1 < args.size()) out_path = args[++i];
-    else if (args[i] == "--quiet") quiet = true;
-    else if (dir.empty() && !args[i].empty() && args[i][0] != '-') dir = args[i];
-    else {
-      std::fprintf(stderr, "chute resume: unexpected argument '%s'\n%s", args[i].c_str(), kResumeUsage);
-      return kExitUsage;
-    }
-  }
-  if (dir.empty()) {
-    std::fprintf(stderr, "%s", kResumeUsage);
-    return kExitUsage;
-  }
+  RunArgs a;
+  if (!parse_run_args("chute resume", kResumeUsage, args, false, a)) return kUsage;
   Resumed r;
   try {
-    r = resume_from(dir);
+    r = resume_from(a.input);
   } catch (const std::exception& e) {
     std::fprintf(stderr, "chute resume: %s\n", e.what());
-    return kExitNoCheckpoint;
+    return kNoCheckpoint;
   }
   for (const Rejected& rej : r.rejected) {
     std::fprintf(stderr, "chute resume: skipped %s (set aside as .rejected)\n", rej.reason.c_str());
   }
   Run& run = *r.run;
-  if (out_path.empty()) out_path = run.spec().name + ".result.json";
-  if (!quiet) {
+  if (!a.quiet) {
     std::printf("%s: resuming from %s at t = %.3f (step %llu, %s)\n", run.spec().name.c_str(), r.path.c_str(),
                 run.simulation().time(), static_cast<unsigned long long>(run.simulation().step_count()),
                 to_string(run.phase()));
   }
-
-  ProgressBar bar(!quiet && isatty(STDERR_FILENO));
-  run.add_observer(&bar);
-  std::signal(SIGINT, on_resume_signal);
-  std::signal(SIGTERM, on_resume_signal);
-  Status status;
-  try {
-    status = execute_with_checkpoints(run, dir, &g_resume_stop);
-  } catch (const std::exception& e) {
-    std::fprintf(stderr, "chute resume: %s\n", e.what());
-    return kExitIo;
-  }
-  bar.finish();
-
-  return write_result("chute resume", run, status, out_path);
+  a.checkpoint_dir = a.input;
+  return execute_and_write("chute resume", run, a);
 }
 
 int cmd_inspect(const std::vector<std::string>& args) {
   if (args.size() != 1 || args[0].empty() || args[0][0] == '-') {
     std::fprintf(stderr, "%s", kInspectUsage);
-    return kExitUsage;
+    return kUsage;
   }
   Checkpoint ck;
   try {
     ck = read_checkpoint(args[0]);
   } catch (const CheckpointError& e) {
     std::fprintf(stderr, "chute inspect: refused: %s\n", e.what());
-    return kExitNoCheckpoint;
+    return kNoCheckpoint;
   }
   const RunState& s = ck.state;
   std::size_t wall = 0;
@@ -128,7 +165,7 @@ int cmd_inspect(const std::vector<std::string>& args) {
   for (const ObserverState& d : ck.sections) {
     std::printf("  observer  %s: %zu arrays, %zu counters\n", d.name.c_str(), d.arrays.size(), d.counters.size());
   }
-  return kExitOk;
+  return kOk;
 }
 
 }  // namespace chute::cli

@@ -1,8 +1,9 @@
 #pragma once
-// Checkpoint commands of the client:
+// The client's local runs and checkpoint commands:
+//   chute run SPEC.json [-o RESULT.json] [--quiet] [--checkpoint-dir DIR]   run a job here
 //   chute resume DIR [-o RESULT.json] [--quiet]   continue the job checkpointed in DIR
 //   chute inspect FILE.h5                         verify one checkpoint and summarise it
-// and the hook `chute run SPEC.json --checkpoint-dir DIR` calls.
+// Exit codes: exit_codes.hpp.
 #include <atomic>
 #include <string>
 #include <vector>
@@ -12,9 +13,7 @@
 
 namespace chute::cli {
 
-/// Exit code of a command that found no usable checkpoint.
-inline constexpr int kExitNoCheckpoint = 5;
-
+int cmd_run(const std::vector<std::string>& args);
 int cmd_resume(const std::vector<std::string>& args);
 int cmd_inspect(const std::vector<std::string>& args);
 

@@ -18,6 +18,7 @@
 #include <thread>
 
 #include "chute/run.hpp"
+#include "exit_codes.hpp"
 #include "progress_bar.hpp"
 #include "remote_client.hpp"
 
@@ -26,20 +27,6 @@ namespace chute::cli {
 namespace {
 
 using nlohmann::json;
-
-enum Exit : int {
-  kOk = 0,
-  kUnexpected = 1,
-  kUsage = 2,
-  kBadSpec = 3,
-  kIo = 4,
-  kUnreachable = 5,
-  kNotFound = 6,
-  kConflict = 7,
-  kJobFailed = 8,
-  kJobCancelled = 9,
-  kUnauthorized = 10,
-};
 
 const char* kRemoteUsage =
     "usage: chute submit SPEC.json [--wait] [--priority N] [--quiet]   queue a job; prints its id\n"
@@ -51,9 +38,7 @@ const char* kRemoteUsage =
     "       chute resume ID                                            continue a cancelled job\n"
     "  every command takes --server URL (default $CHUTE_SERVER or http://127.0.0.1:8080)\n"
     "  and --token-file FILE (default: the token in $CHUTE_TOKEN, if set)\n"
-    "  exit codes: 0 ok, 1 unexpected answer, 2 usage, 3 spec refused, 4 file error,\n"
-    "  5 server unreachable, 6 no such job, 7 not allowed in the job's state, 8 job failed,\n"
-    "  9 job cancelled, 10 token missing or wrong\n";
+    "  exit codes: see chute --help\n";
 
 struct UsageError : std::runtime_error {
   using std::runtime_error::runtime_error;
@@ -449,6 +434,8 @@ int transition(const Invocation& inv, ApiClient& api, const char* action) {
 }
 
 }  // namespace
+
+const char* remote_usage() { return kRemoteUsage; }
 
 bool is_remote_command(const std::string& cmd, const std::vector<std::string>& args) {
   if (cmd == "submit" || cmd == "list" || cmd == "status" || cmd == "watch" || cmd == "cancel") return true;

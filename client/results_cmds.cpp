@@ -10,15 +10,11 @@
 #include <sstream>
 
 #include "chute/measure/results.hpp"
+#include "exit_codes.hpp"
 
 namespace chute::cli {
 
 namespace {
-
-constexpr int kOk = 0;
-constexpr int kUsage = 2;
-constexpr int kIo = 4;
-constexpr int kNoProfiles = 5;
 
 const char* kProfilesUsage = "usage: chute profiles RESULT.json [--csv DIR]\n";
 const char* kPlotUsage = "usage: chute plot RESULT.json [-o DIR]\n";

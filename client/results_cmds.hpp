@@ -1,7 +1,7 @@
 #pragma once
 // `chute profiles` and `chute plot`: exports of a result document written by `chute run`
-// (or fetched from the daemon). Exit codes: 0 ok, 2 usage, 4 I/O, 5 the result has no
-// profiles or is not a chute result.
+// (or fetched from the daemon). Exit codes: exit_codes.hpp (kNoProfiles: the result has
+// no profiles or is not a chute result).
 #include <string>
 #include <vector>
 

@@ -149,7 +149,7 @@ TEST(CheckpointCli, KilledRunsResumeToTheUninterruptedResult) {
 }
 
 // SIGTERM: the run stops at a step boundary, checkpoints there, writes an interrupted
-// result and exits normally; resuming finishes it exactly.
+// result and exits 9 (stopped); resuming finishes it exactly.
 TEST(CheckpointCli, SigtermCheckpointsAndResumeFinishesTheRun) {
   const fs::path dir = scratch_dir();
   const fs::path spec = dir / "spec.json";
@@ -164,8 +164,10 @@ TEST(CheckpointCli, SigtermCheckpointsAndResumeFinishesTheRun) {
   while (!holds(ck, ".h5") && Clock::now() < deadline) std::this_thread::sleep_for(std::chrono::microseconds(200));
   std::this_thread::sleep_for(std::chrono::milliseconds(30));
   kill(pid, SIGTERM);
-  ASSERT_EQ(wait_for(pid), 0) << slurp(dir / "run.log");
+  const int code = wait_for(pid);
   const nlohmann::json stopped = nlohmann::json::parse(slurp(out));
+  // a stopped run exits 9 (exit_codes.hpp), one that ended first 0
+  EXPECT_EQ(code, stopped["status"] == "interrupted" ? 9 : 0) << slurp(dir / "run.log");
   if (stopped["status"] == "interrupted") {
     const auto steps = stopped["steps"].get<std::uint64_t>();
     EXPECT_TRUE(fs::exists(chute::checkpoint_path(ck, steps))) << "no checkpoint at the step where the run stopped";
@@ -201,13 +203,13 @@ TEST(CheckpointCli, InspectSummarisesAFileAndRefusesADamagedOne) {
     EXPECT_NE(text.find(part), std::string::npos) << part << " in:\n" << text;
   }
   fs::resize_file(file, fs::file_size(file) / 2);
-  EXPECT_EQ(run_cli({"inspect", file.string()}, dir / "bad.log"), 5);
+  EXPECT_EQ(run_cli({"inspect", file.string()}, dir / "bad.log"), 11);
   EXPECT_NE(slurp(dir / "bad.log").find("truncated"), std::string::npos) << slurp(dir / "bad.log");
 }
 
 TEST(CheckpointCli, ResumeOfADirectoryWithoutCheckpointsFails) {
   const fs::path dir = scratch_dir();
-  EXPECT_EQ(run_cli({"resume", dir.string(), "--quiet"}, dir / "log"), 5);
+  EXPECT_EQ(run_cli({"resume", dir.string(), "--quiet"}, dir / "log"), 11);
   EXPECT_NE(slurp(dir / "log").find("no valid checkpoint"), std::string::npos) << slurp(dir / "log");
 }
 

@@ -139,7 +139,7 @@ TEST(MeasureResults, ExportCommandsWriteFilesAndReportFailuresByExitCode) {
   EXPECT_EQ(cli::cmd_profiles({(dir / "missing.json").string(), "--csv", out}), 4) << "unreadable input";
   const std::string empty = (dir / "empty.json").string();
   std::ofstream(empty) << profiles_json(ProfileSampler(small_config()), small_spec(), false);
-  EXPECT_EQ(cli::cmd_plot({empty, "-o", out}), 5) << "a result without profiles";
+  EXPECT_EQ(cli::cmd_plot({empty, "-o", out}), 12) << "a result without profiles";
   std::filesystem::remove_all(dir);
 }
 
