@@ -22,6 +22,21 @@ std::string refused_field(const std::string& json, std::string* reason = nullptr
   return "";
 }
 
+// A refusal of the whole table: each spec names its field, with a reason that mentions `says`.
+struct Refusal {
+  const char* json;
+  const char* field;
+  const char* says;
+};
+template <std::size_t N>
+void expect_refusals(const Refusal (&cases)[N]) {
+  for (const Refusal& c : cases) {
+    std::string reason;
+    EXPECT_EQ(refused_field(c.json, &reason), c.field) << c.json;
+    EXPECT_NE(reason.find(c.says), std::string::npos) << c.json << ": " << reason;
+  }
+}
+
 }  // namespace
 
 TEST(Spec, EmptySpecTakesThePaperDefaults) {
@@ -132,8 +147,7 @@ TEST(Spec, AutoModelOptionsAreValidated) {
 }
 
 TEST(Spec, OutOfRangeIntegersAreRefusedWithTheValueAsSent) {
-  struct Case { const char* json; const char* field; const char* sent; };
-  const Case cases[] = {
+  const Refusal cases[] = {
       {R"({"numerics":{"threads":4294967297}})", "numerics.threads", "4294967297"},
       {R"({"checkpoint":{"keep":4294967299}})", "checkpoint.keep", "4294967299"},
       {R"({"sampling":{"every":4294967297}})", "sampling.every", "4294967297"},
@@ -142,11 +156,7 @@ TEST(Spec, OutOfRangeIntegersAreRefusedWithTheValueAsSent) {
       {R"({"numerics":{"max_steps":-1}})", "numerics.max_steps", "-1"},
       {R"({"geometry":{"N":9223372036854775808}})", "geometry.N", "9223372036854775808"},
   };
-  for (const Case& c : cases) {
-    std::string reason;
-    EXPECT_EQ(refused_field(c.json, &reason), c.field) << c.json;
-    EXPECT_NE(reason.find(c.sent), std::string::npos) << c.json << ": " << reason;
-  }
+  expect_refusals(cases);
   // the wrapped values are not what the message reports
   std::string reason;
   refused_field(R"({"numerics":{"threads":4294967297}})", &reason);
@@ -174,8 +184,7 @@ TEST(Spec, NumberOverflowIsRefusedNamingTheField) {
 }
 
 TEST(Spec, SpecsThatCanNeverReachTheirGoalAreRefused) {
-  struct Case { const char* json; const char* field; const char* why; };
-  const Case cases[] = {
+  const Refusal cases[] = {
       // two steady windows of 20 do not fit in a transient of 15: never judged steady
       {R"({"protocol":{"t_transient_max":15}})", "protocol.t_transient_max", "steady"},
       {R"({"protocol":{"t_transient_max":0}})", "protocol.t_transient_max", "steady"},
@@ -191,11 +200,7 @@ TEST(Spec, SpecsThatCanNeverReachTheirGoalAreRefused) {
       // slabs as thick as the bed: no profile to fit
       {R"({"sampling":{"dz":20}})", "sampling.dz", "bed"},
   };
-  for (const Case& c : cases) {
-    std::string reason;
-    EXPECT_EQ(refused_field(c.json, &reason), c.field) << c.json;
-    EXPECT_NE(reason.find(c.why), std::string::npos) << c.json << ": " << reason;
-  }
+  expect_refusals(cases);
   // just enough: two windows exactly, a bed of over 5 slabs
   EXPECT_EQ(refused_field(R"({"protocol":{"t_transient_max":40}})"), "");
   EXPECT_EQ(refused_field(R"({"sampling":{"dz":7.5}})"), "");

@@ -91,6 +91,7 @@ TEST(StartFrom, RefusesAStateOfOtherGrainsOrNumerics) {
   Spec coarse = settled_spec();
   coarse.material.kn = 2e2;
   coarse.numerics.dt_over_tc = 0.2;
+  coarse.sampling.every = 10;  // a sample within t_sample = 1 at this dt (validate refuses none)
   EXPECT_NE(refusal(coarse).find("time step"), std::string::npos);
 }
 
