@@ -1,4 +1,6 @@
 include(GoogleTest)
+# per-test limit; the sanitizer builds (scripts/sanitize.sh) run several times slower
+set(CHUTE_TEST_TIMEOUT 300 CACHE STRING "ctest timeout of each test [s]")
 
 # chute_add_test(NAME SOURCES...): one gtest executable, each TEST its own ctest entry.
 function(chute_add_test name)
@@ -7,7 +9,7 @@ function(chute_add_test name)
   target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
   # passive OpenMP waiting: ctest -j runs several multi-threaded tests on two cores
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60
-                       PROPERTIES TIMEOUT 300 ENVIRONMENT OMP_WAIT_POLICY=PASSIVE)
+                       PROPERTIES TIMEOUT ${CHUTE_TEST_TIMEOUT} ENVIRONMENT OMP_WAIT_POLICY=PASSIVE)
 endfunction()
 
 chute_add_test(engine_tests
