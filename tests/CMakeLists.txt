@@ -1,4 +1,6 @@
 include(GoogleTest)
+# per-test limit; the sanitizer builds (scripts/sanitize.sh) run several times slower
+set(CHUTE_TEST_TIMEOUT 300 CACHE STRING "ctest timeout of each test [s]")
 
 # chute_add_test(NAME SOURCES...): one gtest executable, each TEST its own ctest entry.
 # Tests include their support headers from tests/ ("core/scenes.hpp", "server/test_util.hpp").
@@ -8,7 +10,7 @@ function(chute_add_test name)
   target_include_directories(${name} PRIVATE ${PROJECT_SOURCE_DIR}/tests ${CMAKE_CURRENT_SOURCE_DIR})
   # passive OpenMP waiting: ctest -j runs several multi-threaded tests on two cores
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60
-                       PROPERTIES TIMEOUT 300 ENVIRONMENT OMP_WAIT_POLICY=PASSIVE)
+                       PROPERTIES TIMEOUT ${CHUTE_TEST_TIMEOUT} ENVIRONMENT OMP_WAIT_POLICY=PASSIVE)
 endfunction()
 
 add_subdirectory(core)
