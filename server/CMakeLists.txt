@@ -1,4 +1,11 @@
 # chuted: the job daemon. chute_server holds everything but main(), so the tests link it.
+
+# The OpenAPI document is written once (openapi.json) and compiled into the daemon.
+set(CHUTE_OPENAPI_JSON ${CMAKE_CURRENT_SOURCE_DIR}/openapi.json)
+set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${CHUTE_OPENAPI_JSON})
+file(READ ${CHUTE_OPENAPI_JSON} CHUTE_OPENAPI_TEXT)
+configure_file(openapi_document.cpp.in ${CMAKE_CURRENT_BINARY_DIR}/openapi_document.cpp @ONLY)
+
 add_library(chute_server STATIC
   sha256.cpp
   sqlite_store.cpp
@@ -9,6 +16,9 @@ add_library(chute_server STATIC
   run_source.cpp
   job_service.cpp
   http_api.cpp
+  http_stream.cpp
+  openapi_route.cpp
+  ${CMAKE_CURRENT_BINARY_DIR}/openapi_document.cpp
   options.cpp
 )
 target_include_directories(chute_server PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/..)

@@ -11,6 +11,8 @@
 #include "chute/spec_json.hpp"
 #include "server/job_json.hpp"
 #include "server/job_service.hpp"
+#include "server/http_stream.hpp"
+#include "server/openapi_route.hpp"
 #include "server/run_source.hpp"
 
 namespace chute::server {
@@ -273,6 +275,7 @@ void install_api(httplib::Server& svr, JobService& svc, const HttpOptions& opt) 
             send(r, 200, job_json(*s, true));
           }));
   svr.Get("/v1/jobs/" + id + "/events", guarded([&svc](const Request& q, Response& r) {
+            if (wants_event_stream(q)) return stream_events(svc, q, r);
             const auto after = query_int<std::int64_t>(q, "after", 0, 0, INT64_MAX);
             const auto limit = query_int<std::size_t>(q, "limit", 1000, 1, 10000);
             const std::string jid = job_id(q);
@@ -306,6 +309,7 @@ void install_api(httplib::Server& svr, JobService& svc, const HttpOptions& opt) 
                       {"checkpointing", checkpointing_available()}}
                      .dump());
           }));
+  install_openapi_route(svr);
   svr.Get("/v1/metrics", guarded([&svc](const Request&, Response& r) {
             send(r, 200, metrics_text(svc.metrics()), "text/plain; version=0.0.4");
           }));
@@ -320,6 +324,7 @@ void install_api(httplib::Server& svr, JobService& svc, const HttpOptions& opt) 
       {"/v1/jobs/" + id + "/resume", {"POST"}},
       {"/v1/health", {"GET"}},
       {"/v1/metrics", {"GET"}},
+      {"/v1/openapi.json", {"GET"}},
   };
   for (const Route& route : routes) {
     std::string allow;

@@ -80,15 +80,21 @@ std::string job_page_json(const JobPage& page, std::size_t offset, std::size_t l
       .dump();
 }
 
+namespace {
+json event_object(const Event& e) {
+  return {{"version", e.version},
+          {"position", e.position},
+          {"type", e.type},
+          {"time", e.time},
+          {"data", json::parse(e.data, nullptr, false)}};
+}
+}  // namespace
+
+std::string event_json(const Event& e) { return event_object(e).dump(); }
+
 std::string events_json(const std::string& id, const std::vector<Event>& events) {
   json list = json::array();
-  for (const Event& e : events) {
-    list.push_back({{"version", e.version},
-                    {"position", e.position},
-                    {"type", e.type},
-                    {"time", e.time},
-                    {"data", json::parse(e.data, nullptr, false)}});
-  }
+  for (const Event& e : events) list.push_back(event_object(e));
   return json{{"job", id},
               {"events", list},
               {"last_version", events.empty() ? json(nullptr) : json(events.back().version)}}

@@ -14,6 +14,8 @@ namespace chute::server {
 std::string job_json(const JobSnapshot& s, bool with_spec);
 /// A page of jobs, with the offset of the next page (null on the last one).
 std::string job_page_json(const JobPage& page, std::size_t offset, std::size_t limit);
+/// One event: version, position, type, time, data (an object).
+std::string event_json(const Event& e);
 /// A job's events, each with its data as a JSON object.
 std::string events_json(const std::string& id, const std::vector<Event>& events);
 /// {"error":{"code","message","field"}}; an empty field becomes null.

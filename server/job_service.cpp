@@ -164,9 +164,13 @@ const Job& JobService::append_locked(const std::string& id, const std::vector<Ne
   const Job* j = table_.find(id);
   const std::vector<Event> stored = store_.append(id, j ? j->version : 0, events);
   events_appended_ += stored.size();
-  std::unique_lock lock(table_mu_);
-  for (const Event& e : stored) table_.apply(e);
-  return *table_.find(id);
+  {
+    std::unique_lock lock(table_mu_);
+    for (const Event& e : stored) table_.apply(e);
+  }
+  { std::lock_guard wake(events_mu_); }  // after the table's lock: a waiter takes events_mu_, then table_mu_
+  events_cv_.notify_all();
+  return *table_.find(id);  // the table changes under mu_ only, which the caller holds
 }
 
 void JobService::append(const std::string& id, const std::vector<NewEvent>& events) {
@@ -321,6 +325,16 @@ std::vector<Event> JobService::events(const std::string& id, std::int64_t after_
     if (!table_.find(id)) throw ServiceError(ErrorKind::not_found, "not_found", "no job " + id);
   }
   return store_.read_stream(id, after_version, limit);
+}
+
+bool JobService::wait_for_events(const std::string& id, std::int64_t after_version,
+                                 std::chrono::milliseconds timeout) const {
+  std::unique_lock lock(events_mu_);
+  return events_cv_.wait_for(lock, timeout, [&] {
+    std::shared_lock table(table_mu_);
+    const Job* j = table_.find(id);
+    return j && j->version > after_version;
+  });
 }
 
 ResultDocument JobService::profiles(const std::string& id) const {

@@ -4,6 +4,7 @@
 // critical section, so the table always equals a replay of the log. Handlers call this;
 // it calls the core Run.
 #include <atomic>
+#include <chrono>
 #include <condition_variable>
 #include <cstdint>
 #include <filesystem>
@@ -114,6 +115,8 @@ class JobService {
   std::optional<JobSnapshot> get(const std::string& id) const;
   JobPage list(std::optional<JobStatus> status, std::size_t offset, std::size_t limit) const;
   std::vector<Event> events(const std::string& id, std::int64_t after_version, std::size_t limit) const;
+  /// Waits until the job's stream is past `after_version` (true), or `timeout` passes (false).
+  bool wait_for_events(const std::string& id, std::int64_t after_version, std::chrono::milliseconds timeout) const;
   ResultDocument profiles(const std::string& id) const;
   /// The newest checkpoint file of the job that exists and verifies.
   std::filesystem::path checkpoint_file(const std::string& id) const;
@@ -166,6 +169,9 @@ class JobService {
 
   mutable std::mutex live_mu_;
   std::map<std::string, Live> live_;
+
+  mutable std::mutex events_mu_;  // with events_cv_: wakes wait_for_events after each append
+  mutable std::condition_variable events_cv_;
 
   std::atomic<std::uint64_t> events_appended_{0};
   std::atomic<int> busy_{0};  // workers holding a job
