@@ -16,13 +16,26 @@ std::string duration(double s) {
 }
 }  // namespace
 
+std::string describe_time(const Progress& p) {
+  char buf[128];
+  const bool end_known = p.phase == Phase::sampling || p.phase == Phase::done;
+  if (end_known && p.t_target > 0) {
+    std::snprintf(buf, sizeof buf, "t = %.1f of %.1f", p.t, p.t_target);
+  } else if (p.t_target > p.t) {
+    std::snprintf(buf, sizeof buf, "t = %.1f, end unknown until steady (at most %.1f)", p.t, p.t_target);
+  } else {
+    std::snprintf(buf, sizeof buf, "t = %.1f, end not known yet", p.t);
+  }
+  return buf;
+}
+
 std::string format_progress(const Progress& p, int width) {
   const int filled = static_cast<int>(p.fraction * width + 0.5);
   std::string bar(static_cast<std::size_t>(filled), '#');
   bar.resize(static_cast<std::size_t>(width), '.');
   char buf[256];
-  std::snprintf(buf, sizeof buf, "%-9s [%s] %5.1f%%  t=%.1f/%.1f  %.3g steps/s  KE=%.3g  Q*=%.3g  ETA %s",
-                to_string(p.phase), bar.c_str(), 100.0 * p.fraction, p.t, p.t_target, p.steps_per_s,
+  std::snprintf(buf, sizeof buf, "%-9s [%s] %5.1f%%  %s  %.3g steps/s  KE=%.3g  Q*=%.3g  ETA %s",
+                to_string(p.phase), bar.c_str(), 100.0 * p.fraction, describe_time(p).c_str(), p.steps_per_s,
                 p.ke_per_grain, p.q_star, duration(p.eta_s).c_str());
   return buf;
 }

@@ -7,6 +7,9 @@
 namespace chute::cli {
 
 std::string format_progress(const Progress& p, int width = 30);
+/// Simulated time and where the run ends: "t = 5.0 of 12.0" once that is known (sampling);
+/// before, the end waits on the flow becoming steady, and the line says so with the bound.
+std::string describe_time(const Progress& p);
 
 class ProgressBar : public RunObserver {
  public:

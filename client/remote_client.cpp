@@ -61,6 +61,28 @@ bool ApiClient::valid() const { return impl_->client.is_valid(); }
 
 HttpReply ApiClient::get(const std::string& path) { return reply_of(impl_->client.Get(path)); }
 
+HttpReply ApiClient::stream(const std::string& path, const std::string& last_event_id,
+                            const std::function<bool(const char*, std::size_t)>& on_data) {
+  httplib::Headers headers{{"Accept", "text/event-stream"}};
+  if (!last_event_id.empty()) headers.emplace("Last-Event-ID", last_event_id);
+  int status = 0;
+  std::string error_body;
+  auto r = impl_->client.Get(
+      path, headers,
+      [&](const httplib::Response& res) {
+        status = res.status;
+        return true;
+      },
+      [&](const char* data, std::size_t size) {
+        if (status >= 200 && status < 300) return on_data(data, size);
+        error_body.append(data, size);
+        return true;
+      });
+  HttpReply out = reply_of(r);
+  if (r) out.body = error_body;
+  return out;
+}
+
 HttpReply ApiClient::post(const std::string& path, const std::string& body, const std::string& content_type) {
   return reply_of(impl_->client.Post(path, body, content_type));
 }

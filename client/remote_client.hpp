@@ -1,5 +1,6 @@
 #pragma once
 // A small HTTP client of chuted's /v1 API (cpp-httplib stays inside remote_client.cpp).
+#include <functional>
 #include <memory>
 #include <string>
 
@@ -25,6 +26,11 @@ class ApiClient {
   bool valid() const;
   HttpReply get(const std::string& path);
   HttpReply post(const std::string& path, const std::string& body, const std::string& content_type);
+  /// GET whose 2xx body goes to on_data piece by piece as it arrives (on_data false: stop);
+  /// another status's body is kept in the reply. `last_event_id`, when not empty, is sent
+  /// as Last-Event-ID.
+  HttpReply stream(const std::string& path, const std::string& last_event_id,
+                   const std::function<bool(const char* data, std::size_t size)>& on_data);
 
  private:
   struct Impl;

@@ -10,6 +10,7 @@
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <functional>
 #include <iostream>
 #include <nlohmann/json.hpp>
 #include <optional>
@@ -45,7 +46,7 @@ const char* kRemoteUsage =
     "usage: chute submit SPEC.json [--wait] [--priority N] [--quiet]   queue a job; prints its id\n"
     "       chute list [--status S] [--limit N] [--offset N] [--json]  jobs, newest first\n"
     "       chute status ID [--json]                                   one job\n"
-    "       chute watch ID [--interval S]                              progress until the job ends\n"
+    "       chute watch ID [--interval S]                              live progress until the job ends\n"
     "       chute profiles ID [-o FILE]                                the result JSON\n"
     "       chute cancel ID                                            stop a queued or running job\n"
     "       chute resume ID                                            continue a cancelled job\n"
@@ -245,9 +246,9 @@ int exit_for_status(const std::string& s) {
 std::string describe(const json& job) {
   char buf[256];
   const json& p = job.contains("progress") ? job["progress"] : json::object();
-  std::snprintf(buf, sizeof buf, "%s: %s, phase %s, t = %.3g of %.3g, %.0f%%, step %.0f",
-                job.value("id", "?").c_str(), job.value("status", "?").c_str(), job.value("phase", "?").c_str(),
-                num(p, "t"), num(p, "t_target"), 100 * num(p, "fraction"), num(p, "step"));
+  std::snprintf(buf, sizeof buf, "%s: %s, phase %s, %s, %.0f%%, step %.0f", job.value("id", "?").c_str(),
+                job.value("status", "?").c_str(), job.value("phase", "?").c_str(),
+                describe_time(progress_of(job)).c_str(), 100 * num(p, "fraction"), num(p, "step"));
   std::string out = buf;
   if (job.contains("error") && job["error"].is_string()) out += ", error: " + job["error"].get<std::string>();
   return out;
@@ -290,12 +291,93 @@ void print_summary(const json& r) {
   }
 }
 
-// Polls the job until it ends, drawing its progress; returns the exit code for how it ended.
+// Splits a text/event-stream into messages (event type, id, data); comments are dropped.
+class EventStreamParser {
+ public:
+  using Handler = std::function<void(const std::string& type, const std::string& id, const std::string& data)>;
+  explicit EventStreamParser(Handler on_message) : on_message_(std::move(on_message)) {}
+  void feed(const char* data, std::size_t size) {
+    buffer_.append(data, size);
+    std::size_t start = 0;
+    for (std::size_t nl; (nl = buffer_.find('\n', start)) != std::string::npos; start = nl + 1) {
+      std::string line = buffer_.substr(start, nl - start);
+      if (!line.empty() && line.back() == '\r') line.pop_back();
+      take(line);
+    }
+    buffer_.erase(0, start);
+  }
+
+ private:
+  void take(const std::string& line) {
+    if (line.empty()) {
+      if (!data_.empty()) on_message_(type_.empty() ? "message" : type_, id_, data_);
+      type_.clear();
+      id_.clear();
+      data_.clear();
+      return;
+    }
+    if (line[0] == ':') return;
+    const std::size_t colon = line.find(':');
+    const std::string name = line.substr(0, colon);
+    std::string value = colon == std::string::npos ? "" : line.substr(colon + 1);
+    if (!value.empty() && value[0] == ' ') value.erase(0, 1);
+    if (name == "event") type_ = value;
+    else if (name == "id") id_ = value;
+    else if (name == "data") data_ += (data_.empty() ? "" : "\n") + value;
+  }
+
+  Handler on_message_;
+  std::string buffer_, type_, id_, data_;
+};
+
+// Folds one streamed event into the job as GET /v1/jobs/{id} would show it, as far as the
+// progress line needs: status, phase and progress. At a phase change the end of the run is
+// taken from the spec's protocol until the next progress event brings the run's own figure:
+// at most t + t_transient_max + t_sample from the start of the transient, t + t_sample from
+// the start of sampling (numerics.max_steps may end it sooner).
+void apply_event(json& job, const std::string& type, const json& d) {
+  if (!d.is_object()) return;
+  json& p = job["progress"];
+  if (type == "started" || type == "resumed") job["status"] = "running";
+  if (type == "cancel_requested") job["status"] = "cancelling";
+  if (d.contains("phase") && d["phase"].is_string()) job["phase"] = d["phase"];
+  for (const char* key : {"step", "t"}) {
+    if (d.contains(key)) p[key] = d[key];
+  }
+  if (type == "phase_changed") {
+    const json protocol = job.contains("spec") ? job["spec"].value("protocol", json::object()) : json::object();
+    const std::string phase = d.value("phase", "");
+    double end = 0;
+    if (phase == "transient") end = num(d, "t") + num(protocol, "t_transient_max") + num(protocol, "t_sample");
+    else if (phase == "sampling") end = num(d, "t") + num(protocol, "t_sample");
+    p["t_target"] = end;  // 0: not known
+  }
+  if (type == "progress") {
+    for (const char* key : {"t_target", "fraction", "steps_per_s", "eta_s", "ke_per_grain", "q_star"}) {
+      if (d.contains(key)) p[key] = d[key];
+    }
+  }
+}
+
+// Follows the job until it ends, drawing its progress: its live events (server-sent events)
+// when the server has them, else polling every `interval`. Returns the exit code for how it ended.
 int watch(const Invocation& inv, ApiClient& api, const std::string& id, double interval, bool quiet, bool summary) {
   const bool tty = !quiet && isatty(STDERR_FILENO);
   std::string last_line;
   int unreachable = 0;
+  bool streaming = true;
   json job;
+  const auto draw = [&] {
+    const std::string status = job.value("status", "?");
+    if (tty) {
+      std::fprintf(stderr, "\r%s  %s\033[K", format_progress(progress_of(job)).c_str(), status.c_str());
+      std::fflush(stderr);
+    } else if (!quiet) {
+      const std::string line = status + " " + job.value("phase", "?");
+      if (line != last_line) std::fprintf(stderr, "%s\n", describe(job).c_str());
+      last_line = line;
+    }
+  };
   for (;;) {
     const HttpReply r = api.get(job_path(id));
     if (r.status == 0 && ++unreachable <= 20) {  // the daemon may be restarting
@@ -310,17 +392,31 @@ int watch(const Invocation& inv, ApiClient& api, const std::string& id, double i
       return kUnexpected;
     }
     job = *j;
-    const std::string status = job.value("status", "?");
-    if (final_status(status)) break;
-    if (tty) {
-      std::fprintf(stderr, "\r%s  %s\033[K", format_progress(progress_of(job)).c_str(), status.c_str());
-      std::fflush(stderr);
-    } else if (!quiet) {
-      const std::string line = status + " " + job.value("phase", "?");
-      if (line != last_line) std::fprintf(stderr, "%s\n", describe(job).c_str());
-      last_line = line;
+    if (final_status(job.value("status", "?"))) break;
+    draw();
+    if (!streaming) {
+      std::this_thread::sleep_for(std::chrono::duration<double>(interval));
+      continue;
     }
-    std::this_thread::sleep_for(std::chrono::duration<double>(interval));
+    // the events after the version just read, as they happen, until the stream ends
+    bool ended = false;
+    EventStreamParser parser([&](const std::string& type, const std::string&, const std::string& data) {
+      if (type == "end") {
+        ended = true;
+        return;
+      }
+      const json e = json::parse(data, nullptr, false);
+      if (e.is_object() && e.contains("data")) apply_event(job, type, e["data"]);
+      draw();
+    });
+    const HttpReply s = api.stream(job_path(id) + "/events?stream=1&heartbeat=5",
+                                   std::to_string(job.value("version", 0)), [&](const char* d, std::size_t n) {
+                                     parser.feed(d, n);
+                                     return !ended;
+                                   });
+    if (s.status == 400 || s.status == 404 || s.status == 405) streaming = false;  // a server without the stream
+    else if (s.status != 0 && !ok(s)) return refuse(inv, s);
+    if (!ended) std::this_thread::sleep_for(std::chrono::duration<double>(std::min(interval, 0.5)));
   }
   if (tty) std::fprintf(stderr, "\r\033[K");
   const std::string status = job.value("status", "?");

@@ -12,6 +12,7 @@ chute_add_test(e2e_tests
   e2e/daemon.cpp
   e2e/daemon_test.cpp
   e2e/client_test.cpp
+  e2e/watch_test.cpp
 )
 target_link_libraries(e2e_tests PRIVATE chute_server httplib::httplib nlohmann_json::nlohmann_json)
 target_compile_definitions(e2e_tests PRIVATE CHUTED_BIN="$<TARGET_FILE:chuted>" CHUTE_BIN="$<TARGET_FILE:chute>")
