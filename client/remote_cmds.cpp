@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cctype>
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
@@ -338,6 +339,7 @@ class EventStreamParser {
 void apply_event(json& job, const std::string& type, const json& d) {
   if (!d.is_object()) return;
   json& p = job["progress"];
+  if (type == "submitted" || type == "resume_requested" || type == "suspended") job["status"] = "queued";
   if (type == "started" || type == "resumed") job["status"] = "running";
   if (type == "cancel_requested") job["status"] = "cancelling";
   if (d.contains("phase") && d["phase"].is_string()) job["phase"] = d["phase"];
@@ -350,12 +352,15 @@ void apply_event(json& job, const std::string& type, const json& d) {
     double end = 0;
     if (phase == "transient") end = num(d, "t") + num(protocol, "t_transient_max") + num(protocol, "t_sample");
     else if (phase == "sampling") end = num(d, "t") + num(protocol, "t_sample");
+    else if (phase == "done") end = num(d, "t");
     p["t_target"] = end;  // 0: not known
   }
   if (type == "progress") {
     for (const char* key : {"t_target", "fraction", "steps_per_s", "eta_s", "ke_per_grain", "q_star"}) {
       if (d.contains(key)) p[key] = d[key];
     }
+  } else if (num(p, "t_target") > 0) {
+    p["fraction"] = std::clamp(num(p, "t") / num(p, "t_target"), 0.0, 1.0);
   }
 }
 
@@ -366,6 +371,9 @@ int watch(const Invocation& inv, ApiClient& api, const std::string& id, double i
   std::string last_line;
   int unreachable = 0;
   bool streaming = true;
+  std::int64_t last_id = 0;      // the newest event folded into `job`
+  std::int64_t shown_from = -1;  // events up to this version are history: folded, not drawn
+  double known_end = 0;          // t_target as the events had it
   json job;
   const auto draw = [&] {
     const std::string status = job.value("status", "?");
@@ -393,24 +401,38 @@ int watch(const Invocation& inv, ApiClient& api, const std::string& id, double i
     }
     job = *j;
     if (final_status(job.value("status", "?"))) break;
-    draw();
+    if (shown_from < 0) shown_from = job.value("version", 0);
+    if (num(job["progress"], "t_target") <= 0 && known_end > 0) job["progress"]["t_target"] = known_end;
     if (!streaming) {
+      draw();
       std::this_thread::sleep_for(std::chrono::duration<double>(interval));
       continue;
     }
-    // the events after the version just read, as they happen, until the stream ends
+    // every event (the phase changes say where the run ends), then the new ones as they happen
     bool ended = false;
     EventStreamParser parser([&](const std::string& type, const std::string&, const std::string& data) {
       if (type == "end") {
         ended = true;
         return;
       }
+      if (type == "live") {  // the worker's fresher progress: the job document, without its spec
+        json live = json::parse(data, nullptr, false);
+        if (!live.is_object()) return;
+        if (job.contains("spec")) live["spec"] = job["spec"];
+        job = std::move(live);
+        draw();
+        return;
+      }
       const json e = json::parse(data, nullptr, false);
-      if (e.is_object() && e.contains("data")) apply_event(job, type, e["data"]);
-      draw();
+      if (!e.is_object() || !e.contains("data")) return;
+      apply_event(job, type, e["data"]);
+      last_id = std::max<std::int64_t>(last_id, e.value("version", std::int64_t{0}));
+      known_end = num(job["progress"], "t_target");
+      if (last_id >= shown_from) draw();  // from the state the job was in when watch began
     });
-    const HttpReply s = api.stream(job_path(id) + "/events?stream=1&heartbeat=5",
-                                   std::to_string(job.value("version", 0)), [&](const char* d, std::size_t n) {
+    const long live_ms = std::lround(std::max(interval, 0.1) * 1000);  // live progress every --interval
+    const HttpReply s = api.stream(job_path(id) + "/events?stream=1&heartbeat=5&live_ms=" + std::to_string(live_ms),
+                                   std::to_string(last_id), [&](const char* d, std::size_t n) {
                                      parser.feed(d, n);
                                      return !ended;
                                    });

@@ -2,6 +2,7 @@
 
 #include <httplib.h>
 
+#include <algorithm>
 #include <charconv>
 #include <chrono>
 #include <cstdint>
@@ -38,7 +39,13 @@ std::int64_t parse_int(const std::string& text, const char* field, std::int64_t 
 struct Cursor {
   std::int64_t after = 0;  // the last version sent
   Clock::time_point last_write = Clock::now();
+  Clock::time_point next_live = Clock::now();
   bool opened = false;
+};
+
+struct StreamOptions {
+  std::chrono::seconds heartbeat{15};
+  std::chrono::milliseconds live{0};  // between live progress messages; 0: none
 };
 
 std::string message(const Event& e) {
@@ -47,7 +54,7 @@ std::string message(const Event& e) {
 
 // Writes what is new since the cursor, and the end of the stream once the job is final; else
 // waits a little for new events and writes a heartbeat when one is due. False: the client is gone.
-bool send_next(JobService& svc, const std::string& id, Cursor& cursor, std::chrono::seconds heartbeat,
+bool send_next(JobService& svc, const std::string& id, Cursor& cursor, const StreamOptions& opt,
                httplib::DataSink& sink) {
   std::string out;
   if (!cursor.opened) {
@@ -66,6 +73,11 @@ bool send_next(JobService& svc, const std::string& id, Cursor& cursor, std::chro
     out += "event: end\ndata: {\"job\":\"" + id + "\",\"status\":\"" + to_string(job->job.status) +
            "\",\"last_version\":" + std::to_string(cursor.after) + "}\n\n";
   }
+  // the running worker's progress, fresher than the stored events; no id: not part of the log
+  if (!ended && opt.live.count() > 0 && Clock::now() >= cursor.next_live) {
+    if (job && job->live) out += "event: live\ndata: " + job_json(*job, false) + "\n\n";
+    cursor.next_live = Clock::now() + opt.live;
+  }
   if (!out.empty()) {
     if (!sink.write(out.data(), out.size())) return false;
     cursor.last_write = Clock::now();
@@ -75,8 +87,11 @@ bool send_next(JobService& svc, const std::string& id, Cursor& cursor, std::chro
     return true;
   }
   if (batch.size() == kBatch) return true;  // more are stored already
-  const auto beat_at = cursor.last_write + heartbeat;
-  const auto wait = std::min<Clock::duration>(kPoll, std::max<Clock::duration>(beat_at - Clock::now(), {}));
+  const auto beat_at = cursor.last_write + opt.heartbeat;
+  auto wait = std::min<Clock::duration>(kPoll, std::max<Clock::duration>(beat_at - Clock::now(), {}));
+  if (opt.live.count() > 0) {
+    wait = std::min<Clock::duration>(wait, std::max<Clock::duration>(cursor.next_live - Clock::now(), {}));
+  }
   svc.wait_for_events(id, cursor.after, std::chrono::duration_cast<std::chrono::milliseconds>(wait));
   if (Clock::now() >= beat_at) {
     static constexpr char kBeat[] = ": heartbeat\n\n";
@@ -104,16 +119,21 @@ void stream_events(JobService& svc, const httplib::Request& req, httplib::Respon
   } else if (req.has_param("after")) {
     cursor->after = parse_int(req.get_param_value("after"), "after", 0, INT64_MAX);
   }
-  const auto heartbeat = std::chrono::seconds(
+  StreamOptions opt;
+  opt.heartbeat = std::chrono::seconds(
       req.has_param("heartbeat") ? parse_int(req.get_param_value("heartbeat"), "heartbeat", 1, 300)
                                  : kDefaultHeartbeatS);
+  if (req.has_param("live_ms")) {
+    const std::int64_t ms = parse_int(req.get_param_value("live_ms"), "live_ms", 0, 60000);
+    opt.live = std::chrono::milliseconds(ms == 0 ? 0 : std::max<std::int64_t>(ms, 100));  // at most 10 a second
+  }
 
   res.set_header("Cache-Control", "no-cache");
   res.set_header("X-Accel-Buffering", "no");  // nginx: pass each message on at once
   res.set_chunked_content_provider(
-      "text/event-stream", [&svc, id, cursor, heartbeat](std::size_t, httplib::DataSink& sink) {
+      "text/event-stream", [&svc, id, cursor, opt](std::size_t, httplib::DataSink& sink) {
         try {
-          return send_next(svc, id, *cursor, heartbeat, sink);
+          return send_next(svc, id, *cursor, opt, sink);
         } catch (const std::exception&) {
           return false;  // the store failed: close; the client resumes from its last id
         }

@@ -2,7 +2,8 @@
 // GET /v1/jobs/{id}/events?stream=1: the job's events as server-sent events (text/event-stream).
 // Each event is one message whose id is the event's version, so a client that reconnects
 // with Last-Event-ID (or ?after=) gets exactly the events it missed. Comment lines keep an
-// idle stream open through proxies; the stream ends once the job is final.
+// idle stream open through proxies; the stream ends once the job is final. With ?live_ms=,
+// messages "live" without id carry the running worker's fresher progress (the job document).
 namespace httplib {
 struct Request;
 struct Response;

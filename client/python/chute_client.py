@@ -158,7 +158,7 @@ class Client:
                         failures = 0
                         if deadline is not None and time.monotonic() > deadline:
                             raise TimeoutError(f"the events of job {job_id} did not end in time")
-                        if kind == "heartbeat":
+                        if kind in ("heartbeat", "live"):  # live: progress messages, only if asked for
                             continue
                         if kind == "end":
                             return

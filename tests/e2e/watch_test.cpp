@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <chrono>
+#include <thread>
 
 #include "e2e/daemon.hpp"
 #include "server/test_util.hpp"
@@ -15,17 +16,30 @@ TEST(Watch, FollowsTheLiveEventsAndEndsWhenTheJobEndsNotAtTheNextPoll) {
   Daemon d(dir.path() / "data");
   d.start();
   auto c = d.client();
+  // the one worker is busy, so the watched job is still queued when watch begins
+  const std::string blocker = chute::e2e::post_json(c, "/v1/jobs", chute::e2e::endless_spec(30), 201)["id"];
   const std::string id = chute::e2e::post_json(c, "/v1/jobs", chute::e2e::steady_spec(31), 201)["id"];
+  chute::e2e::Finished w;
+  std::thread watcher([&] {
+    // polling every 60 s would see the end only after a minute; the job takes a few seconds
+    w = chute::e2e::run_program(CHUTE_BIN, {"watch", id, "--interval", "60", "--server", d.url()}, 120);
+  });
+  std::this_thread::sleep_for(std::chrono::milliseconds(300));
   const auto t0 = std::chrono::steady_clock::now();
-  // polling every 60 s would see the end only after a minute; the job takes a few seconds
-  const auto w = chute::e2e::run_program(CHUTE_BIN, {"watch", id, "--interval", "60", "--server", d.url()}, 120);
+  chute::e2e::post_json(c, "/v1/jobs/" + blocker + "/cancel", "", 202);
+  watcher.join();
   const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   ASSERT_EQ(w.exit_code, 0) << w.err;
   EXPECT_LT(wall, 45.0) << w.err;
   EXPECT_EQ(chute::e2e::get_json(c, "/v1/jobs/" + id)["status"], "completed");
-  EXPECT_NE(w.err.find(id + ": completed"), std::string::npos) << w.err;
-  // one line per phase (stderr is not a terminal); the transient's end is unknown, and said so
-  EXPECT_NE(w.err.find("phase transient, t = "), std::string::npos) << w.err;
-  EXPECT_NE(w.err.find("end unknown until steady (at most "), std::string::npos) << w.err;
-  EXPECT_EQ(w.err.find(" of 0.0"), std::string::npos) << w.err;
+  // one line per status and phase (stderr is not a terminal), in order
+  const auto at = [&](const std::string& s) { return w.err.find(s); };
+  ASSERT_NE(at(id + ": queued"), std::string::npos) << w.err;
+  ASSERT_NE(at("phase transient, t = "), std::string::npos) << w.err;
+  ASSERT_NE(at(id + ": completed"), std::string::npos) << w.err;
+  EXPECT_LT(at(id + ": queued"), at("phase transient"));
+  EXPECT_LT(at("phase transient"), at(id + ": completed"));
+  // the transient's end is unknown, and said so with its bound: t_start + t_transient_max + t_sample
+  EXPECT_NE(at("end unknown until steady (at most 5.0)"), std::string::npos) << w.err;
+  EXPECT_EQ(at(" of 0.0"), std::string::npos) << w.err;
 }

@@ -140,7 +140,8 @@ def test_the_served_document_is_the_committed_one(env):
 
 def test_every_documented_operation_answers_as_documented(env, tmp_path_factory):
     d, api, jobs = env
-    done, ckpt, running, queued, cancelled = (jobs[k] for k in ("done", "checkpointed", "running", "queued", "cancelled"))
+    done, ckpt, running, queued, cancelled = (
+        jobs[k] for k in ("done", "checkpointed", "running", "queued", "cancelled"))
     unknown = "0123456789abcdef"
     j = lambda i, tail="": f"/v1/jobs/{i}{tail}"  # noqa: E731
 
@@ -206,7 +207,8 @@ def test_every_documented_operation_answers_as_documented(env, tmp_path_factory)
         for template, item in DOC["paths"].items():
             for m in METHODS:
                 if m in item:
-                    status, headers, _ = lapi.call(m.upper(), template.replace("{id}", unknown), b"" if m == "post" else None)
+                    body = b"" if m == "post" else None
+                    status, headers, _ = lapi.call(m.upper(), template.replace("{id}", unknown), body)
                     assert status == 401 and "www-authenticate" in headers
         api.seen |= lapi.seen
     finally:
@@ -272,7 +274,7 @@ def query_parameters():
 
 
 # parameters that only count together with another
-COMPANION = {"heartbeat": {"stream": 1}, "Last-Event-ID": {"stream": 1}}
+COMPANION = {"heartbeat": {"stream": 1}, "live_ms": {"stream": 1}, "Last-Event-ID": {"stream": 1}}
 
 
 def bad_values(schema):
@@ -302,7 +304,7 @@ def test_bad_parameter_values_are_refused_naming_the_parameter(env, template, me
     d, api, jobs = env
     path = template.replace("{id}", jobs["done"])
 
-    @settings(max_examples=25, deadline=None, suppress_health_check=list(HealthCheck), derandomize=True)
+    @settings(max_examples=25, deadline=None, suppress_health_check=list(HealthCheck), derandomize=True, database=None)
     @given(value=bad_values(param["schema"]))
     def refused(value):
         query = dict(COMPANION.get(param["name"], {}))
@@ -319,7 +321,7 @@ def test_bad_parameter_values_are_refused_naming_the_parameter(env, template, me
     refused()
 
 
-@settings(max_examples=40, deadline=None, suppress_health_check=list(HealthCheck), derandomize=True)
+@settings(max_examples=40, deadline=None, suppress_health_check=list(HealthCheck), derandomize=True, database=None)
 @given(job_id=st.text(alphabet=string.ascii_letters + string.digits + "-_.~", min_size=1, max_size=24).filter(
     lambda s: not re.fullmatch(r"[0-9a-f]{16}", s) and s not in (".", "..")))
 def test_anything_but_sixteen_hex_digits_names_no_job(env, job_id):
@@ -332,10 +334,11 @@ def test_anything_but_sixteen_hex_digits_names_no_job(env, job_id):
 PRIORITY = deref(DOC["components"]["schemas"]["SubmitBody"])["properties"]["priority"]
 
 
-@settings(max_examples=40, deadline=None, suppress_health_check=list(HealthCheck), derandomize=True)
-@given(priority=st.one_of(st.integers(max_value=PRIORITY["minimum"] - 1), st.integers(min_value=PRIORITY["maximum"] + 1),
-                          st.floats(allow_nan=False, allow_infinity=False).filter(lambda f: f != int(f)),
-                          st.text(max_size=5), st.booleans(), st.none(), st.lists(st.integers(), max_size=2)))
+@settings(max_examples=40, deadline=None, suppress_health_check=list(HealthCheck), derandomize=True, database=None)
+@given(priority=st.one_of(
+    st.integers(max_value=PRIORITY["minimum"] - 1), st.integers(min_value=PRIORITY["maximum"] + 1),
+    st.floats(allow_nan=False, allow_infinity=False).filter(lambda f: f != int(f)),
+    st.text(max_size=5), st.booleans(), st.none(), st.lists(st.integers(), max_size=2)))
 def test_a_priority_outside_the_schema_is_refused_and_creates_nothing(env, priority):
     d, api, _ = env
     before = Client(d.url).list(limit=1)["total"]
