@@ -9,7 +9,7 @@ find_program(CHUTE_NODE NAMES node nodejs)
 function(chute_add_pytest name dir)
   add_test(NAME ${name}
            COMMAND ${CMAKE_COMMAND} -E env CHUTED=$<TARGET_FILE:chuted> OMP_WAIT_POLICY=PASSIVE
-                   PYTHONDONTWRITEBYTECODE=1
+                   PYTHONDONTWRITEBYTECODE=1 HYPOTHESIS_STORAGE_DIRECTORY=${CMAKE_BINARY_DIR}/hypothesis
                    ${CHUTE_PYTHON3} ${CMAKE_SOURCE_DIR}/scripts/pytest-or-skip.py ${dir}
            WORKING_DIRECTORY ${CMAKE_SOURCE_DIR})
   set_tests_properties(${name} PROPERTIES TIMEOUT 600 SKIP_RETURN_CODE 77)
