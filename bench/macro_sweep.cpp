@@ -38,7 +38,7 @@
 #include "chute/run_state.hpp"
 #include "chute/spec.hpp"
 #include "chute/spec_json.hpp"
-#include "svg_chart.hpp"
+#include "chute/analysis/svg_chart.hpp"
 
 namespace fs = std::filesystem;
 using nlohmann::json;

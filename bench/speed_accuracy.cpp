@@ -24,7 +24,7 @@
 #include "chute/material.hpp"
 #include "chute/particles.hpp"
 #include "chute/simulation.hpp"
-#include "svg_chart.hpp"
+#include "chute/analysis/svg_chart.hpp"
 
 namespace fs = std::filesystem;
 using namespace chute;

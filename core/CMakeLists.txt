@@ -8,7 +8,7 @@ set(CHUTE_CORE_SOURCES
   src/run.cpp
 )
 # each area lists its own sources explicitly
-foreach(area measure checkpoint)
+foreach(area measure checkpoint campaign)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${area}.cmake)
     include(${CMAKE_CURRENT_SOURCE_DIR}/${area}.cmake)  # appends to CHUTE_CORE_SOURCES
   endif()

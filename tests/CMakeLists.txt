@@ -23,7 +23,7 @@ chute_add_test(engine_tests
 )
 chute_add_test(no_allocation_tests core/no_allocation_test.cpp)
 
-foreach(area measure checkpoint server)
+foreach(area measure checkpoint server campaign)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${area}.cmake)
     include(${CMAKE_CURRENT_SOURCE_DIR}/${area}.cmake)
   endif()

@@ -1,5 +1,5 @@
 #pragma once
-// A few SVG drawing helpers for the benchmark charts: axes (linear or log), a frame with
+// A few SVG drawing helpers for the benchmark and campaign charts: axes (linear or log), a frame with
 // grid and tick labels, markers, polylines and text. Header-only; the charts decide
 // their own layout.
 #include <cmath>
