@@ -1,5 +1,5 @@
 set(CHUTE_CLIENT_SOURCES main.cpp progress_bar.cpp run_output.cpp)
-foreach(area results remote checkpoint)
+foreach(area results remote checkpoint campaign)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${area}.cmake)
     include(${CMAKE_CURRENT_SOURCE_DIR}/${area}.cmake)  # appends to CHUTE_CLIENT_SOURCES
   endif()

@@ -13,6 +13,7 @@
 
 #include "chute/run.hpp"
 #include "chute/spec.hpp"
+#include "campaign_cmds.hpp"
 #include "checkpoint_cmds.hpp"
 #include "progress_bar.hpp"
 #include "remote_cmds.hpp"
@@ -92,6 +93,7 @@ int main(int argc, char** argv) {
   const std::string cmd = argv[1];
   std::vector<std::string> args(argv + 2, argv + argc);
   if (cmd == "run") return cmd_run(args);
+  if (cmd == "campaign") return chute::cli::cmd_campaign(args);
   // `chute profiles ID` and `chute resume ID` ask the daemon; with a file or directory they are local
   if (chute::cli::is_remote_command(cmd, args)) return chute::cli::cmd_remote(cmd, args);
   if (cmd == "profiles") return chute::cli::cmd_profiles(args);
