@@ -9,6 +9,7 @@ add_library(chute_server STATIC
   run_source.cpp
   job_service.cpp
   http_api.cpp
+  campaigns.cpp
   options.cpp
 )
 target_include_directories(chute_server PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/..)

@@ -9,6 +9,7 @@
 #include <nlohmann/json.hpp>
 
 #include "chute/spec_json.hpp"
+#include "server/campaigns.hpp"
 #include "server/job_json.hpp"
 #include "server/job_service.hpp"
 #include "server/run_source.hpp"
@@ -265,6 +266,7 @@ void install_api(httplib::Server& svr, JobService& svc, const HttpOptions& opt) 
   });
 
   const std::string id = "([^/]+)";
+  if (opt.campaigns) install_campaign_routes(svr, *opt.campaigns);
   svr.Post("/v1/jobs", guarded([&svc, opt](const Request& q, Response& r) { submit(svc, opt, q, r); }));
   svr.Get("/v1/jobs", guarded([&svc](const Request& q, Response& r) { list(svc, q, r); }));
   svr.Get("/v1/jobs/" + id, guarded([&svc](const Request& q, Response& r) {

@@ -111,6 +111,9 @@ class JobService {
   void shutdown();
 
   SubmitOutcome submit(const Spec& spec, int priority);
+  /// Throws the ServiceError that submit would for a spec past the limits (campaigns check
+  /// every member before creating any).
+  void check_submittable(const Spec& spec) const { check_limits(spec); }
   std::optional<JobSnapshot> get(const std::string& id) const;
   JobPage list(std::optional<JobStatus> status, std::size_t offset, std::size_t limit) const;
   std::vector<Event> events(const std::string& id, std::int64_t after_version, std::size_t limit) const;

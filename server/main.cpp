@@ -13,6 +13,7 @@
 #include <httplib.h>
 #include <thread>
 
+#include "server/campaigns.hpp"
 #include "server/http_api.hpp"
 #include "server/job_service.hpp"
 #include "server/options.hpp"
@@ -88,7 +89,11 @@ int main(int argc, char** argv) {
     httplib::Server svr;
     const int http_threads = opt.http_threads;
     svr.new_task_queue = [http_threads] { return new httplib::ThreadPool(static_cast<std::size_t>(http_threads)); };
-    install_api(svr, service, HttpOptions{opt.max_body, token});
+    CampaignService campaigns(store, service);
+    campaigns.start();
+    HttpOptions http{opt.max_body, token};
+    http.campaigns = &campaigns;
+    install_api(svr, service, http);
     // Debian's library listens with a backlog of 5, so a burst of new connections overflows
     // it and waits a second for the SYN to be retried; keep the socket to raise the backlog.
     // Only SO_REUSEADDR: the library's default SO_REUSEPORT would let a second daemon share the port.
@@ -106,6 +111,7 @@ int main(int argc, char** argv) {
     }
     if (port < 0) {
       std::fprintf(stderr, "chuted: cannot listen on %s:%d\n", opt.host.c_str(), opt.port);
+      campaigns.shutdown();
       service.shutdown();
       return kExitFailure;
     }
@@ -126,6 +132,7 @@ int main(int argc, char** argv) {
     serving_done = true;
     pthread_kill(signal_thread.native_handle(), SIGUSR1);
     signal_thread.join();
+    campaigns.shutdown();
     service.shutdown();
     std::fprintf(stderr, "chuted: stopped\n");
     return served ? kExitOk : kExitFailure;

@@ -6,3 +6,11 @@ chute_add_test(campaign_tests
 target_link_libraries(campaign_tests PRIVATE nlohmann_json::nlohmann_json)
 target_compile_definitions(campaign_tests PRIVATE CHUTE_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 
+# campaigns through the real daemon and the real client
+chute_add_test(campaign_e2e_tests
+  e2e/daemon.cpp
+  e2e/campaign_test.cpp
+)
+target_link_libraries(campaign_e2e_tests PRIVATE chute_server httplib::httplib nlohmann_json::nlohmann_json)
+target_compile_definitions(campaign_e2e_tests PRIVATE CHUTED_BIN="$<TARGET_FILE:chuted>" CHUTE_BIN="$<TARGET_FILE:chute>")
+add_dependencies(campaign_e2e_tests chuted chute)

@@ -1,0 +1,736 @@
+#include "server/campaigns.hpp"
+
+#include <httplib.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <ctime>
+#include <sstream>
+
+#include "chute/analysis/svg_chart.hpp"
+#include "chute/spec_json.hpp"
+#include "server/job_json.hpp"
+#include "server/sha256.hpp"
+
+namespace chute::server {
+
+using nlohmann::json;
+
+namespace {
+
+constexpr const char* kCreated = "campaign_created";
+constexpr const char* kMemberAdded = "member_added";
+constexpr const char* kMemberFinished = "member_finished";
+constexpr const char* kFitPublished = "fit_published";
+constexpr const char* kCompleted = "campaign_completed";
+constexpr const char* kCancelled = "campaign_cancelled";
+constexpr const char* kResumed = "campaign_resumed";
+constexpr const char* kStreamPrefix = "campaign-";
+
+// Without a measured rate: the dense bed on one thread, docs/benchmark.md (runs T to X).
+constexpr double kFallbackRate = 1.8e7;  // particle-steps per second per thread
+
+bool member_done(JobStatus s) { return is_final(s) && s != JobStatus::cancelled; }
+
+json axes_json(const std::vector<std::pair<std::string, json>>& axes) {
+  json out = json::object();
+  for (const auto& [path, value] : axes) out[path] = value;
+  return out;
+}
+
+// "2026-12-14T17:47:03.123Z" -> seconds since the epoch; NaN when unreadable.
+double epoch_s(const std::string& t) {
+  std::tm tm{};
+  int ms = 0;
+  if (std::sscanf(t.c_str(), "%d-%d-%dT%d:%d:%d.%dZ", &tm.tm_year, &tm.tm_mon, &tm.tm_mday, &tm.tm_hour, &tm.tm_min,
+                  &tm.tm_sec, &ms) < 6) {
+    return std::nan("");
+  }
+  tm.tm_year -= 1900;
+  tm.tm_mon -= 1;
+  return static_cast<double>(timegm(&tm)) + ms / 1000.0;
+}
+
+// Steps of a member at most: the whole protocol, or its max_steps.
+double steps_bound(const Spec& s) {
+  const double t = s.protocol.t_start + s.protocol.t_transient_max + s.protocol.t_sample;
+  double steps = std::ceil(t / time_step(s));
+  if (s.numerics.max_steps) steps = std::min(steps, static_cast<double>(*s.numerics.max_steps));
+  return steps;
+}
+
+void apply_event(Campaign& c, const Event& e) {
+  const json d = json::parse(e.data);
+  c.version = e.version;
+  if (e.type == kCreated) {
+    c.id = e.stream.substr(std::string(kStreamPrefix).size());
+    c.spec_json = d.at("spec");
+    c.spec = campaign::parse_campaign(c.spec_json);
+    c.planned = d.value("members", std::size_t{0});
+    c.estimate = d.value("estimate", json(nullptr));
+    c.created_at = e.time;
+  } else if (e.type == kMemberAdded) {
+    c.members.push_back({d.at("job"), d.at("axes"), d.value("adaptive", false)});
+  } else if (e.type == kMemberFinished) {
+    c.finished[d.at("job")] = d.at("status");
+    if (c.completed) c.completed = false;  // a resumed member ended again
+  } else if (e.type == kCompleted) {
+    c.completed = true;
+    c.completed_at = e.time;
+  } else if (e.type == kCancelled) {
+    c.cancelled = true;
+  } else if (e.type == kResumed) {
+    c.cancelled = false;
+    c.completed = false;
+  }
+}
+
+json coefficient_json(const analysis::Coefficient& k) {
+  const auto num = [](double v) { return std::isfinite(v) ? json(v) : json(nullptr); };
+  json j = {{"name", k.name}, {"value", num(k.value)}, {"uncertainty", num(k.uncertainty)},
+            {"paper", k.paper ? json(*k.paper) : json(nullptr)}, {"paper_note", k.paper_note}};
+  if (k.paper && std::isfinite(k.value) && std::isfinite(k.uncertainty) && k.uncertainty > 0) {
+    j["deviation_sigma"] = (k.value - *k.paper) / k.uncertainty;
+  }
+  return j;
+}
+
+json fit_json(const analysis::CrossFit& f) {
+  const auto num = [](double v) { return std::isfinite(v) ? json(v) : json(nullptr); };
+  json coeffs = json::array(), cov = json::array(), pts = json::array(), excl = json::array();
+  for (const auto& k : f.coefficients) coeffs.push_back(coefficient_json(k));
+  for (const auto& row : f.covariance) {
+    json r = json::array();
+    for (double v : row) r.push_back(num(v));
+    cov.push_back(r);
+  }
+  for (const auto& p : f.points) {
+    pts.push_back({{"members", p.members}, {"x", num(p.x)}, {"y", num(p.y)}, {"sigma", num(p.sigma)},
+                   {"fitted", num(p.fitted)}, {"residual", num(p.y - p.fitted)}});
+  }
+  for (const auto& e : f.excluded) excl.push_back({{"member", e.member}, {"reason", e.reason}});
+  json j = {{"name", f.name},         {"law", f.law},   {"ok", f.ok},       {"coefficients", coeffs},
+            {"covariance", cov},      {"chi2", f.chi2}, {"dof", f.dof},     {"uncertainty_scale", f.scale},
+            {"x", f.x_label},         {"y", f.y_label}, {"points", pts},    {"used", f.used},
+            {"excluded", excl}};
+  if (!f.ok) j["reason"] = f.reason;
+  return j;
+}
+
+std::string csv_cell(const json& v) {
+  if (v.is_null()) return "";
+  std::string s = v.is_string() ? v.get<std::string>() : v.dump();
+  if (s.find_first_of(",\"\n") != std::string::npos) {
+    std::string q = "\"";
+    for (char ch : s) q += ch == '"' ? std::string("\"\"") : std::string(1, ch);
+    return q + "\"";
+  }
+  return s;
+}
+
+}  // namespace
+
+struct CampaignService::Row {
+  CampaignMember member;
+  std::optional<JobSnapshot> job;
+  json spec;     // canonical job spec
+  json scalars;  // the result's scalars, or null
+};
+
+CampaignService::CampaignService(EventStore& store, JobService& jobs, double poll_s)
+    : store_(store), jobs_(jobs), poll_s_(poll_s) {}
+
+CampaignService::~CampaignService() { shutdown(); }
+
+void CampaignService::start() {
+  {
+    std::lock_guard lock(mu_);
+    for (const Event& e : store_.read_all()) {
+      if (e.stream.rfind(kStreamPrefix, 0) != 0) continue;
+      Campaign& c = campaigns_[e.stream.substr(std::string(kStreamPrefix).size())];
+      apply_event(c, e);
+    }
+    stop_ = false;
+  }
+  watcher_ = std::thread([this] {
+    std::unique_lock lock(mu_);
+    while (!stop_) {
+      lock.unlock();
+      try {
+        poll();
+      } catch (const std::exception&) {
+        // a store or job-service refusal (shutting down, queue full): the next pass retries
+      }
+      lock.lock();
+      cv_.wait_for(lock, std::chrono::duration<double>(poll_s_), [this] { return stop_; });
+    }
+  });
+}
+
+void CampaignService::shutdown() {
+  {
+    std::lock_guard lock(mu_);
+    stop_ = true;
+  }
+  cv_.notify_all();
+  if (watcher_.joinable()) watcher_.join();
+}
+
+void CampaignService::append_locked(Campaign& c, const std::vector<NewEvent>& events) {
+  const std::vector<Event> stored = store_.append(stream_of(c.id), c.version, events);
+  for (const Event& e : stored) apply_event(c, e);
+}
+
+void CampaignService::add_member_locked(Campaign& c, const campaign::Member& m, bool adaptive) {
+  const SubmitOutcome out = jobs_.submit(m.spec, c.spec.priority);
+  const json axes = axes_json(m.axes);
+  const bool known = std::any_of(c.members.begin(), c.members.end(),
+                                 [&](const CampaignMember& x) { return x.job == out.job.job.id; });
+  if (known) return;
+  append_locked(c, {{kMemberAdded, json{{"job", out.job.job.id}, {"axes", axes}, {"adaptive", adaptive},
+                                        {"created", out.created}}
+                                       .dump()}});
+}
+
+json CampaignService::estimate(const std::vector<campaign::Member>& members) const {
+  // particle-steps per second per thread, measured on the jobs this daemon ran
+  std::vector<double> rates;
+  const JobTable table = jobs_.table();
+  for (const auto& [id, job] : table.jobs()) {
+    if (job.progress.steps_per_s <= 0) continue;
+    try {
+      const Spec s = parse_spec(job.spec_json);
+      rates.push_back(job.progress.steps_per_s * static_cast<double>(grain_count(s)) / std::max(1, job.threads));
+    } catch (const SpecError&) {
+    }
+  }
+  double rate = kFallbackRate;
+  std::string source = "docs/benchmark.md (dense bed, one thread); no job has run here yet";
+  if (!rates.empty()) {
+    std::nth_element(rates.begin(), rates.begin() + rates.size() / 2, rates.end());
+    rate = rates[rates.size() / 2];
+    source = "median over " + std::to_string(rates.size()) + " jobs run by this daemon";
+  }
+  double total = 0;
+  json per = json::array();
+  for (const campaign::Member& m : members) {
+    const double ps = static_cast<double>(grain_count(m.spec)) * steps_bound(m.spec);
+    total += ps / rate;
+    per.push_back(ps / rate);
+  }
+  return {{"particle_steps_per_s_per_thread", rate}, {"rate_source", source},
+          {"cpu_s_total", total},                     {"cpu_s_per_member", per},
+          {"note", "upper bounds: every member runs its whole transient budget (or max_steps)"}};
+}
+
+CampaignService::Submitted CampaignService::submit(const json& doc) {
+  const campaign::CampaignSpec spec = campaign::parse_campaign(doc);
+  const json canonical = campaign::to_json(spec);
+  const std::string id = sha256_hex(canonical.dump()).substr(0, 16);
+  const std::vector<campaign::Member> members = campaign::expand(spec);
+  for (const campaign::Member& m : members) jobs_.check_submittable(m.spec);
+  json cost = estimate(members);
+  if (spec.base.value("numerics", json::object()).value("model", "explicit") != "auto") {
+    campaign::CampaignSpec autospec = spec;
+    autospec.base["numerics"]["model"] = "auto";
+    cost["auto"] = estimate(campaign::expand(autospec))["cpu_s_total"];
+  }
+  std::lock_guard lock(mu_);
+  auto it = campaigns_.find(id);
+  if (it != campaigns_.end()) return {view_locked(it->second), false};
+  Campaign& c = campaigns_[id];
+  c.id = id;
+  try {
+    append_locked(c, {{kCreated, json{{"spec", canonical}, {"members", members.size()}, {"estimate", cost}}.dump()}});
+  } catch (...) {
+    campaigns_.erase(id);
+    throw;
+  }
+  for (const campaign::Member& m : members) add_member_locked(c, m, false);
+  return {view_locked(c), true};
+}
+
+const Campaign& CampaignService::find_locked(const std::string& id) const {
+  auto it = campaigns_.find(id);
+  if (it == campaigns_.end()) throw ServiceError(ErrorKind::not_found, "not_found", "no campaign " + id);
+  return it->second;
+}
+
+void CampaignService::step_locked(Campaign& c) {
+  if (c.cancelled) return;
+  // grid members that a crash between campaign_created and the last member_added left out
+  if (c.members.size() < c.planned) {
+    for (const campaign::Member& m : campaign::expand(c.spec)) add_member_locked(c, m, false);
+  }
+  bool all_done = true;
+  std::map<std::string, JobStatus> status;
+  for (const CampaignMember& m : c.members) {
+    const std::optional<JobSnapshot> j = jobs_.get(m.job);
+    if (!j) {
+      all_done = false;
+      continue;
+    }
+    status[m.job] = j->job.status;
+    if (!member_done(j->job.status)) {
+      all_done = false;
+    } else if (!c.finished.count(m.job)) {
+      append_locked(c, {{kMemberFinished, json{{"job", m.job}, {"status", to_string(j->job.status)}}.dump()}});
+    }
+  }
+  // the bisection: one search per group, waiting while an angle of the group is unfinished
+  if (c.spec.bisect) {
+    const campaign::BisectSpec& b = *c.spec.bisect;
+    for (const auto& group : campaign::bisect_groups(c.spec)) {
+      std::vector<campaign::AngleOutcome> outcomes;
+      for (const CampaignMember& m : c.members) {
+        bool in = true;
+        for (const auto& [path, value] : group) in = in && m.axes.value(path, json(nullptr)) == value;
+        if (!in) continue;
+        const json theta = m.axes.value(b.axis, json(nullptr));
+        if (!theta.is_number()) continue;
+        campaign::AngleOutcome o{theta.get<double>(), std::nullopt};
+        auto s = status.find(m.job);
+        if (s != status.end() && member_done(s->second)) o.phase = campaign::phase_of_status(to_string(s->second));
+        outcomes.push_back(o);
+      }
+      const campaign::BisectStep next = campaign::next_angle(outcomes, b);
+      if (next.action == campaign::BisectStep::Action::run) {
+        auto axes = group;
+        axes.emplace_back(b.axis, next.theta);
+        add_member_locked(c, campaign::make_member(c.spec, axes), true);
+        all_done = false;
+      } else if (next.action == campaign::BisectStep::Action::wait) {
+        all_done = false;
+      }
+    }
+  }
+  if (all_done && !c.completed && !c.members.empty()) {
+    const std::vector<analysis::CrossFit> f = analysis::cross_fits(records(rows(c)));
+    json summary = json::object();
+    for (const auto& x : f) {
+      json k = json::object();
+      for (const auto& co : x.coefficients) {
+        k[co.name] = {std::isfinite(co.value) ? json(co.value) : json(nullptr),
+                      std::isfinite(co.uncertainty) ? json(co.uncertainty) : json(nullptr)};
+      }
+      summary[x.name] = {{"ok", x.ok}, {"coefficients", k}};
+    }
+    json by_status = json::object();
+    for (const auto& [job, s] : status) by_status[to_string(s)] = by_status.value(to_string(s), 0) + 1;
+    append_locked(c, {{kFitPublished, json{{"fits", summary}}.dump()},
+                      {kCompleted, json{{"members", c.members.size()}, {"by_status", by_status}}.dump()}});
+  }
+}
+
+void CampaignService::poll() {
+  std::lock_guard lock(mu_);
+  for (auto& [id, c] : campaigns_) {
+    if (!c.completed) step_locked(c);
+  }
+}
+
+std::vector<CampaignService::Row> CampaignService::rows(const Campaign& c) const {
+  std::vector<Row> out;
+  for (const CampaignMember& m : c.members) {
+    Row r{m, jobs_.get(m.job), nullptr, nullptr};
+    if (r.job) {
+      r.spec = json::parse(r.job->job.spec_json);
+      auto cached = scalars_.find(m.job);
+      if (cached != scalars_.end()) {
+        r.scalars = cached->second;
+      } else if (has_final_result(r.job->job.status)) {
+        try {
+          r.scalars = json::parse(jobs_.profiles(m.job).json).value("scalars", json(nullptr));
+          scalars_[m.job] = r.scalars;
+        } catch (const std::exception&) {
+          // no readable result: the row shows no scalars
+        }
+      }
+    }
+    out.push_back(std::move(r));
+  }
+  return out;
+}
+
+std::vector<analysis::MemberRecord> CampaignService::records(const std::vector<Row>& rows) const {
+  std::vector<analysis::MemberRecord> out;
+  for (const Row& r : rows) {
+    if (!r.job) continue;
+    analysis::MemberRecord m;
+    m.id = r.member.job;
+    m.W = r.spec["geometry"]["W"];
+    m.theta = r.spec["protocol"]["theta"];
+    m.seed = r.spec["seed"];
+    m.status = to_string(r.job->job.status);
+    if (r.scalars.is_object()) {
+      for (const auto& [name, s] : r.scalars.items()) {
+        if (!s.is_object() || !s.value("value", json(nullptr)).is_number()) continue;
+        const json u = s.value("uncertainty", json(nullptr));
+        m.scalars[name] = {s["value"].get<double>(), u.is_number() ? u.get<double>() : std::nan("")};
+      }
+    }
+    out.push_back(std::move(m));
+  }
+  return out;
+}
+
+json CampaignService::view_locked(const Campaign& c) const {
+  json by_status = json::object();
+  std::size_t done = 0, workers_busy = 0;
+  double fraction = 0, wall = 0;
+  int timed = 0;
+  for (const CampaignMember& m : c.members) {
+    const std::optional<JobSnapshot> j = jobs_.get(m.job);
+    const std::string s = j ? to_string(j->job.status) : "missing";
+    by_status[s].push_back(m.job);
+    if (!j) continue;
+    if (member_done(j->job.status)) {
+      ++done;
+      fraction += 1;
+      const double w = epoch_s(j->job.finished_at) - epoch_s(j->job.started_at);
+      if (std::isfinite(w) && w >= 0) {
+        wall += w;
+        ++timed;
+      }
+    } else {
+      fraction += j->job.progress.fraction;
+      workers_busy += j->job.status == JobStatus::running;
+    }
+  }
+  const std::size_t n = c.members.size();
+  json eta = nullptr;
+  if (timed > 0 && n > 0) {
+    const int workers = std::max(1, jobs_.options().workers);
+    eta = (wall / timed) * (static_cast<double>(n) - fraction) / workers;
+  }
+  const std::string state = c.completed ? "completed" : c.cancelled ? "cancelled" : "running";
+  return {{"id", c.id},
+          {"name", c.spec.name},
+          {"state", state},
+          {"created_at", c.created_at},
+          {"completed_at", c.completed_at.empty() ? json(nullptr) : json(c.completed_at)},
+          {"members", n},
+          {"grid_members", c.planned},
+          {"adaptive_members", std::count_if(c.members.begin(), c.members.end(),
+                                             [](const CampaignMember& m) { return m.adaptive; })},
+          {"finished", done},
+          {"running", workers_busy},
+          {"progress", n ? fraction / static_cast<double>(n) : 0.0},
+          {"eta_s", eta},
+          {"eta_basis", timed ? "mean wall time of " + std::to_string(timed) + " finished members" : "none finished yet"},
+          {"members_by_status", by_status},
+          {"estimate", c.estimate},
+          {"spec", c.spec_json}};
+}
+
+json CampaignService::list() const {
+  std::lock_guard lock(mu_);
+  json out = json::array();
+  for (const auto& [id, c] : campaigns_) {
+    json v = view_locked(c);
+    v.erase("spec");
+    v.erase("members_by_status");
+    out.push_back(v);
+  }
+  return {{"campaigns", out}};
+}
+
+json CampaignService::view(const std::string& id) const {
+  std::lock_guard lock(mu_);
+  return view_locked(find_locked(id));
+}
+
+json CampaignService::table(const std::string& id) const {
+  std::lock_guard lock(mu_);
+  const Campaign& c = find_locked(id);
+  json out = json::array();
+  std::vector<std::string> axes;
+  for (const auto& a : c.spec.axes) axes.push_back(a.path);
+  if (c.spec.bisect && std::find(axes.begin(), axes.end(), c.spec.bisect->axis) == axes.end()) {
+    axes.push_back(c.spec.bisect->axis);
+  }
+  for (const Row& r : rows(c)) {
+    json row = {{"job", r.member.job},
+                {"adaptive", r.member.adaptive},
+                {"W", campaign::value_at(r.spec, "geometry.W")},
+                {"theta", campaign::value_at(r.spec, "protocol.theta")}};
+    json ax = json::object();
+    for (const std::string& a : axes) ax[a] = campaign::value_at(r.spec, a);
+    row["axes"] = ax;
+    const std::string s = r.job ? to_string(r.job->job.status) : "missing";
+    row["status"] = s;
+    row["phase"] = member_done(r.job ? r.job->job.status : JobStatus::queued)
+                       ? json(campaign::to_string(campaign::phase_of_status(s)))
+                       : json(nullptr);
+    json sc = json::object();
+    if (r.scalars.is_object()) {
+      for (const auto& [name, v] : r.scalars.items()) {
+        if (!v.is_object()) continue;
+        sc[name] = {{"value", v.value("value", json(nullptr))},
+                    {"uncertainty", v.value("uncertainty", json(nullptr))},
+                    {"unit", v.value("unit", json(""))}};
+      }
+    }
+    row["scalars"] = sc;
+    out.push_back(row);
+  }
+  return {{"campaign", c.id}, {"axes", axes}, {"rows", out}};
+}
+
+std::string CampaignService::table_csv(const std::string& id) const {
+  const json t = table(id);
+  std::set<std::string> names;
+  for (const json& r : t["rows"]) {
+    for (const auto& [name, v] : r["scalars"].items()) names.insert(name);
+  }
+  std::ostringstream o;
+  o << "job,status,phase";
+  for (const json& a : t["axes"]) o << "," << csv_cell(a);
+  for (const std::string& n : names) o << "," << n << "," << n << "_uncertainty";
+  o << "\n";
+  for (const json& r : t["rows"]) {
+    o << csv_cell(r["job"]) << "," << csv_cell(r["status"]) << "," << csv_cell(r["phase"]);
+    for (const json& a : t["axes"]) o << "," << csv_cell(r["axes"][a.get<std::string>()]);
+    for (const std::string& n : names) {
+      const json v = r["scalars"].value(n, json::object());
+      o << "," << csv_cell(v.value("value", json(nullptr))) << "," << csv_cell(v.value("uncertainty", json(nullptr)));
+    }
+    o << "\n";
+  }
+  return o.str();
+}
+
+json CampaignService::fits(const std::string& id) const {
+  std::lock_guard lock(mu_);
+  const Campaign& c = find_locked(id);
+  const std::vector<analysis::CrossFit> f = analysis::cross_fits(records(rows(c)));
+  json out = json::array();
+  for (const auto& x : f) out.push_back(fit_json(x));
+  return {{"campaign", c.id}, {"complete", c.completed}, {"theta_c", analysis::CrossFitOptions{}.theta_c},
+          {"fits", out}};
+}
+
+std::string CampaignService::figure(const std::string& id, const std::string& name) const {
+  const json f = fits(id);
+  const json t = table(id);
+  const auto fit = [&](const char* n) {
+    for (const json& x : f["fits"]) {
+      if (x["name"] == n) return x;
+    }
+    return json(nullptr);
+  };
+  const char* palette[] = {"#1f77b4", "#d62728", "#2ca02c", "#9467bd", "#ff7f0e", "#8c564b"};
+  svg::Doc doc(520, 400);
+  const double L = 70, R = 490, T = 40, B = 340;
+  std::vector<double> widths;
+  struct P {
+    double x, y, s, W;
+    std::string mark;
+  };
+  std::vector<P> pts;
+  json curve = json::array();
+  std::string xt, yt, title;
+  bool logy = false, logx = false;
+  const auto from_fit = [&](const json& x) {
+    if (x.is_null()) return;
+    xt = x["x"];
+    yt = x["y"];
+    title = x["law"].get<std::string>().substr(0, 70);
+    for (const json& p : x["points"]) {
+      if (!p["y"].is_number()) continue;
+      double W = 0;
+      for (const json& r : t["rows"]) {
+        if (r["job"] == p["members"][0] && r["W"].is_number()) W = r["W"].get<double>();
+      }
+      pts.push_back({p["x"], p["y"], p["sigma"].is_number() ? p["sigma"].get<double>() : 0.0, W, "o"});
+      if (p["fitted"].is_number()) curve.push_back({p["x"], p["fitted"]});
+    }
+  };
+  if (name == "phase_diagram") {
+    title = "phase diagram: steady (filled), intermittent (ring), jammed (cross)";
+    xt = "W/d";
+    yt = "theta [deg]";
+    for (const json& r : t["rows"]) {
+      if (!r["phase"].is_string()) continue;
+      if (!r["W"].is_number() || !r["theta"].is_number()) continue;
+      pts.push_back({r["W"].get<double>(), r["theta"].get<double>(), 0, 0, r["phase"]});
+    }
+  } else if (name == "l_over_W") {
+    from_fit(fit("l_over_W_vs_tan_theta"));
+  } else if (name == "h_over_W") {
+    from_fit(fit("tan_theta_vs_h_over_W"));
+  } else if (name == "q_star_collapse") {
+    from_fit(fit("Q_star_quadratic"));
+  } else if (name == "theta_1") {
+    from_fit(fit("theta_1_of_W"));
+    curve = json::array();
+  } else if (name == "q_star_vs_h_over_W") {
+    for (const char* n : {"Q_star_power_law_regime_I", "Q_star_power_law_regime_II"}) from_fit(fit(n));
+    curve = json::array();
+    logx = logy = true;
+  } else {
+    throw ServiceError(ErrorKind::not_found, "not_found",
+                       "no figure '" + name +
+                           "' (phase_diagram, l_over_W, h_over_W, q_star_collapse, theta_1, q_star_vs_h_over_W)");
+  }
+  if (pts.empty()) {
+    doc.text(260, 200, "no points yet for " + name, "middle", 14);
+    return doc.str();
+  }
+  double x0 = pts[0].x, x1 = x0, y0 = pts[0].y, y1 = y0;
+  for (const P& p : pts) {
+    x0 = std::min(x0, p.x);
+    x1 = std::max(x1, p.x);
+    y0 = std::min(y0, p.y - p.s);
+    y1 = std::max(y1, p.y + p.s);
+    if (std::find(widths.begin(), widths.end(), p.W) == widths.end()) widths.push_back(p.W);
+  }
+  const auto pad = [](double& a, double& b, bool log) {
+    if (log) {
+      a = a > 0 ? a / 1.3 : 1e-3;
+      b = b * 1.3;
+    } else {
+      const double m = std::max(1e-9, 0.08 * (b - a) + 1e-3 * std::fabs(b));
+      a -= m;
+      b += m;
+    }
+  };
+  pad(x0, x1, logx);
+  pad(y0, y1, logy);
+  const svg::Axis ax{x0, x1, logx, L, R}, ay{y0, y1, logy, B, T};
+  doc.frame(ax, ay, xt, yt, title);
+  std::vector<std::pair<double, double>> line;
+  for (const json& c : curve) line.push_back({ax.map(c[0]), ay.map(c[1])});
+  std::sort(line.begin(), line.end());
+  doc.polyline(line, "#444", 1.5, "5,3");
+  std::sort(widths.begin(), widths.end());
+  for (const P& p : pts) {
+    if (!ax.inside(p.x) || !ay.inside(p.y)) continue;
+    const std::size_t k = std::find(widths.begin(), widths.end(), p.W) - widths.begin();
+    const std::string col = palette[k % 6];
+    const double px = ax.map(p.x), py = ay.map(p.y);
+    if (p.s > 0 && ay.inside(p.y - p.s) && ay.inside(p.y + p.s)) doc.line(px, ay.map(p.y - p.s), px, ay.map(p.y + p.s), col);
+    if (p.mark == "sfd" || p.mark == "o") {
+      doc.circle(px, py, 4, p.mark == "sfd" ? "#2ca02c" : col);
+    } else if (p.mark == "intermittent") {
+      doc.circle(px, py, 5, "#ff7f0e");
+      doc.circle(px, py, 3, "white");
+    } else {
+      doc.line(px - 4, py - 4, px + 4, py + 4, "#d62728", 2);
+      doc.line(px - 4, py + 4, px + 4, py - 4, "#d62728", 2);
+    }
+  }
+  if (name != "phase_diagram" && name != "theta_1") {
+    for (std::size_t k = 0; k < widths.size(); ++k) {
+      doc.circle(R - 60, T + 14 + 16 * k, 4, palette[k % 6]);
+      doc.text(R - 50, T + 18 + 16 * k, "W = " + svg::fmt(widths[k]), "start", 11);
+    }
+  }
+  return doc.str();
+}
+
+json CampaignService::cancel(const std::string& id) {
+  std::lock_guard lock(mu_);
+  Campaign& c = campaigns_.at(find_locked(id).id);
+  if (c.completed) throw ServiceError(ErrorKind::conflict, "invalid_transition", "campaign " + id + " is completed");
+  int n = 0;
+  for (const CampaignMember& m : c.members) {
+    const std::optional<JobSnapshot> j = jobs_.get(m.job);
+    if (!j || (j->job.status != JobStatus::queued && j->job.status != JobStatus::running)) continue;
+    try {
+      jobs_.cancel(m.job);
+      ++n;
+    } catch (const ServiceError&) {
+      // it ended meanwhile
+    }
+  }
+  if (!c.cancelled) append_locked(c, {{kCancelled, json{{"cancelled", n}}.dump()}});
+  return view_locked(c);
+}
+
+json CampaignService::resume(const std::string& id) {
+  std::lock_guard lock(mu_);
+  Campaign& c = campaigns_.at(find_locked(id).id);
+  int n = 0;
+  for (const CampaignMember& m : c.members) {
+    const std::optional<JobSnapshot> j = jobs_.get(m.job);
+    if (!j || j->job.status != JobStatus::cancelled) continue;
+    try {
+      jobs_.resume(m.job);
+      ++n;
+    } catch (const ServiceError&) {
+    }
+  }
+  if (c.cancelled || n > 0) append_locked(c, {{kResumed, json{{"resumed", n}}.dump()}});
+  return view_locked(c);
+}
+
+// --- HTTP ---
+
+namespace {
+
+using httplib::Request;
+using httplib::Response;
+
+void reply(Response& res, int status, const std::string& body, const char* type = "application/json") {
+  res.status = status;
+  res.set_content(body, type);
+}
+
+template <class F>
+httplib::Server::Handler handle(F f) {
+  return [f](const Request& req, Response& res) {
+    try {
+      f(req, res);
+    } catch (const ServiceError& e) {
+      const int code = e.kind() == ErrorKind::not_found   ? 404
+                       : e.kind() == ErrorKind::invalid   ? 400
+                       : e.kind() == ErrorKind::unavailable ? 503
+                                                            : 409;
+      reply(res, code, error_json(e.code(), e.what(), e.field()));
+    } catch (const SpecError& e) {
+      reply(res, 400, error_json("invalid_campaign", e.reason(), e.field()));
+    }
+  };
+}
+
+std::string campaign_id(const Request& req) {
+  const std::string id = req.matches[1];
+  if (!JobService::valid_id(id)) throw ServiceError(ErrorKind::not_found, "not_found", "no campaign " + id.substr(0, 40));
+  return id;
+}
+
+}  // namespace
+
+void install_campaign_routes(httplib::Server& svr, CampaignService& cs) {
+  const std::string id = "/v1/campaigns/([^/]+)";
+  svr.Post("/v1/campaigns", handle([&cs](const Request& q, Response& r) {
+             json doc;
+             try {
+               doc = json::parse(q.body);
+             } catch (const json::parse_error& e) {
+               throw ServiceError(ErrorKind::invalid, "malformed_json", std::string("the body is not JSON: ") + e.what());
+             }
+             const CampaignService::Submitted s = cs.submit(doc);
+             r.set_header("Location", "/v1/campaigns/" + s.view["id"].get<std::string>());
+             reply(r, s.created ? 201 : 200, s.view.dump());
+           }));
+  svr.Get("/v1/campaigns", handle([&cs](const Request&, Response& r) { reply(r, 200, cs.list().dump()); }));
+  svr.Get(id, handle([&cs](const Request& q, Response& r) { reply(r, 200, cs.view(campaign_id(q)).dump()); }));
+  svr.Get(id + "/table", handle([&cs](const Request& q, Response& r) {
+            if (q.get_param_value("format") == "csv") {
+              reply(r, 200, cs.table_csv(campaign_id(q)), "text/csv");
+            } else {
+              reply(r, 200, cs.table(campaign_id(q)).dump());
+            }
+          }));
+  svr.Get(id + "/fits", handle([&cs](const Request& q, Response& r) { reply(r, 200, cs.fits(campaign_id(q)).dump()); }));
+  svr.Get(id + "/figures/([A-Za-z0-9_]+)\\.svg", handle([&cs](const Request& q, Response& r) {
+            reply(r, 200, cs.figure(campaign_id(q), q.matches[2]), "image/svg+xml");
+          }));
+  svr.Post(id + "/cancel", handle([&cs](const Request& q, Response& r) { reply(r, 202, cs.cancel(campaign_id(q)).dump()); }));
+  svr.Post(id + "/resume", handle([&cs](const Request& q, Response& r) { reply(r, 202, cs.resume(campaign_id(q)).dump()); }));
+}
+
+}  // namespace chute::server

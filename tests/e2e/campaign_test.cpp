@@ -1,0 +1,252 @@
+// Campaigns through the real daemon: a campaign of tiny members runs to its fits and
+// figures across a SIGKILL, a resubmission and a shared member create nothing, bad axes are
+// refused before anything exists, cancel and resume act on every member; and the chute
+// campaign commands against it.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <fstream>
+#include <map>
+
+#include "e2e/daemon.hpp"
+#include "server/campaigns.hpp"
+#include "server/events.hpp"
+#include "server/sqlite_store.hpp"
+#include "server/test_util.hpp"
+
+using chute::e2e::Daemon;
+using chute::e2e::get_json;
+using chute::e2e::post_json;
+using chute::e2e::wait_for;
+using nlohmann::json;
+namespace srv = chute::server;
+
+namespace {
+
+std::vector<srv::Event> stored_events(const std::filesystem::path& data) {
+  srv::SqliteEventStore store(data / "events.sqlite", srv::Durability::normal);
+  return store.read_all();
+}
+
+std::size_t count_type(const std::vector<srv::Event>& log, const std::string& stream, const std::string& type) {
+  return static_cast<std::size_t>(std::count_if(log.begin(), log.end(), [&](const srv::Event& e) {
+    return (stream.empty() || e.stream == stream) && e.type == type;
+  }));
+}
+
+// Tiny members: 150 grains, steady after t = 2, ending at t = 3.
+json campaign_doc(const std::string& name, json axes, json bisect = nullptr) {
+  json d = {{"name", name}, {"base", json::parse(chute::e2e::steady_spec(1))}, {"axes", axes}};
+  if (!bisect.is_null()) d["bisect"] = bisect;
+  return d;
+}
+
+json wait_campaign(httplib::Client& c, const std::string& id, const std::string& state, double timeout_s = 240) {
+  json v;
+  wait_for([&] {
+    v = get_json(c, "/v1/campaigns/" + id);
+    return v["state"] == state;
+  }, timeout_s);
+  return v;
+}
+
+}  // namespace
+
+// After the restart: the campaign completes, and its table, fits, figures and events hold.
+void check_after_restart(httplib::Client& c, Daemon& d, const std::string& id, const json& doc) {
+  const json done = wait_campaign(c, id, "completed");
+  ASSERT_EQ(done["state"], "completed") << done.dump() << d.log();
+  EXPECT_EQ(done["members"], 7);
+  EXPECT_EQ(done["adaptive_members"], 1);
+  EXPECT_EQ(done["finished"], 7);
+  EXPECT_DOUBLE_EQ(done["progress"].get<double>(), 1.0);
+  EXPECT_TRUE(done["eta_s"].is_number());
+
+  // the table: one row per member with its axes, status and scalars
+  const json table = get_json(c, "/v1/campaigns/" + id + "/table");
+  ASSERT_EQ(table["rows"].size(), 7u);
+  int adaptive = 0;
+  for (const json& row : table["rows"]) {
+    EXPECT_TRUE(row["axes"]["protocol.theta"].is_number());
+    EXPECT_TRUE(row["axes"]["seed"].is_number());
+    EXPECT_NE(row["status"], "queued");
+    EXPECT_TRUE(row["phase"].is_string());
+    if (row["adaptive"].get<bool>()) {
+      ++adaptive;
+      EXPECT_DOUBLE_EQ(row["axes"]["protocol.theta"].get<double>(), 44.0);
+      EXPECT_EQ(row["axes"]["seed"], 1);
+    }
+    if (row["status"] == "completed") {
+      EXPECT_TRUE(row["scalars"]["Q_star"]["value"].is_number()) << row.dump();
+    }
+  }
+  EXPECT_EQ(adaptive, 1);
+  auto csv = c.Get("/v1/campaigns/" + id + "/table?format=csv");
+  ASSERT_TRUE(csv);
+  EXPECT_EQ(csv->status, 200);
+  EXPECT_EQ(csv->get_header_value("Content-Type"), "text/csv");
+  EXPECT_EQ(std::count(csv->body.begin(), csv->body.end(), '\n'), 8);
+  EXPECT_EQ(csv->body.rfind("job,status,phase,protocol.theta,seed,", 0), 0u) << csv->body.substr(0, 200);
+  EXPECT_NE(csv->body.find("Q_star_uncertainty"), std::string::npos);
+
+  // the fits: every fit present, fitted or with its reason, excluded members with theirs
+  const json fits = get_json(c, "/v1/campaigns/" + id + "/fits");
+  std::map<std::string, json> by_name;
+  for (const json& f : fits["fits"]) by_name[f["name"]] = f;
+  for (const char* n : {"l_over_W_vs_tan_theta", "tan_theta_vs_h_over_W", "Q_star_quadratic", "theta_1_of_W",
+                        "Q_star_power_law_regime_II"}) {
+    ASSERT_TRUE(by_name.count(n)) << n;
+    const json& f = by_name[n];
+    EXPECT_TRUE(f["ok"].get<bool>() || !f["reason"].get<std::string>().empty()) << f.dump();
+    EXPECT_FALSE(f["coefficients"].empty()) << n;
+  }
+  EXPECT_EQ(by_name["l_over_W_vs_tan_theta"]["coefficients"][0]["paper"], 0.32);
+  for (const char* fig : {"phase_diagram", "l_over_W", "h_over_W", "q_star_collapse", "theta_1", "q_star_vs_h_over_W"}) {
+    auto s = c.Get("/v1/campaigns/" + id + "/figures/" + fig + ".svg");
+    ASSERT_TRUE(s);
+    EXPECT_EQ(s->status, 200) << fig;
+    EXPECT_EQ(s->get_header_value("Content-Type"), "image/svg+xml");
+    EXPECT_EQ(s->body.rfind("<svg", 0), 0u) << fig;
+    EXPECT_NE(s->body.find("</svg>"), std::string::npos) << fig;
+  }
+  EXPECT_EQ(c.Get("/v1/campaigns/" + id + "/figures/nothing.svg")->status, 404);
+
+  // the campaign's events: each once, across the crash
+  std::vector<srv::Event> log = stored_events(d.data_dir());
+  const std::string stream = srv::CampaignService::stream_of(id);
+  EXPECT_EQ(count_type(log, stream, "campaign_created"), 1u);
+  EXPECT_EQ(count_type(log, stream, "member_added"), 7u);
+  EXPECT_EQ(count_type(log, stream, "member_finished"), 7u);
+  EXPECT_EQ(count_type(log, stream, "fit_published"), 1u);
+  EXPECT_EQ(count_type(log, stream, "campaign_completed"), 1u);
+  EXPECT_EQ(count_type(log, "", "submitted"), 7u);
+
+  // resubmitted: the same campaign, nothing new
+  const std::size_t before = log.size();
+  auto r = c.Post("/v1/campaigns", doc.dump(), "application/json");
+  ASSERT_TRUE(r);
+  EXPECT_EQ(r->status, 200) << r->body;
+  EXPECT_EQ(json::parse(r->body)["id"], id);
+  // a second campaign sharing a member: the member is the same job, run once
+  const json other = post_json(c, "/v1/campaigns",
+                               campaign_doc("other", {{"protocol.theta", {55}}, {"seed", {1}}}).dump(), 201);
+  EXPECT_NE(other["id"], id);
+  const json other_done = wait_campaign(c, other["id"], "completed", 30);
+  EXPECT_EQ(other_done["state"], "completed");
+  // bad axes: refused naming the axis, nothing stored
+  r = c.Post("/v1/campaigns", campaign_doc("bad", {{"geometry.Width", {5}}}).dump(), "application/json");
+  ASSERT_TRUE(r);
+  EXPECT_EQ(r->status, 400);
+  EXPECT_EQ(json::parse(r->body)["error"]["field"], "axes.geometry.Width");
+  r = c.Post("/v1/campaigns", campaign_doc("bad", {{"protocol.theta", {45, 120}}}).dump(), "application/json");
+  EXPECT_EQ(json::parse(r->body)["error"]["field"], "axes.protocol.theta");
+  log = stored_events(d.data_dir());
+  EXPECT_EQ(count_type(log, "", "submitted"), 7u);  // the shared member was not submitted again
+  const std::string other_stream = srv::CampaignService::stream_of(other["id"]);
+  EXPECT_EQ(count_type(log, other_stream, "member_added"), 1u);
+  EXPECT_EQ(log.size() - before, static_cast<std::size_t>(std::count_if(log.begin(), log.end(), [&](const srv::Event& e) {
+              return e.stream == other_stream;
+            })));
+  EXPECT_EQ(get_json(c, "/v1/campaigns")["campaigns"].size(), 2u);
+  EXPECT_EQ(c.Get("/v1/campaigns/0123456789abcdef")->status, 404);
+}
+
+TEST(CampaignDaemon, RunsMembersAcrossASigkillToFitsFiguresAndCreatesNothingTwice) {
+  chute::test::TempDir dir;
+  Daemon d(dir.path() / "data");
+  d.start();
+  auto c = d.client();
+  // theta 45 and 55, three seeds; the bisection adds the bottom of its range (44) for seed 1
+  const json doc = campaign_doc("e2e", {{"protocol.theta", {45, 55}}, {"seed", {1, 2, 3}}},
+                                {{"from", 44}, {"to", 56}, {"tolerance", 5}, {"max_members", 4}});
+  auto r = c.Post("/v1/campaigns", doc.dump(), "application/json");
+  ASSERT_TRUE(r);
+  ASSERT_EQ(r->status, 201) << r->body;
+  const json created = json::parse(r->body);
+  const std::string id = created["id"];
+  EXPECT_EQ(r->get_header_value("Location"), "/v1/campaigns/" + id);
+  EXPECT_EQ(created["grid_members"], 6);
+  EXPECT_GT(created["estimate"]["cpu_s_total"].get<double>(), 0.0);
+  EXPECT_EQ(created["estimate"]["cpu_s_per_member"].size(), 6u);
+
+  // SIGKILL once some member has ended and the campaign has not
+  ASSERT_TRUE(wait_for([&] {
+    const json v = get_json(c, "/v1/campaigns/" + id);
+    return v["finished"].get<int>() >= 1 && v["state"] == "running";
+  }, 120)) << d.log();
+  d.kill9();
+  d.start();
+  auto c2 = d.client();
+  check_after_restart(c2, d, id, doc);
+}
+
+TEST(CampaignDaemon, CancelAndResumeActOnEveryMember) {
+  chute::test::TempDir dir;
+  Daemon d(dir.path() / "data");
+  d.start();
+  auto c = d.client();
+  json doc = {{"name", "endless"}, {"base", json::parse(chute::e2e::endless_spec(1))}, {"axes", {{"seed", {1, 2}}}}};
+  const json created = post_json(c, "/v1/campaigns", doc.dump(), 201);
+  const std::string id = created["id"];
+  ASSERT_TRUE(wait_for([&] { return get_json(c, "/v1/campaigns/" + id)["members_by_status"].contains("running"); }, 30));
+  json v = post_json(c, "/v1/campaigns/" + id + "/cancel", "", 202);
+  EXPECT_EQ(v["state"], "cancelled");
+  ASSERT_TRUE(wait_for([&] {
+    const json m = get_json(c, "/v1/campaigns/" + id)["members_by_status"];
+    return m.contains("cancelled") && m["cancelled"].size() == 2;
+  }, 30)) << get_json(c, "/v1/campaigns/" + id).dump();
+  v = post_json(c, "/v1/campaigns/" + id + "/resume", "", 202);
+  EXPECT_EQ(v["state"], "running");
+  EXPECT_FALSE(v["members_by_status"].contains("cancelled")) << v.dump();
+  post_json(c, "/v1/campaigns/" + id + "/cancel", "", 202);
+  const std::vector<srv::Event> log = stored_events(d.data_dir());
+  const std::string stream = srv::CampaignService::stream_of(id);
+  EXPECT_EQ(count_type(log, stream, "campaign_cancelled"), 2u);
+  EXPECT_EQ(count_type(log, stream, "campaign_resumed"), 1u);
+  EXPECT_GE(count_type(log, "", "resume_requested"), 2u);
+}
+
+TEST(CampaignClient, SubmitWaitStatusTableFitsAndReport) {
+  chute::test::TempDir dir;
+  Daemon d(dir.path() / "data");
+  d.start();
+  const auto chute = [&](std::vector<std::string> args) {
+    args.insert(args.begin(), "campaign");
+    args.push_back("--server");
+    args.push_back(d.url());
+    return chute::e2e::run_program(CHUTE_BIN, args, 120);
+  };
+  const std::string file = (dir.path() / "c.json").string();
+  std::ofstream(file) << campaign_doc("cli", {{"protocol.theta", {50}}, {"seed", {1, 2}}}).dump();
+  auto f = chute({"submit", file, "--wait"});
+  ASSERT_EQ(f.exit_code, 0) << f.err;
+  const std::string id = f.out.substr(0, f.out.find('\n'));
+  EXPECT_EQ(id.size(), 16u);
+  EXPECT_NE(f.err.find("estimated CPU time"), std::string::npos) << f.err;
+  EXPECT_NE(f.out.find("completed"), std::string::npos) << f.out;
+  f = chute({"status", id});
+  EXPECT_EQ(f.exit_code, 0);
+  EXPECT_NE(f.out.find("finished 2"), std::string::npos) << f.out;
+  f = chute({"table", id, "--csv"});
+  EXPECT_EQ(f.exit_code, 0);
+  EXPECT_EQ(std::count(f.out.begin(), f.out.end(), '\n'), 3);
+  f = chute({"fits", id});
+  EXPECT_EQ(f.exit_code, 0);
+  EXPECT_NE(f.out.find("l_over_W_vs_tan_theta"), std::string::npos) << f.out;
+  const auto out = dir.path() / "report";
+  f = chute({"report", id, "-o", out.string()});
+  ASSERT_EQ(f.exit_code, 0) << f.err;
+  for (const char* name : {"report.md", "table.csv", "fits.json", "phase_diagram.svg", "l_over_W.svg"}) {
+    EXPECT_TRUE(std::filesystem::is_regular_file(out / name)) << name;
+  }
+  std::ifstream md(out / "report.md");
+  const std::string text((std::istreambuf_iterator<char>(md)), std::istreambuf_iterator<char>());
+  EXPECT_NE(text.find("| l_over_W_vs_tan_theta | mu_b_l |"), std::string::npos) << text;
+  EXPECT_NE(text.find("| 0.32 |"), std::string::npos);
+  // a bad axis is refused by the client, naming it, exit 3
+  std::ofstream(file) << campaign_doc("bad", {{"geometry.Width", {5}}}).dump();
+  f = chute({"submit", file});
+  EXPECT_EQ(f.exit_code, 3);
+  EXPECT_NE(f.err.find("axes.geometry.Width"), std::string::npos) << f.err;
+  EXPECT_EQ(chute({"status", "0123456789abcdef"}).exit_code, 6);
+}
