@@ -14,3 +14,7 @@ chute_add_test(campaign_e2e_tests
 target_link_libraries(campaign_e2e_tests PRIVATE chute_server httplib::httplib nlohmann_json::nlohmann_json)
 target_compile_definitions(campaign_e2e_tests PRIVATE CHUTED_BIN="$<TARGET_FILE:chuted>" CHUTE_BIN="$<TARGET_FILE:chute>")
 add_dependencies(campaign_e2e_tests chuted chute)
+
+# the campaign service on an in-memory store
+chute_add_test(campaign_server_tests server/campaign_service_test.cpp)
+target_link_libraries(campaign_server_tests PRIVATE chute_server nlohmann_json::nlohmann_json)
