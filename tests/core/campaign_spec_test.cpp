@@ -15,15 +15,16 @@ namespace {
 
 json doc(const char* text) { return json::parse(text); }
 
-// The field a refused campaign names.
-std::string refused_field(const json& d) {
+// The field a refused campaign names, and the whole message.
+std::pair<std::string, std::string> refusal(const json& d) {
   try {
     parse_campaign(d);
   } catch (const chute::SpecError& e) {
-    return e.field();
+    return {e.field(), e.what()};
   }
-  return "(accepted)";
+  return {"(accepted)", ""};
 }
+std::string refused_field(const json& d) { return refusal(d).first; }
 
 }  // namespace
 
@@ -87,23 +88,15 @@ TEST(CampaignSpec, BadAxesAreRefusedNamingTheAxis) {
 
 TEST(CampaignSpec, APerValueValidAxisCanStillBeRefusedAsACombination) {
   // each value is valid alone on the base; W = 1.1 with polydispersity 0.2 is not (W > 1 + p)
-  try {
-    parse_campaign(doc(R"({"name": "x", "base": {"geometry": {"polydispersity": 0}},
-        "axes": {"geometry.W": [1.1, 10], "geometry.polydispersity": [0, 0.2]}})"));
-    FAIL() << "accepted";
-  } catch (const chute::SpecError& e) {
-    EXPECT_EQ(e.field(), "axes.geometry.W");
-    EXPECT_NE(std::string(e.what()).find("geometry.polydispersity = 0.2"), std::string::npos) << e.what();
-  }
+  auto [field, what] = refusal(doc(R"({"name": "x", "base": {"geometry": {"polydispersity": 0}},
+      "axes": {"geometry.W": [1.1, 10], "geometry.polydispersity": [0, 0.2]}})"));
+  EXPECT_EQ(field, "axes.geometry.W");
+  EXPECT_NE(what.find("geometry.polydispersity = 0.2"), std::string::npos) << what;
   // a refused field that no axis sets (Lx too short for the cut-off of p = 0.9 and skin 1)
-  try {
-    parse_campaign(doc(R"({"name": "x", "base": {"geometry": {"Lx": 4.5}},
-        "axes": {"geometry.polydispersity": [0.2, 0.9], "numerics.skin": [0.2, 1.0]}})"));
-    FAIL() << "accepted";
-  } catch (const chute::SpecError& e) {
-    EXPECT_EQ(e.field(), "axes");
-    EXPECT_NE(std::string(e.what()).find("geometry.Lx"), std::string::npos) << e.what();
-  }
+  std::tie(field, what) = refusal(doc(R"({"name": "x", "base": {"geometry": {"Lx": 4.5}},
+      "axes": {"geometry.polydispersity": [0.2, 0.9], "numerics.skin": [0.2, 1.0]}})"));
+  EXPECT_EQ(field, "axes");
+  EXPECT_NE(what.find("geometry.Lx"), std::string::npos) << what;
 }
 
 TEST(CampaignSpec, PaperPresetHoldsThePapersGrid) {

@@ -17,20 +17,15 @@
 using chute::e2e::Daemon;
 using chute::e2e::get_json;
 using chute::e2e::post_json;
-using chute::e2e::wait_for;
 using nlohmann::json;
-namespace srv = chute::server;
 
 namespace {
 
-std::vector<srv::Event> stored_events(const std::filesystem::path& data) {
-  srv::SqliteEventStore store(data / "events.sqlite", srv::Durability::normal);
-  return store.read_all();
-}
-
-std::size_t count_type(const std::vector<srv::Event>& log, const std::string& stream, const std::string& type) {
-  return static_cast<std::size_t>(std::count_if(log.begin(), log.end(), [&](const srv::Event& e) {
-    return (stream.empty() || e.stream == stream) && e.type == type;
+// Events of `type` (any when empty) in the daemon's store, of `stream` (any when empty).
+std::size_t stored(const std::filesystem::path& data, const std::string& stream, const std::string& type) {
+  const auto log = chute::server::SqliteEventStore(data / "events.sqlite", chute::server::Durability::normal).read_all();
+  return static_cast<std::size_t>(std::count_if(log.begin(), log.end(), [&](const chute::server::Event& e) {
+    return (stream.empty() || e.stream == stream) && (type.empty() || e.type == type);
   }));
 }
 
@@ -43,7 +38,7 @@ json campaign_doc(const std::string& name, json axes, json bisect = nullptr) {
 
 json wait_campaign(httplib::Client& c, const std::string& id, const std::string& state, double timeout_s = 240) {
   json v;
-  wait_for([&] {
+  chute::e2e::wait_for([&] {
     v = get_json(c, "/v1/campaigns/" + id);
     return v["state"] == state;
   }, timeout_s);
@@ -112,17 +107,17 @@ void check_after_restart(httplib::Client& c, Daemon& d, const std::string& id, c
   EXPECT_EQ(c.Get("/v1/campaigns/" + id + "/figures/nothing.svg")->status, 404);
 
   // the campaign's events: each once, across the crash
-  std::vector<srv::Event> log = stored_events(d.data_dir());
-  const std::string stream = srv::CampaignService::stream_of(id);
-  EXPECT_EQ(count_type(log, stream, "campaign_created"), 1u);
-  EXPECT_EQ(count_type(log, stream, "member_added"), 7u);
-  EXPECT_EQ(count_type(log, stream, "member_finished"), 7u);
-  EXPECT_EQ(count_type(log, stream, "fit_published"), 1u);
-  EXPECT_EQ(count_type(log, stream, "campaign_completed"), 1u);
-  EXPECT_EQ(count_type(log, "", "submitted"), 7u);
+  const std::filesystem::path data = d.data_dir();
+  const std::string stream = chute::server::CampaignService::stream_of(id);
+  EXPECT_EQ(stored(data, stream, "campaign_created"), 1u);
+  EXPECT_EQ(stored(data, stream, "member_added"), 7u);
+  EXPECT_EQ(stored(data, stream, "member_finished"), 7u);
+  EXPECT_EQ(stored(data, stream, "fit_published"), 1u);
+  EXPECT_EQ(stored(data, stream, "campaign_completed"), 1u);
+  EXPECT_EQ(stored(data, "", "submitted"), 7u);
 
   // resubmitted: the same campaign, nothing new
-  const std::size_t before = log.size();
+  const std::size_t before = stored(data, "", "");
   auto r = c.Post("/v1/campaigns", doc.dump(), "application/json");
   ASSERT_TRUE(r);
   EXPECT_EQ(r->status, 200) << r->body;
@@ -140,13 +135,11 @@ void check_after_restart(httplib::Client& c, Daemon& d, const std::string& id, c
   EXPECT_EQ(json::parse(r->body)["error"]["field"], "axes.geometry.Width");
   r = c.Post("/v1/campaigns", campaign_doc("bad", {{"protocol.theta", {45, 120}}}).dump(), "application/json");
   EXPECT_EQ(json::parse(r->body)["error"]["field"], "axes.protocol.theta");
-  log = stored_events(d.data_dir());
-  EXPECT_EQ(count_type(log, "", "submitted"), 7u);  // the shared member was not submitted again
-  const std::string other_stream = srv::CampaignService::stream_of(other["id"]);
-  EXPECT_EQ(count_type(log, other_stream, "member_added"), 1u);
-  EXPECT_EQ(log.size() - before, static_cast<std::size_t>(std::count_if(log.begin(), log.end(), [&](const srv::Event& e) {
-              return e.stream == other_stream;
-            })));
+  EXPECT_EQ(stored(data, "", "submitted"), 7u);  // the shared member was not submitted again
+  const std::string other_stream = chute::server::CampaignService::stream_of(other["id"]);
+  EXPECT_EQ(stored(data, other_stream, "member_added"), 1u);
+  // everything stored since the resubmission is the second campaign's own stream
+  EXPECT_EQ(stored(data, "", "") - before, stored(data, other_stream, ""));
   EXPECT_EQ(get_json(c, "/v1/campaigns")["campaigns"].size(), 2u);
   EXPECT_EQ(c.Get("/v1/campaigns/0123456789abcdef")->status, 404);
 }
@@ -170,7 +163,7 @@ TEST(CampaignDaemon, RunsMembersAcrossASigkillToFitsFiguresAndCreatesNothingTwic
   EXPECT_EQ(created["estimate"]["cpu_s_per_member"].size(), 6u);
 
   // SIGKILL once some member has ended and the campaign has not
-  ASSERT_TRUE(wait_for([&] {
+  ASSERT_TRUE(chute::e2e::wait_for([&] {
     const json v = get_json(c, "/v1/campaigns/" + id);
     return v["finished"].get<int>() >= 1 && v["state"] == "running";
   }, 120)) << d.log();
@@ -188,10 +181,10 @@ TEST(CampaignDaemon, CancelAndResumeActOnEveryMember) {
   json doc = {{"name", "endless"}, {"base", json::parse(chute::e2e::endless_spec(1))}, {"axes", {{"seed", {1, 2}}}}};
   const json created = post_json(c, "/v1/campaigns", doc.dump(), 201);
   const std::string id = created["id"];
-  ASSERT_TRUE(wait_for([&] { return get_json(c, "/v1/campaigns/" + id)["members_by_status"].contains("running"); }, 30));
+  ASSERT_TRUE(chute::e2e::wait_for([&] { return get_json(c, "/v1/campaigns/" + id)["members_by_status"].contains("running"); }, 30));
   json v = post_json(c, "/v1/campaigns/" + id + "/cancel", "", 202);
   EXPECT_EQ(v["state"], "cancelled");
-  ASSERT_TRUE(wait_for([&] {
+  ASSERT_TRUE(chute::e2e::wait_for([&] {
     const json m = get_json(c, "/v1/campaigns/" + id)["members_by_status"];
     return m.contains("cancelled") && m["cancelled"].size() == 2;
   }, 30)) << get_json(c, "/v1/campaigns/" + id).dump();
@@ -199,11 +192,11 @@ TEST(CampaignDaemon, CancelAndResumeActOnEveryMember) {
   EXPECT_EQ(v["state"], "running");
   EXPECT_FALSE(v["members_by_status"].contains("cancelled")) << v.dump();
   post_json(c, "/v1/campaigns/" + id + "/cancel", "", 202);
-  const std::vector<srv::Event> log = stored_events(d.data_dir());
-  const std::string stream = srv::CampaignService::stream_of(id);
-  EXPECT_EQ(count_type(log, stream, "campaign_cancelled"), 2u);
-  EXPECT_EQ(count_type(log, stream, "campaign_resumed"), 1u);
-  EXPECT_GE(count_type(log, "", "resume_requested"), 2u);
+  const std::filesystem::path data = d.data_dir();
+  const std::string stream = chute::server::CampaignService::stream_of(id);
+  EXPECT_EQ(stored(data, stream, "campaign_cancelled"), 2u);
+  EXPECT_EQ(stored(data, stream, "campaign_resumed"), 1u);
+  EXPECT_GE(stored(data, "", "resume_requested"), 2u);
 }
 
 TEST(CampaignClient, SubmitWaitStatusTableFitsAndReport) {

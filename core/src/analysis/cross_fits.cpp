@@ -89,6 +89,18 @@ LinearFit straight_line(CrossFit& f, const std::vector<MergedPoint>& pts, const 
   return lf;
 }
 
+// Whether a straight-line fit succeeded with a positive slope; else f.reason says why
+// (`why` with % replaced by the slope).
+bool rising(CrossFit& f, const LinearFit& lf, const std::string& why) {
+  if (!lf.ok) {
+    f.reason = lf.reason;
+    return false;
+  }
+  if (lf.p[1] > 0) return true;
+  f.reason = why.substr(0, why.find('%')) + num(lf.p[1]) + why.substr(why.find('%') + 1);
+  return false;
+}
+
 // l/W or h/W = (tan theta - mu_b)/mu_w: the line y = a + b tan theta gives mu_w = 1/b, mu_b = -a/b.
 CrossFit friction_fit(const std::vector<MemberRecord>& members, const std::string& scalar, double theta_min,
                       const char* name, const char* law, const char* b_name, const char* w_name, double b_paper,
@@ -115,15 +127,8 @@ CrossFit friction_fit(const std::vector<MemberRecord>& members, const std::strin
   }
   const LinearFit lf = straight_line(f, pts, x, y, s);
   f.coefficients = {{b_name, kNaNd, kNaNd, b_paper, note}, {w_name, kNaNd, kNaNd, w_paper, note}};
-  if (!lf.ok) {
-    f.reason = lf.reason;
-    return f;
-  }
+  if (!rising(f, lf, "the fitted slope is not positive (%): no friction coefficients")) return f;
   const double a = lf.p[0], b = lf.p[1];
-  if (!(b > 0)) {
-    f.reason = "the fitted slope is not positive (" + num(b) + "): no friction coefficients";
-    return f;
-  }
   const std::vector<std::vector<double>> J = {{-1.0 / b, a / (b * b)}, {0.0, -1.0 / (b * b)}};
   f.covariance = propagate(J, lf.cov);
   f.coefficients[0].value = -a / b;
@@ -298,15 +303,8 @@ CrossFit fit_q_star_quadratic(const std::vector<MemberRecord>& members, const Cr
   f.coefficients = {{"A", kNaNd, kNaNd, std::nullopt, "the paper gives the quadratic form, not its coefficient"},
                     {"theta_q", kNaNd, kNaNd, std::nullopt,
                      "the paper writes the law with tan theta_1; compare with theta_1(W) [deg]"}};
-  if (!lf.ok) {
-    f.reason = lf.reason;
-    return f;
-  }
+  if (!rising(f, lf, "sqrt(Q*) does not grow with tan theta (slope %)")) return f;
   const double a = lf.p[0], b = lf.p[1];
-  if (!(b > 0)) {
-    f.reason = "sqrt(Q*) does not grow with tan theta (slope " + num(b) + ")";
-    return f;
-  }
   const double t = -a / b;
   const double dtheta = 180.0 / kPi / (1 + t * t);  // d theta_q / d tan theta_q [deg]
   const std::vector<std::vector<double>> J = {{0.0, 2 * b}, {-dtheta / b, dtheta * a / (b * b)}};
