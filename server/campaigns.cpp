@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstdio>
 #include <ctime>
 #include <sstream>
 
@@ -146,10 +147,20 @@ CampaignService::~CampaignService() { shutdown(); }
 void CampaignService::start() {
   {
     std::lock_guard lock(mu_);
+    std::set<std::string> unreadable;
     for (const Event& e : store_.read_all()) {
       if (e.stream.rfind(kStreamPrefix, 0) != 0) continue;
-      Campaign& c = campaigns_[e.stream.substr(std::string(kStreamPrefix).size())];
-      apply_event(c, e);
+      const std::string id = e.stream.substr(std::string(kStreamPrefix).size());
+      if (unreadable.count(id)) continue;
+      try {
+        apply_event(campaigns_[id], e);
+      } catch (const std::exception& ex) {
+        // a document this version refuses (or a damaged event): the campaign is left out,
+        // its members stay ordinary jobs
+        std::fprintf(stderr, "chuted: campaign %s left out: %s\n", id.c_str(), ex.what());
+        campaigns_.erase(id);
+        unreadable.insert(id);
+      }
     }
     stop_ = false;
   }
@@ -604,6 +615,18 @@ std::string CampaignService::figure(const std::string& id, const std::string& na
   for (const json& c : curve) line.push_back({ax.map(c[0]), ay.map(c[1])});
   std::sort(line.begin(), line.end());
   doc.polyline(line, "#444", 1.5, "5,3");
+  if (name == "phase_diagram") {  // the theta_1 brackets, and the dashed theta_1(W) through their middles
+    std::vector<std::pair<double, double>> mids;
+    const json t1 = fit("theta_1_of_W");
+    for (const json& p : t1.is_null() ? json::array() : t1["points"]) {
+      const double W = p["x"], mid = p["y"], half = p["sigma"];
+      if (!ax.inside(W)) continue;
+      doc.line(ax.map(W) + 8, ay.map(mid - half), ax.map(W) + 8, ay.map(mid + half), "#1f77b4", 2);
+      mids.push_back({ax.map(W) + 8, ay.map(mid)});
+    }
+    std::sort(mids.begin(), mids.end());
+    doc.polyline(mids, "#1f77b4", 1.5, "5,3");
+  }
   std::sort(widths.begin(), widths.end());
   for (const P& p : pts) {
     if (!ax.inside(p.x) || !ay.inside(p.y)) continue;
