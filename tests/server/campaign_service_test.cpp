@@ -109,3 +109,22 @@ TEST_F(CampaignServiceTest, LimitsAndBadAxesRefuseTheWholeCampaignBeforeAnything
   EXPECT_TRUE(store_.read_all().empty());
   EXPECT_EQ(cs.list()["campaigns"].size(), 0u);
 }
+
+TEST_F(CampaignServiceTest, CostEstimateIsGrainsTimesStepsOverTheRateAndStoredAtCreation) {
+  auto js = jobs();
+  CampaignService cs(store_, *js, 60.0);
+  cs.start();
+  const json e = cs.submit(doc()).view["estimate"];
+  // no job has run here: the benchmark's dense-bed rate; 150 grains, max_steps 1500
+  const double rate = e["particle_steps_per_s_per_thread"];
+  EXPECT_DOUBLE_EQ(rate, 1.8e7);
+  ASSERT_EQ(e["cpu_s_per_member"].size(), 3u);
+  for (const json& s : e["cpu_s_per_member"]) EXPECT_DOUBLE_EQ(s.get<double>(), 150.0 * 1500 / rate);
+  EXPECT_DOUBLE_EQ(e["cpu_s_total"].get<double>(), 3 * 150.0 * 1500 / rate);
+  EXPECT_LE(e["auto"].get<double>(), e["cpu_s_total"].get<double>());
+  // the estimate is in the campaign_created event
+  const auto log = store_.read_all();
+  ASSERT_FALSE(log.empty());
+  EXPECT_EQ(log[0].type, "campaign_created");
+  EXPECT_EQ(json::parse(log[0].data)["estimate"], e);
+}
