@@ -4,6 +4,7 @@
 #include <string>
 #include <vector>
 
+#include "campaign_cmds.hpp"
 #include "checkpoint_cmds.hpp"
 #include "exit_codes.hpp"
 #include "remote_cmds.hpp"
@@ -47,6 +48,7 @@ int main(int argc, char** argv) {
   const std::string cmd = argv[1];
   std::vector<std::string> args(argv + 2, argv + argc);
   if (cmd == "run") return cmd_run(args);
+  if (cmd == "campaign") return chute::cli::cmd_campaign(args);
   // `chute profiles ID` and `chute resume ID` ask the daemon; with a file or directory they are local
   if (is_remote_command(cmd, args)) return cmd_remote(cmd, args);
   if (cmd == "profiles") return cmd_profiles(args);

@@ -21,6 +21,7 @@ add_library(chute_server STATIC
   http_stream.cpp
   openapi_route.cpp
   ${CMAKE_CURRENT_BINARY_DIR}/openapi_document.cpp
+  campaigns.cpp
   options.cpp
 )
 target_include_directories(chute_server PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/..)

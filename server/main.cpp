@@ -12,6 +12,7 @@
 #include <cstring>
 #include <thread>
 
+#include "server/campaigns.hpp"
 #include "server/http_api.hpp"
 #include "server/http_front.hpp"
 #include "server/job_service.hpp"
@@ -110,10 +111,15 @@ int main(int argc, char** argv) {
     limits.max_body = opt.max_body;
     raise_descriptor_limit(limits.max_connections);
     HttpServer svr(limits);
-    install_api(svr, service, HttpOptions{opt.max_body, token});
+    CampaignService campaigns(store, service);
+    campaigns.start();
+    HttpOptions http{opt.max_body, token};
+    http.campaigns = &campaigns;
+    install_api(svr, service, http);
     const int port = svr.bind(opt.host, opt.port);
     if (port < 0) {
       std::fprintf(stderr, "chuted: cannot listen on %s:%d: %s\n", opt.host.c_str(), opt.port, std::strerror(errno));
+      campaigns.shutdown();
       service.shutdown();
       return kExitFailure;
     }
@@ -130,6 +136,7 @@ int main(int argc, char** argv) {
     const bool served = svr.serve();
     pthread_kill(signal_thread.native_handle(), SIGUSR1);
     signal_thread.join();
+    campaigns.shutdown();
     service.shutdown();
     std::fprintf(stderr, "chuted: stopped\n");
     return served ? kExitOk : kExitFailure;

@@ -41,3 +41,11 @@ chute_add_test(measure_tests
 )
 target_include_directories(measure_tests PRIVATE ${PROJECT_SOURCE_DIR}/client)
 chute_add_test(measure_no_allocation_tests measure_no_allocation_test.cpp)
+
+# campaigns: member grids, the theta_1 bisection, the cross-run fits (pure, in core)
+chute_add_test(campaign_tests
+  campaign_spec_test.cpp
+  campaign_cross_fits_test.cpp
+)
+target_link_libraries(campaign_tests PRIVATE nlohmann_json::nlohmann_json)
+target_compile_definitions(campaign_tests PRIVATE CHUTE_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
