@@ -11,3 +11,21 @@ build_target() {
     exit 1
   fi
 }
+
+# parse_options "USAGE" NAME... -- "$@": each "--NAME VALUE" of the arguments after "--" sets
+# the shell variable NAME to VALUE (NAME among those listed); anything else prints
+# "usage: SCRIPT USAGE" and exits 2.
+parse_options() {
+  local usage="$1" names=() name ok
+  shift
+  while [ "$1" != "--" ]; do names+=("$1"); shift; done
+  shift
+  while [ $# -gt 0 ]; do
+    ok=0
+    for name in "${names[@]}"; do
+      if [ "$1" = "--$name" ] && [ $# -ge 2 ]; then printf -v "$name" '%s' "$2"; ok=1; fi
+    done
+    if [ "$ok" = 0 ]; then echo "usage: $0 $usage" >&2; exit 2; fi
+    shift 2
+  done
+}

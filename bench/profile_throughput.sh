@@ -11,17 +11,8 @@ state=dense
 steps=1000
 threads=1
 build="$root/build-bench"
-while [ $# -gt 0 ]; do
-  case "$1" in
-    --state) state="$2"; shift 2 ;;
-    --steps) steps="$2"; shift 2 ;;
-    --threads) threads="$2"; shift 2 ;;
-    --build) build="$2"; shift 2 ;;
-    *) echo "usage: $0 [--state dense|dilute] [--steps S] [--threads T] [--build DIR]" >&2; exit 2 ;;
-  esac
-done
-
 . "$root/bench/lib.sh"
+parse_options "[--state dense|dilute] [--steps S] [--threads T] [--build DIR]" state steps threads build -- "$@"
 build_target "$build" chute_throughput
 exe="$build/bench/chute_throughput"
 run=("$exe" --states "$state" --threads "$threads" --repeat 1 --steps "$steps")

@@ -22,15 +22,8 @@ steps=2000
 repeat=3
 build="$root/build-bench"
 cache=""
-while [ $# -gt 0 ]; do
-  case "$1" in
-    --steps) steps="$2"; shift 2 ;;
-    --repeat) repeat="$2"; shift 2 ;;
-    --build) build="$2"; shift 2 ;;
-    --cache) cache="$2"; shift 2 ;;
-    *) echo "usage: $0 [--steps S] [--repeat R] [--build DIR] [--cache DIR]" >&2; exit 2 ;;
-  esac
-done
+. "$root/bench/lib.sh"
+parse_options "[--steps S] [--repeat R] [--build DIR] [--cache DIR]" steps repeat build cache -- "$@"
 cache="${cache:-$build/bench/throughput-cache}"
 
 # tools: LAMMPS with GRANULAR, Open MPI for two ranks
@@ -45,7 +38,6 @@ if [ ${#missing[@]} -gt 0 ]; then
 fi
 
 # build
-. "$root/bench/lib.sh"
 build_target "$build" chute_throughput
 exe="$build/bench/chute_throughput"
 

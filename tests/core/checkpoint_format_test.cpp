@@ -55,6 +55,16 @@ std::pair<CheckpointCheck, std::string> refusal(const fs::path& file, std::optio
 
 bool contains(const std::string& s, const std::string& part) { return s.find(part) != std::string::npos; }
 
+// The exit status and the output (stdout and stderr, as `cmd` redirects them) of a command.
+std::pair<int, std::string> run_command(const std::string& cmd) {
+  FILE* p = popen(cmd.c_str(), "r");
+  if (!p) return {-1, "popen failed"};
+  std::string out;
+  char buf[4096];
+  while (std::size_t k = std::fread(buf, 1, sizeof buf, p)) out.append(buf, k);
+  return {pclose(p), out};
+}
+
 // The file is refused by the check `want`, with a message that holds `text`.
 void expect_refused(const fs::path& file, CheckpointCheck want, const std::string& text,
                     std::optional<std::uint64_t> hash = {}) {
@@ -208,12 +218,8 @@ TEST(CheckpointFile, H5dumpReadsIt) {
   }
   const Written w = small_checkpoint();
   const std::string cmd = std::string(CHUTE_H5DUMP) + " -H -A " + w.file.string() + " 2>&1";
-  FILE* p = popen(cmd.c_str(), "r");
-  ASSERT_NE(p, nullptr);
-  std::string out;
-  char buf[4096];
-  while (std::size_t k = std::fread(buf, 1, sizeof buf, p)) out.append(buf, k);
-  EXPECT_EQ(pclose(p), 0) << out;
+  const auto [status, out] = run_command(cmd);
+  EXPECT_EQ(status, 0) << out;
   for (const char* part : {"GROUP \"h5md\"", "GROUP \"particles\"", "GROUP \"grains\"", "GROUP \"position\"",
                            "DATASET \"value\"", "ATTRIBUTE \"version\"", "GROUP \"contacts\"", "GROUP \"state\"",
                            "GROUP \"sampler\"", "GROUP \"spec\""}) {
@@ -249,12 +255,8 @@ assert "%016x" % fnv1a64("".join(sorted(lines)).encode()) == f.attrs["digest"].d
 print(f["/particles/grains/position/value"].shape, int(f["/particles/grains/position/step"][0]), len(lines))
 )";
   const std::string cmd = std::string(python) + " " + script.string() + " " + w.file.string() + " 2>&1";
-  FILE* p = popen(cmd.c_str(), "r");
-  ASSERT_NE(p, nullptr);
-  std::string out;
-  char buf[4096];
-  while (std::size_t k = std::fread(buf, 1, sizeof buf, p)) out.append(buf, k);
-  EXPECT_EQ(pclose(p), 0) << out;
+  const auto [status, out] = run_command(cmd);
+  EXPECT_EQ(status, 0) << out;
   const std::string frame = "(1, " + std::to_string(w.state.particles.n) + ", 3) " + std::to_string(w.state.step);
   EXPECT_TRUE(contains(out, frame)) << out;
 }

@@ -195,6 +195,16 @@ TEST(Checkpointer, ResumeFallsBackPastADamagedNewestFile) {
   EXPECT_EQ(r.run->simulation().step_count(), 1500u);
 }
 
+// A Checkpointer of `run` on `dir` is refused with a message that holds `why`.
+static void expect_checkpointer_refused(chute::Run& run, const fs::path& dir, const std::string& why) {
+  try {
+    Checkpointer ck(run, CheckpointOptions::from_spec(run.spec(), dir));
+    ADD_FAILURE() << "accepted " << dir << " (expected: " << why << ")";
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find(why), std::string::npos) << e.what();
+  }
+}
+
 // open_or_resume, the daemon's way to a job's Run: fresh in an empty directory; in one that
 // holds checkpoints of the spec, continued from the newest; a directory of only another
 // spec's files starts afresh and sets them aside.
@@ -236,12 +246,7 @@ TEST(Checkpointer, RefusesADirectoryOfAnotherSpec) {
   Spec other = one;
   other.seed = 4;
   chute::Run run(other);
-  try {
-    Checkpointer ck(run, CheckpointOptions::from_spec(other, dir));
-    FAIL() << "accepted a directory of another spec";
-  } catch (const std::runtime_error& e) {
-    EXPECT_NE(std::string(e.what()).find("not of this run's spec"), std::string::npos) << e.what();
-  }
+  expect_checkpointer_refused(run, dir, "not of this run's spec");
 }
 
 TEST(Checkpointer, FreshRunRefusesADirectoryWithLaterCheckpoints) {
@@ -254,12 +259,7 @@ TEST(Checkpointer, FreshRunRefusesADirectoryWithLaterCheckpoints) {
     ASSERT_EQ(run.execute(), Status::capped);
   }
   chute::Run fresh(spec);
-  try {
-    Checkpointer ck(fresh, CheckpointOptions::from_spec(spec, dir));
-    FAIL() << "a fresh run would have mixed its checkpoints with a later run's";
-  } catch (const std::runtime_error& e) {
-    EXPECT_NE(std::string(e.what()).find("later than this run's step 0"), std::string::npos) << e.what();
-  }
+  expect_checkpointer_refused(fresh, dir, "later than this run's step 0");
 }
 
 // The partition count decides the summation order, so a restore keeps the count the file

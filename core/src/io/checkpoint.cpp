@@ -140,30 +140,22 @@ std::string hdf5_error_text() {
   return out.empty() ? "no HDF5 error detail" : out;
 }
 
-template <class T> struct H5Of;
-template <> struct H5Of<double> {
-  static hid_t mem() { return H5T_NATIVE_DOUBLE; }
-  static hid_t file() { return H5T_IEEE_F64LE; }
-};
-template <> struct H5Of<std::int8_t> {
-  static hid_t mem() { return H5T_NATIVE_INT8; }
-  static hid_t file() { return H5T_STD_I8LE; }
-};
-template <> struct H5Of<std::int32_t> {
-  static hid_t mem() { return H5T_NATIVE_INT32; }
-  static hid_t file() { return H5T_STD_I32LE; }
-};
-template <> struct H5Of<std::uint32_t> {
-  static hid_t mem() { return H5T_NATIVE_UINT32; }
-  static hid_t file() { return H5T_STD_U32LE; }
-};
-template <> struct H5Of<std::int64_t> {
-  static hid_t mem() { return H5T_NATIVE_INT64; }
-  static hid_t file() { return H5T_STD_I64LE; }
-};
-template <> struct H5Of<std::uint64_t> {
-  static hid_t mem() { return H5T_NATIVE_UINT64; }
-  static hid_t file() { return H5T_STD_U64LE; }
+// The HDF5 memory and file (little-endian) types of T.
+template <class T>
+struct H5Of {
+  static std::pair<hid_t, hid_t> types() {
+    if constexpr (std::is_same_v<T, double>) return {H5T_NATIVE_DOUBLE, H5T_IEEE_F64LE};
+    else if constexpr (std::is_same_v<T, std::int8_t>) return {H5T_NATIVE_INT8, H5T_STD_I8LE};
+    else if constexpr (std::is_same_v<T, std::int32_t>) return {H5T_NATIVE_INT32, H5T_STD_I32LE};
+    else if constexpr (std::is_same_v<T, std::uint32_t>) return {H5T_NATIVE_UINT32, H5T_STD_U32LE};
+    else if constexpr (std::is_same_v<T, std::int64_t>) return {H5T_NATIVE_INT64, H5T_STD_I64LE};
+    else {
+      static_assert(std::is_same_v<T, std::uint64_t>, "no HDF5 type for T");
+      return {H5T_NATIVE_UINT64, H5T_STD_U64LE};
+    }
+  }
+  static hid_t mem() { return types().first; }
+  static hid_t file() { return types().second; }
 };
 
 constexpr const char* kChecksumAttr = "fnv1a64";

@@ -75,25 +75,9 @@ an::Scalar from_blocks(double value, const std::vector<double>& per_block, std::
   return s;
 }
 
-an::FlowProfile flow_of(const ProfileData& d) {
-  an::FlowProfile f;
-  f.z = d.z;
-  f.nu = d.nu;
-  f.vx = d.vx;
-  f.wy = d.wy;
-  f.Nc = d.Nc;
-  f.mass = d.mass;
-  return f;
-}
-
-an::SidewallProfile side_of(const ProfileData& d) {
-  an::SidewallProfile s;
-  s.y = d.y;
-  s.z = d.z;
-  s.mass = d.t_mass;
-  s.vx = d.t_vx;
-  return s;
-}
+// the fits' inputs, in the order of their fields
+an::FlowProfile flow_of(const ProfileData& d) { return {d.z, d.nu, d.vx, d.wy, d.Nc, d.mass}; }
+an::SidewallProfile side_of(const ProfileData& d) { return {d.y, d.z, d.t_mass, d.t_vx}; }
 
 // standard error per slab of one field over the blocks
 std::vector<double> block_error(const std::vector<ProfileData>& blocks,
@@ -364,6 +348,13 @@ void ensure_dir(const std::string& dir) {
   if (ec || !std::filesystem::is_directory(dir)) throw ResultsError(ResultsError::Kind::io, "cannot create directory " + dir);
 }
 
+// An export's input: the result document, checked, and the folder it writes into, created.
+json export_input(const std::string& result_json_text, const std::string& dir) {
+  json j = parse_result(result_json_text);
+  ensure_dir(dir);
+  return j;
+}
+
 void write_text(const std::string& path, const std::string& text) {
   std::ofstream f(path, std::ios::binary);
   f << text;
@@ -406,8 +397,7 @@ std::vector<double> numbers(const json& a) {
 }  // namespace
 
 std::vector<std::string> write_profiles_csv(const std::string& result_json_text, const std::string& dir) {
-  const json j = parse_result(result_json_text);
-  ensure_dir(dir);
+  const json j = export_input(result_json_text, dir);
   std::vector<std::string> written;
   const json& pr = j["profiles"];
   const std::size_t nz = pr["z"].size();
@@ -607,8 +597,7 @@ std::string escape(const std::string& s) {
 }  // namespace
 
 std::vector<std::string> write_profile_plots(const std::string& result_json_text, const std::string& dir) {
-  const json j = parse_result(result_json_text);
-  ensure_dir(dir);
+  const json j = export_input(result_json_text, dir);
   std::vector<std::string> written;
   const json& pr = j["profiles"];
   const bool have_depth = pr["depth"].is_array();
