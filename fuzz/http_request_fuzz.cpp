@@ -78,16 +78,29 @@ Served& served() {
 }
 
 // Sends `bytes`, closes the sending side, and returns all the daemon sends until it closes.
+// libFuzzer's timer signal interrupts blocking calls here: EINTR means try again.
 std::string exchange(int port, std::string_view bytes) {
   const int fd = socket(AF_INET, SOCK_STREAM | SOCK_CLOEXEC, 0);
   sockaddr_in addr{};
   addr.sin_family = AF_INET;
   addr.sin_port = htons(static_cast<std::uint16_t>(port));
   addr.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
-  if (fd < 0 || connect(fd, reinterpret_cast<sockaddr*>(&addr), sizeof addr) != 0) fail("connect", std::strerror(errno));
+  if (fd < 0) fail("socket", std::strerror(errno));
+  if (connect(fd, reinterpret_cast<sockaddr*>(&addr), sizeof addr) != 0) {
+    if (errno != EINTR) fail("connect", std::strerror(errno));
+    // interrupted, the connection goes on: wait until it is writable and read its outcome
+    pollfd p{fd, POLLOUT, 0};
+    while (poll(&p, 1, 5000) < 0 && errno == EINTR) {
+    }
+    int err = 0;
+    socklen_t len = sizeof err;
+    getsockopt(fd, SOL_SOCKET, SO_ERROR, &err, &len);
+    if (err != 0) fail("connect", std::strerror(err));
+  }
   std::size_t sent = 0;
   while (sent < bytes.size()) {
     const ssize_t n = send(fd, bytes.data() + sent, bytes.size() - sent, MSG_NOSIGNAL);
+    if (n < 0 && errno == EINTR) continue;
     if (n <= 0) break;  // the daemon refused and closed early: fine
     sent += static_cast<std::size_t>(n);
   }
@@ -97,25 +110,15 @@ std::string exchange(int port, std::string_view bytes) {
   char buf[8192];
   for (;;) {
     const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(end - std::chrono::steady_clock::now());
-    pollfd p{fd, POLLIN, 0};
-    if (left.count() <= 0 || poll(&p, 1, static_cast<int>(left.count())) <= 0) {
-      // what this descriptor is now, and both ends of the connection, for the report
-      sockaddr_in local{};
-      socklen_t len = sizeof local;
-      const int named = getsockname(fd, reinterpret_cast<sockaddr*>(&local), &len);
-      const int named_errno = errno;
-      char what[256] = "";
-      const std::string link = "/proc/self/fd/" + std::to_string(fd);
-      [[maybe_unused]] const ssize_t wn = readlink(link.c_str(), what, sizeof what - 1);
-      std::fprintf(stderr, "http_request_fuzz: fd %d is %s; getsockname %d (%s), port %d, revents %#x\n", fd, what,
-                   named, std::strerror(named_errno), ntohs(local.sin_port), p.revents);
-      const std::string me = std::to_string(ntohs(local.sin_port));
-      const std::string ss = "ss -tanoi '( sport = :" + me + " or dport = :" + me + " )' >&2";
-      [[maybe_unused]] const int rc = std::system(ss.c_str());
+    if (left.count() <= 0) {
       close(fd);
       fail("no answer and no close within 20 s", std::to_string(reply.size()) + " bytes so far");
     }
+    pollfd p{fd, POLLIN, 0};
+    const int ready = poll(&p, 1, static_cast<int>(left.count()));
+    if (ready <= 0) continue;  // interrupted, or the time is up (checked above)
     const ssize_t n = recv(fd, buf, sizeof buf, 0);
+    if (n < 0 && errno == EINTR) continue;
     if (n <= 0) break;
     reply.append(buf, static_cast<std::size_t>(n));
   }
