@@ -6,6 +6,9 @@ set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${CHUTE_OPENAPI_J
 file(READ ${CHUTE_OPENAPI_JSON} CHUTE_OPENAPI_TEXT)
 configure_file(openapi_document.cpp.in ${CMAKE_CURRENT_BINARY_DIR}/openapi_document.cpp @ONLY)
 
+# The dashboard (GET /): its static files and uPlot, compiled in.
+include(dashboard/embed.cmake)
+
 add_library(chute_server STATIC
   sha256.cpp
   sqlite_store.cpp
@@ -18,6 +21,8 @@ add_library(chute_server STATIC
   http_api.cpp
   http_stream.cpp
   openapi_route.cpp
+  dashboard_route.cpp
+  ${CMAKE_CURRENT_BINARY_DIR}/dashboard_files.cpp
   ${CMAKE_CURRENT_BINARY_DIR}/openapi_document.cpp
   options.cpp
 )

@@ -11,6 +11,7 @@
 #include "chute/spec_json.hpp"
 #include "server/job_json.hpp"
 #include "server/job_service.hpp"
+#include "server/dashboard_route.hpp"
 #include "server/http_stream.hpp"
 #include "server/openapi_route.hpp"
 #include "server/run_source.hpp"
@@ -238,7 +239,7 @@ void install_api(httplib::Server& svr, JobService& svc, const HttpOptions& opt) 
   if (!opt.token.empty()) {
     const std::string expected = "Bearer " + opt.token;
     svr.set_pre_routing_handler([expected](const Request& req, Response& res) {
-      if (same_secret(req.get_header_value("Authorization"), expected)) return httplib::Server::HandlerResponse::Unhandled;
+      if (is_dashboard_path(req.path) || same_secret(req.get_header_value("Authorization"), expected)) return httplib::Server::HandlerResponse::Unhandled;
       res.set_header("WWW-Authenticate", "Bearer realm=\"chuted\"");
       send_error(res, {401, "unauthorized", "this server needs 'Authorization: Bearer <token>'", ""});
       return httplib::Server::HandlerResponse::Handled;
@@ -310,6 +311,7 @@ void install_api(httplib::Server& svr, JobService& svc, const HttpOptions& opt) 
                      .dump());
           }));
   install_openapi_route(svr);
+  install_dashboard_route(svr);
   svr.Get("/v1/metrics", guarded([&svc](const Request&, Response& r) {
             send(r, 200, metrics_text(svc.metrics()), "text/plain; version=0.0.4");
           }));

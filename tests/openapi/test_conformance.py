@@ -356,3 +356,10 @@ def test_the_routes_of_docs_api_md_are_the_documents():
     in_doc = {(m.upper(), t) for t, item in DOC["paths"].items() for m, op in item.items()
               if m in METHODS and "operationId" in op}
     assert in_docs == in_doc
+
+
+def test_the_document_covers_the_v1_api_and_leaves_the_dashboard_out():
+    # Deliberate: the dashboard's static files (GET / and GET /dashboard/{file}, served
+    # without the token) are not API and not in the document; tests/dashboard checks them.
+    assert DOC["paths"] and all(t.startswith("/v1/") for t in DOC["paths"])
+    assert not any(t == "/" or t.startswith("/dashboard") for t in DOC["paths"])

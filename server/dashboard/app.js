@@ -1,0 +1,305 @@
+// The chuted dashboard: the job list (#/) and a job's page (#/jobs/ID) with its profiles.
+// Plain browser JavaScript, uPlot for the charts; everything comes from the /v1 API.
+"use strict";
+(() => {
+  const $ = (id) => document.getElementById(id);
+  let token = sessionStorage.getItem("chute-token") || "";
+  let view = null; // the open view: {stop()}
+
+  // ---- API access (the token, when the server has one, goes in the Authorization header)
+
+  class ApiError extends Error {}
+
+  function headers(extra) {
+    return Object.assign(token ? { Authorization: "Bearer " + token } : {}, extra || {});
+  }
+
+  function askToken() {
+    $("token-form").hidden = false;
+    $("token").focus();
+  }
+
+  async function api(path) {
+    const r = await fetch(path, { headers: headers() });
+    if (r.status === 401) {
+      askToken();
+      throw new ApiError("this server needs its token (enter it above)");
+    }
+    const body = await r.json();
+    if (!r.ok) throw new ApiError(`${path}: ${(body.error && body.error.message) || r.status}`);
+    return body;
+  }
+
+  // Reads a server-sent event stream with fetch (an EventSource cannot send the token);
+  // calls onMessage({event, id, data}) for each message until the stream ends.
+  async function readStream(path, lastId, signal, onMessage) {
+    const extra = lastId ? { "Last-Event-ID": String(lastId) } : {};
+    const r = await fetch(path, { headers: headers(extra), signal });
+    if (!r.ok) throw new ApiError(`${path}: HTTP ${r.status}`);
+    const reader = r.body.pipeThrough(new TextDecoderStream()).getReader();
+    let buf = "";
+    for (;;) {
+      const { value, done } = await reader.read();
+      if (done) return;
+      buf += value;
+      let end;
+      while ((end = buf.indexOf("\n\n")) >= 0) {
+        const block = buf.slice(0, end);
+        buf = buf.slice(end + 2);
+        const msg = { event: "message", id: null, data: "" };
+        for (const line of block.split("\n")) {
+          if (line === "" || line.startsWith(":")) continue;
+          const c = line.indexOf(":");
+          const field = c < 0 ? line : line.slice(0, c);
+          const v = c < 0 ? "" : line.slice(c + 1).replace(/^ /, "");
+          if (field === "data") msg.data += (msg.data ? "\n" : "") + v;
+          else if (field === "event") msg.event = v;
+          else if (field === "id") msg.id = v;
+        }
+        if (msg.data) onMessage(msg);
+      }
+    }
+  }
+
+  function showError(e) {
+    $("error").textContent = e ? (e instanceof ApiError ? e.message : `error: ${e.message || e}`) : "";
+  }
+
+  // ---- formatting
+
+  const num = (x, digits = 3) => (x === null || x === undefined ? "–" : typeof x === "number" ? x.toPrecision(digits) : String(x));
+  const fixed = (x, digits = 2) => (x === null || x === undefined ? "–" : Number(x).toFixed(digits));
+
+  function statusCell(el, status) {
+    el.textContent = status;
+    el.className = "status-" + status;
+  }
+
+  function timeOf(p) {
+    if (!p) return "–";
+    if (p.t_target === null || p.t_target === undefined) return `${fixed(p.t)} (end not known yet)`;
+    return `${fixed(p.t)} of ${fixed(p.t_target)}`;
+  }
+
+  // ---- the job list
+
+  function jobsView() {
+    let timer = null;
+    let stopped = false;
+    async function refresh() {
+      try {
+        const [list, health] = await Promise.all([api("/v1/jobs?limit=100"), api("/v1/health")]);
+        if (stopped) return;
+        $("health").textContent = `version ${health.version} · workers ${health.busy_workers}/${health.workers} busy · ${health.queued} queued`;
+        const body = $("jobs").tBodies[0];
+        body.replaceChildren(
+          ...list.jobs.map((j) => {
+            const tr = document.createElement("tr");
+            tr.dataset.job = j.id;
+            const cells = [j.id, j.name || "", j.status, j.phase || "",
+              j.progress && j.progress.fraction !== null ? `${(100 * j.progress.fraction).toFixed(0)} %` : "–",
+              timeOf(j.progress), j.timestamps.submitted];
+            cells.forEach((text, i) => {
+              const td = document.createElement("td");
+              if (i === 0) {
+                const a = document.createElement("a");
+                a.href = `#/jobs/${j.id}`;
+                a.textContent = text;
+                td.append(a);
+              } else if (i === 2) statusCell(td, text);
+              else td.textContent = text;
+              td.dataset.field = ["id", "name", "status", "phase", "progress", "t", "submitted"][i];
+              tr.append(td);
+            });
+            return tr;
+          }));
+        $("jobs-total").textContent = `${list.total} job${list.total === 1 ? "" : "s"}`;
+        showError(null);
+      } catch (e) {
+        showError(e);
+      }
+      if (!stopped) timer = setTimeout(refresh, 2000);
+    }
+    // CAMPAIGNS: when the daemon has a /v1/campaigns API, list them here into #campaigns.
+    $("jobs-view").hidden = false;
+    refresh();
+    return { stop() { stopped = true; clearTimeout(timer); $("jobs-view").hidden = true; } };
+  }
+
+  // ---- a job's page
+
+  // The charts: a profile against depth (z when the volume-fraction fit failed), with its fits.
+  const CHARTS = [
+    { key: "nu", title: "volume fraction ν", unit: "1", series: [["nu", "ν", "#1565c0"], ["nu_fit", "tanh fit", "#ef6c00", true]] },
+    { key: "vx", title: "velocity v_x", unit: "√(gd)", series: [["vx", "v_x", "#1565c0"], ["vx_tangent", "tangent at inflection", "#ef6c00", true], ["vx_creep_fit", "creep fit", "#6a1b9a", true]] },
+    { key: "T", title: "granular temperature T", unit: "gd", series: [["T", "T", "#1565c0"]] },
+    { key: "wy", title: "angular velocity ω_y", unit: "√(g/d)", series: [["wy", "ω_y", "#1565c0"], ["half_shear", "(dv_x/dz)/2", "#ef6c00", true]] },
+    { key: "Nc", title: "contacts per grain N_c", unit: "1", series: [["Nc", "N_c", "#1565c0"]] },
+  ];
+
+  function chartData(profiles, chart) {
+    const byDepth = Array.isArray(profiles.depth) && profiles.depth.every((d) => d !== null);
+    const x = byDepth ? profiles.depth : profiles.z;
+    const column = (name) => {
+      if (name === "half_shear") return (profiles.shear_rate || []).map((g) => (g === null ? null : g / 2));
+      return profiles[name] || x.map(() => null);
+    };
+    const cols = [x, ...chart.series.map(([name]) => column(name))];
+    // uPlot wants x ascending: depth falls as z rises, so reverse then
+    const order = x.map((_, i) => i);
+    if (x.length > 1 && x[0] > x[x.length - 1]) order.reverse();
+    return { byDepth, data: cols.map((c) => order.map((i) => c[i])) };
+  }
+
+  function jobView(id) {
+    const controller = new AbortController();
+    const charts = new Map();
+    const statuses = [];
+    let job = null;
+    let pending = null;
+    let profileUpdates = 0;
+
+    function renderJob(j) {
+      job = j;
+      $("job-id").textContent = j.id;
+      $("job-name").textContent = j.name ? `(${j.name})` : "";
+      statusCell($("job-status"), j.status);
+      if (statuses[statuses.length - 1] !== j.status) statuses.push(j.status);
+      $("job-view").dataset.statuses = statuses.join(" ");
+      $("job-phase").textContent = j.phase || "–";
+      const p = j.progress || {};
+      $("job-t").textContent = timeOf(j.progress);
+      $("job-step").textContent = p.step ?? "–";
+      $("job-rate").textContent = num(p.steps_per_s, 4);
+      $("job-eta").textContent = p.eta_s === null || p.eta_s === undefined ? "–" : `${p.eta_s.toFixed(0)} s`;
+      $("job-q").textContent = num(p.q_star);
+    }
+
+    function renderProfiles(doc) {
+      const p = doc.profiles;
+      $("profiles-note").textContent = p
+        ? `${doc.provisional ? "provisional (running averages)" : "final"} profiles: ${doc.samples} samples`
+        : "no profiles yet: the run has not sampled";
+      if (p) {
+        for (const c of CHARTS) {
+          const { byDepth, data } = chartData(p, c);
+          let entry = charts.get(c.key);
+          if (!entry || entry.byDepth !== byDepth) {
+            if (entry) entry.plot.destroy();
+            const box = entry ? entry.box : document.createElement("div");
+            if (!entry) {
+              box.className = "chart";
+              box.dataset.chart = c.key;
+              box.innerHTML = `<h3>${c.title} [${c.unit}]</h3>`;
+              $("charts").append(box);
+            }
+            const plot = new uPlot({
+              width: 420, height: 260,
+              scales: { x: { time: false } },
+              axes: [{ label: byDepth ? "depth [d]" : "z [d] (no depth: the ν fit failed)" }, { label: c.unit }],
+              series: [{ label: byDepth ? "depth" : "z" }, ...c.series.map(([, label, stroke, dashed]) => (
+                { label, stroke, width: dashed ? 1.5 : 2, dash: dashed ? [6, 4] : undefined, points: { show: !dashed, size: 4 } }))],
+            }, data, box);
+            entry = { box, plot, byDepth };
+            charts.set(c.key, entry);
+          } else {
+            entry.plot.setData(data);
+          }
+          entry.box.dataset.points = String(data[1].filter((v) => v !== null).length);
+        }
+      }
+      profileUpdates += 1;
+      $("charts").dataset.updates = String(profileUpdates);
+      const body = $("scalars").tBodies[0];
+      body.replaceChildren(...Object.entries(doc.scalars || {}).map(([name, s]) => {
+        const tr = document.createElement("tr");
+        tr.dataset.scalar = name;
+        const cells = [name, num(s.value, 4), num(s.uncertainty, 2), s.unit || "", s.reason || s.uncertainty_reason || ""];
+        cells.forEach((text, i) => {
+          const td = document.createElement("td");
+          td.textContent = text;
+          if (i === 1 || i === 2) td.className = "num";
+          if (i === 1 && s.value !== null) td.dataset.value = String(s.value);
+          tr.append(td);
+        });
+        return tr;
+      }));
+    }
+
+    async function refresh() {
+      const j = await api(`/v1/jobs/${id}`);
+      if (controller.signal.aborted) return;
+      renderJob(j);
+      if (j.result && j.result.available) {
+        const doc = await api(`/v1/jobs/${id}/profiles`);
+        if (!controller.signal.aborted) renderProfiles(doc);
+      } else {
+        $("profiles-note").textContent = "no profiles yet";
+      }
+    }
+
+    // at most one refresh in flight, and one more queued behind it
+    function scheduleRefresh() {
+      if (pending) { pending.again = true; return; }
+      pending = { again: false };
+      refresh().catch(showError).finally(() => {
+        const again = pending.again;
+        pending = null;
+        if (again && !controller.signal.aborted) scheduleRefresh();
+      });
+    }
+
+    // follows the job's event stream: stored events mean new state or profiles (refetched),
+    // `live` carries the worker's progress, `end` says the job is final
+    async function follow() {
+      let lastId = job ? job.version : 0;
+      while (!controller.signal.aborted) {
+        let ended = false;
+        try {
+          await readStream(`/v1/jobs/${id}/events?stream=1&live_ms=1000`, lastId, controller.signal, (m) => {
+            if (m.event === "live") renderJob(JSON.parse(m.data));
+            else if (m.event === "end") { ended = true; scheduleRefresh(); }
+            else { if (m.id) lastId = m.id; scheduleRefresh(); }
+          });
+        } catch (e) {
+          if (controller.signal.aborted) return;
+          showError(e);
+        }
+        if (ended) return;
+        await new Promise((r) => setTimeout(r, 1000)); // dropped: resume after the last event seen
+      }
+    }
+
+    $("job-view").hidden = false;
+    $("charts").replaceChildren();
+    $("scalars").tBodies[0].replaceChildren();
+    delete $("charts").dataset.updates;
+    refresh().then(() => { showError(null); return follow(); }).catch(showError);
+    return {
+      stop() {
+        controller.abort();
+        for (const { plot } of charts.values()) plot.destroy();
+        $("job-view").hidden = true;
+      },
+    };
+  }
+
+  // ---- routing
+
+  function route() {
+    if (view) view.stop();
+    showError(null);
+    const m = location.hash.match(/^#\/jobs\/([0-9a-f]{16})$/);
+    view = m ? jobView(m[1]) : jobsView();
+  }
+
+  $("token-form").addEventListener("submit", (ev) => {
+    ev.preventDefault();
+    token = $("token").value.trim();
+    sessionStorage.setItem("chute-token", token);
+    $("token-form").hidden = true;
+    route();
+  });
+  window.addEventListener("hashchange", route);
+  route();
+})();

@@ -1,0 +1,143 @@
+// The dashboard in a real browser: Debian's chromium, headless, driven by playwright-core,
+// against a real chuted running a small job. The page must show the job's live state and
+// its profiles while it runs, agree with the API at the end, and log no console error.
+//
+//   node tests/dashboard/dashboard_test.mjs CHUTED [ARTEFACT_DIR]
+//
+// Exits 77 (ctest: skipped) with the reason when chromium or playwright-core is missing.
+import { spawn } from "node:child_process";
+import fs from "node:fs";
+import os from "node:os";
+import path from "node:path";
+
+const [chuted, artefacts = fs.mkdtempSync(path.join(os.tmpdir(), "chute-dashboard-"))] = process.argv.slice(2);
+const browserPath = process.env.CHROMIUM || "/usr/bin/chromium";
+
+let daemon = null;
+function skip(reason) {
+  console.log(`SKIPPED: ${reason}`);
+  if (daemon) daemon.kill("SIGTERM");
+  process.exit(77);
+}
+function check(cond, what) {
+  if (!cond) throw new Error(`FAILED: ${what}`);
+  console.log(`ok: ${what}`);
+}
+
+if (!chuted || !fs.existsSync(chuted)) throw new Error(`usage: dashboard_test.mjs CHUTED [DIR] (no chuted at ${chuted})`);
+if (!fs.existsSync(browserPath)) skip(`no chromium at ${browserPath} (apt-get install chromium, or set $CHROMIUM; scripts/setup.sh does)`);
+let chromium;
+try {
+  ({ chromium } = await import("playwright-core"));
+} catch {
+  skip("playwright-core is not installed: npm ci --prefix tests/dashboard (scripts/setup.sh does)");
+}
+
+// ---- a daemon of our own, on a free port, with a job of a few seconds that samples profiles
+
+const data = fs.mkdtempSync(path.join(os.tmpdir(), "chute-dashboard-data-"));
+daemon = spawn(chuted, ["--data", data, "--listen", "127.0.0.1:0", "--progress-every", "0.1"], {
+  env: { ...process.env, OMP_WAIT_POLICY: "passive" }, stdio: ["ignore", "pipe", "pipe"],
+});
+let log = "";
+const url = await new Promise((resolve, reject) => {
+  const timer = setTimeout(() => reject(new Error(`chuted did not start:\n${log}`)), 20000);
+  const take = (chunk) => {
+    log += chunk;
+    const m = log.match(/listening on (http:\/\/127\.0\.0\.1:\d+)/);
+    if (m) { clearTimeout(timer); resolve(m[1]); }
+  };
+  daemon.stdout.on("data", take);
+  daemon.stderr.on("data", take);
+  daemon.on("exit", (code) => reject(new Error(`chuted exited (${code}):\n${log}`)));
+});
+
+async function api(p, init) {
+  const r = await fetch(url + p, init);
+  const body = await r.json();
+  if (!r.ok) throw new Error(`${p}: ${r.status} ${JSON.stringify(body)}`);
+  return body;
+}
+
+// steady at t = 3 at the latest, then 35 time units of sampling: about 6 s on one idle core
+const spec = {
+  seed: 31, geometry: { W: 3, Lx: 6, N: 150 }, material: { kn: 1e4 },
+  protocol: { t_start: 1, t_transient_max: 3, t_sample: 35, steady_window: 0.5, steady_tol: 0.9 },
+  numerics: { threads: 1, max_steps: 80000 },
+};
+
+let browser;
+const problems = []; // console errors and uncaught exceptions of the page
+try {
+  const root = await fetch(url + "/");
+  if (root.status === 503) skip(`chuted was built without its dashboard: ${(await root.json()).error.message}`);
+  check(root.status === 200 && root.headers.get("content-type").startsWith("text/html"), "GET / answers the page as HTML");
+  check((await fetch(url + "/dashboard/no-such-file")).status === 404, "an unknown dashboard file is 404");
+
+  browser = await chromium.launch({ executablePath: browserPath, args: ["--no-sandbox", "--disable-gpu"] });
+  const page = await browser.newPage({ viewport: { width: 1400, height: 1000 } });
+  page.on("console", (m) => { if (m.type() === "error") problems.push(`console: ${m.text()}`); });
+  page.on("pageerror", (e) => problems.push(`page error: ${e.message}`));
+
+  // the job list, loaded before the job is submitted, picks it up
+  await page.goto(url + "/");
+  await page.waitForSelector("#jobs-view:not([hidden])");
+  const job = await api("/v1/jobs", { method: "POST", headers: { "Content-Type": "application/json" }, body: JSON.stringify(spec) });
+  const submitted = Date.now();
+  await page.waitForSelector(`tr[data-job="${job.id}"]`, { timeout: 10000 });
+  check(true, `the job list shows job ${job.id} ${Date.now() - submitted} ms after its submission`);
+
+  // its page, opened from the list while the job is queued or running
+  await page.click(`tr[data-job="${job.id}"] a`);
+  await page.waitForSelector("#job-view:not([hidden])");
+  check(await page.textContent("#job-id") === job.id, "the job page names the job");
+  const first = await page.getAttribute("#job-view", "data-statuses");
+  check(first === "queued" || first === "running", `the page opened before the job ended (status ${first})`);
+
+  // the charts fill while it runs, and the page follows it to its end without a reload
+  await page.waitForSelector('[data-chart="vx"][data-points]', { timeout: 60000 });
+  const live = await page.$eval("#job-view", (e) => e.dataset.statuses);
+  check(live.includes("running"), `the page saw the job running (${live})`);
+  await page.waitForFunction(() => document.getElementById("job-status").textContent === "completed"
+    && document.getElementById("profiles-note").textContent.startsWith("final"), null, { timeout: 120000 });
+  const statuses = await page.$eval("#job-view", (e) => e.dataset.statuses);
+  check(/running.*completed/.test(statuses), `the page followed the job to its end through the event stream (${statuses})`);
+  const updates = Number(await page.getAttribute("#charts", "data-updates"));
+  check(updates >= 2, `the profiles were redrawn while it ran (${updates} times)`);
+
+  // the DOM against the API
+  const doc = await api(`/v1/jobs/${job.id}`);
+  const prof = await api(`/v1/jobs/${job.id}/profiles`);
+  check(await page.textContent("#job-status") === doc.status, `status matches the API (${doc.status})`);
+  check(await page.textContent("#job-phase") === (doc.phase || "–"), `phase matches the API (${doc.phase})`);
+  for (const name of ["Q_star", "V_max", "z0"]) {
+    const s = prof.scalars[name];
+    const shown = await page.getAttribute(`tr[data-scalar="${name}"] td.num`, "data-value");
+    check(s.value !== null && Number(shown) === s.value, `scalar ${name} shows the API's ${s.value} (${shown})`);
+  }
+  const slabs = prof.profiles.nu.filter((v) => v !== null).length;
+  for (const key of ["nu", "vx", "T", "wy", "Nc"]) {
+    const points = Number(await page.getAttribute(`[data-chart="${key}"]`, "data-points"));
+    const expected = prof.profiles[key].filter((v) => v !== null).length;
+    check(points > 0 && points === expected, `chart ${key} plots the ${expected} slabs with data of the API's profile (${slabs} with ν)`);
+  }
+  check(await page.$$eval(".chart canvas", (c) => c.length) === 5, "five charts are drawn");
+
+  const shot = path.join(artefacts, "dashboard.png");
+  await page.screenshot({ path: shot, fullPage: true });
+  console.log(`screenshot: ${shot}`);
+
+  // back to the list: the finished job's row agrees with the API
+  await page.click("a.brand");
+  await page.waitForFunction((id) => {
+    const td = document.querySelector(`tr[data-job="${id}"] td[data-field="status"]`);
+    return td && td.textContent === "completed";
+  }, job.id, { timeout: 10000 });
+  check(true, "the job list shows the job completed");
+  check(problems.length === 0, `no console errors (${problems.join("; ") || "none"})`);
+} finally {
+  if (browser) await browser.close();
+  daemon.kill("SIGTERM");
+  await new Promise((r) => daemon.once("exit", r));
+  fs.rmSync(data, { recursive: true, force: true });
+}
