@@ -239,7 +239,9 @@ void install_api(httplib::Server& svr, JobService& svc, const HttpOptions& opt) 
   if (!opt.token.empty()) {
     const std::string expected = "Bearer " + opt.token;
     svr.set_pre_routing_handler([expected](const Request& req, Response& res) {
-      if (is_dashboard_path(req.path) || same_secret(req.get_header_value("Authorization"), expected)) return httplib::Server::HandlerResponse::Unhandled;
+      if (is_dashboard_path(req.path) || same_secret(req.get_header_value("Authorization"), expected)) {
+        return httplib::Server::HandlerResponse::Unhandled;  // the dashboard's files hold no data
+      }
       res.set_header("WWW-Authenticate", "Bearer realm=\"chuted\"");
       send_error(res, {401, "unauthorized", "this server needs 'Authorization: Bearer <token>'", ""});
       return httplib::Server::HandlerResponse::Handled;

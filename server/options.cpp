@@ -20,6 +20,7 @@ const char* const kDaemonUsage =
     "                      host needs --token-file\n"
     "  --workers K         jobs run at once, sharing the cores (default 1; 0 queues only)\n"
     "  --token-file FILE   require 'Authorization: Bearer <first line of FILE>' on every request\n"
+    "                      but the dashboard's static files (/ and /dashboard/)\n"
     "  --progress-every S  wall seconds between stored progress events (default 5)\n"
     "  --durability        full: fsync every event (default); normal: survive crashes, not power cuts\n";
 

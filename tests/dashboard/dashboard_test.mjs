@@ -13,10 +13,9 @@ import path from "node:path";
 const [chuted, artefacts = fs.mkdtempSync(path.join(os.tmpdir(), "chute-dashboard-"))] = process.argv.slice(2);
 const browserPath = process.env.CHROMIUM || "/usr/bin/chromium";
 
-let daemon = null;
 function skip(reason) {
   console.log(`SKIPPED: ${reason}`);
-  if (daemon) daemon.kill("SIGTERM");
+  for (const d of daemons) d.kill("SIGTERM");
   process.exit(77);
 }
 function check(cond, what) {
@@ -33,24 +32,29 @@ try {
   skip("playwright-core is not installed: npm ci --prefix tests/dashboard (scripts/setup.sh does)");
 }
 
-// ---- a daemon of our own, on a free port, with a job of a few seconds that samples profiles
+// ---- daemons of our own, on free ports: one open, one that needs a token
 
+const daemons = [];
 const data = fs.mkdtempSync(path.join(os.tmpdir(), "chute-dashboard-data-"));
-daemon = spawn(chuted, ["--data", data, "--listen", "127.0.0.1:0", "--progress-every", "0.1"], {
-  env: { ...process.env, OMP_WAIT_POLICY: "passive" }, stdio: ["ignore", "pipe", "pipe"],
-});
-let log = "";
-const url = await new Promise((resolve, reject) => {
-  const timer = setTimeout(() => reject(new Error(`chuted did not start:\n${log}`)), 20000);
-  const take = (chunk) => {
-    log += chunk;
-    const m = log.match(/listening on (http:\/\/127\.0\.0\.1:\d+)/);
-    if (m) { clearTimeout(timer); resolve(m[1]); }
-  };
-  daemon.stdout.on("data", take);
-  daemon.stderr.on("data", take);
-  daemon.on("exit", (code) => reject(new Error(`chuted exited (${code}):\n${log}`)));
-});
+function startDaemon(name, ...extra) {
+  const proc = spawn(chuted, ["--data", path.join(data, name), "--listen", "127.0.0.1:0", "--progress-every", "0.1", ...extra], {
+    env: { ...process.env, OMP_WAIT_POLICY: "passive" }, stdio: ["ignore", "pipe", "pipe"],
+  });
+  daemons.push(proc);
+  let log = "";
+  return new Promise((resolve, reject) => {
+    const timer = setTimeout(() => reject(new Error(`chuted did not start:\n${log}`)), 20000);
+    const take = (chunk) => {
+      log += chunk;
+      const m = log.match(/listening on (http:\/\/127\.0\.0\.1:\d+)/);
+      if (m) { clearTimeout(timer); resolve(m[1]); }
+    };
+    proc.stdout.on("data", take);
+    proc.stderr.on("data", take);
+    proc.on("exit", (code) => reject(new Error(`chuted exited (${code}):\n${log}`)));
+  });
+}
+const url = await startDaemon("open");
 
 async function api(p, init) {
   const r = await fetch(url + p, init);
@@ -135,9 +139,31 @@ try {
   }, job.id, { timeout: 10000 });
   check(true, "the job list shows the job completed");
   check(problems.length === 0, `no console errors (${problems.join("; ") || "none"})`);
+
+  // with --token-file the page loads without the token, asks for it, then shows the jobs
+  const secret = "a-dashboard-test-token-0123456789";
+  fs.writeFileSync(path.join(data, "token"), secret + "\n");
+  const locked = await startDaemon("locked", "--token-file", path.join(data, "token"));
+  const lockedPage = await browser.newPage();
+  const lockedProblems = [];
+  lockedPage.on("console", (m) => { if (m.type() === "error") lockedProblems.push(m.text()); });
+  lockedPage.on("pageerror", (e) => lockedProblems.push(`page error: ${e.message}`));
+  await lockedPage.goto(locked + "/");
+  await lockedPage.waitForSelector("#token-form:not([hidden])", { timeout: 10000 });
+  check(true, "a server with a token serves the page, which asks for the token");
+  await lockedPage.fill("#token", secret);
+  await lockedPage.click("#token-form button");
+  await lockedPage.waitForFunction(() => document.getElementById("jobs-total").textContent === "0 jobs", null, { timeout: 10000 });
+  check(await lockedPage.isHidden("#token-form"), "with the token the page reads the API (0 jobs) and hides the form");
+  const unexpected = lockedProblems.filter((t) => !/status of 401/.test(t));
+  check(unexpected.length === 0, `no console errors but the 401s before the token (${lockedProblems.length} of those)`);
 } finally {
   if (browser) await browser.close();
-  daemon.kill("SIGTERM");
-  await new Promise((r) => daemon.once("exit", r));
+  for (const d of daemons) {
+    if (d.exitCode === null) {
+      d.kill("SIGTERM");
+      await new Promise((r) => d.once("exit", r));
+    }
+  }
   fs.rmSync(data, { recursive: true, force: true });
 }
