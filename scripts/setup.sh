@@ -8,7 +8,7 @@ PACKAGES="cmake ninja-build g++ pkgconf libhdf5-dev hdf5-tools libeigen3-dev lib
   nlohmann-json3-dev libgtest-dev libsqlite3-dev curl python3-h5py
   python3-numpy python3-matplotlib python3-pytest python3-jsonschema python3-hypothesis
   chromium"
-# node and npm: the OpenAPI validator (tests/openapi); a node from elsewhere (with its npm) will do
+# node and npm: the npm packages below; a node of 18 or later from elsewhere (with its npm) will do
 command -v node >/dev/null || PACKAGES="$PACKAGES nodejs"
 command -v npm >/dev/null || PACKAGES="$PACKAGES npm"
 missing=""

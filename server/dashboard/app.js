@@ -81,6 +81,11 @@
     return `${fixed(p.t)} of ${fixed(p.t_target)}`;
   }
 
+  async function showHealth() {
+    const h = await api("/v1/health");
+    $("health").textContent = `version ${h.version} · workers ${h.busy_workers}/${h.workers} busy · ${h.queued} queued`;
+  }
+
   // ---- the job list
 
   function jobsView() {
@@ -88,9 +93,8 @@
     let stopped = false;
     async function refresh() {
       try {
-        const [list, health] = await Promise.all([api("/v1/jobs?limit=100"), api("/v1/health")]);
+        const [list] = await Promise.all([api("/v1/jobs?limit=100"), showHealth()]);
         if (stopped) return;
-        $("health").textContent = `version ${health.version} · workers ${health.busy_workers}/${health.workers} busy · ${health.queued} queued`;
         const body = $("jobs").tBodies[0];
         body.replaceChildren(
           ...list.jobs.map((j) => {
@@ -227,7 +231,7 @@
     }
 
     async function refresh() {
-      const j = await api(`/v1/jobs/${id}`);
+      const [j] = await Promise.all([api(`/v1/jobs/${id}`), showHealth()]);
       if (controller.signal.aborted) return;
       renderJob(j);
       if (j.result && j.result.available) {
@@ -274,6 +278,7 @@
     $("charts").replaceChildren();
     $("scalars").tBodies[0].replaceChildren();
     delete $("charts").dataset.updates;
+    delete $("job-view").dataset.statuses;
     refresh().then(() => { showError(null); return follow(); }).catch(showError);
     return {
       stop() {

@@ -63,10 +63,10 @@ async function api(p, init) {
   return body;
 }
 
-// steady at t = 3 at the latest, then 35 time units of sampling: about 6 s on one idle core
+// steady at t = 3 at the latest, then 50 time units of sampling: about 8 s on one idle core
 const spec = {
   seed: 31, geometry: { W: 3, Lx: 6, N: 150 }, material: { kn: 1e4 },
-  protocol: { t_start: 1, t_transient_max: 3, t_sample: 35, steady_window: 0.5, steady_tol: 0.9 },
+  protocol: { t_start: 1, t_transient_max: 3, t_sample: 50, steady_window: 0.5, steady_tol: 0.9 },
   numerics: { threads: 1, max_steps: 80000 },
 };
 
@@ -83,18 +83,15 @@ try {
   page.on("console", (m) => { if (m.type() === "error") problems.push(`console: ${m.text()}`); });
   page.on("pageerror", (e) => problems.push(`page error: ${e.message}`));
 
-  // the job list, loaded before the job is submitted, picks it up
+  // the job list first; the job is submitted from outside and its page opened from its address
+  // at once, while the job runs (the list and its link are checked at the end)
   await page.goto(url + "/");
   await page.waitForSelector("#jobs-view:not([hidden])");
   const job = await api("/v1/jobs", { method: "POST", headers: { "Content-Type": "application/json" }, body: JSON.stringify(spec) });
   const submitted = Date.now();
-  await page.waitForSelector(`tr[data-job="${job.id}"]`, { timeout: 10000 });
-  check(true, `the job list shows job ${job.id} ${Date.now() - submitted} ms after its submission`);
-
-  // its page, opened from the list while the job is queued or running
-  await page.click(`tr[data-job="${job.id}"] a`);
-  await page.waitForSelector("#job-view:not([hidden])");
-  check(await page.textContent("#job-id") === job.id, "the job page names the job");
+  await page.goto(`${url}/#/jobs/${job.id}`);
+  await page.waitForSelector("#job-view:not([hidden])[data-statuses]", { timeout: 10000 });
+  check(await page.textContent("#job-id") === job.id, `the job page names the job (${Date.now() - submitted} ms after its submission)`);
   const first = await page.getAttribute("#job-view", "data-statuses");
   check(first === "queued" || first === "running", `the page opened before the job ended (status ${first})`);
 
@@ -131,13 +128,17 @@ try {
   await page.screenshot({ path: shot, fullPage: true });
   console.log(`screenshot: ${shot}`);
 
-  // back to the list: the finished job's row agrees with the API
+  // back to the list: the finished job's row agrees with the API, and links to its page
   await page.click("a.brand");
   await page.waitForFunction((id) => {
     const td = document.querySelector(`tr[data-job="${id}"] td[data-field="status"]`);
     return td && td.textContent === "completed";
   }, job.id, { timeout: 10000 });
   check(true, "the job list shows the job completed");
+  await page.click(`tr[data-job="${job.id}"] a`);
+  await page.waitForFunction((id) => location.hash === `#/jobs/${id}`
+    && document.getElementById("job-id").textContent === id, job.id, { timeout: 10000 });
+  check(true, "the list's link opens the job's page");
   check(problems.length === 0, `no console errors (${problems.join("; ") || "none"})`);
 
   // with --token-file the page loads without the token, asks for it, then shows the jobs
