@@ -13,6 +13,7 @@
 #include "server/campaigns.hpp"
 #include "server/job_json.hpp"
 #include "server/job_service.hpp"
+#include "server/dashboard_route.hpp"
 #include "server/http_stream.hpp"
 #include "server/openapi_route.hpp"
 #include "server/run_source.hpp"
@@ -261,7 +262,9 @@ void install_api(httplib::Server& svr, JobService& svc, const HttpOptions& opt) 
     const std::string expected = opt.token;
     svr.set_pre_routing_handler([expected](const Request& req, Response& res) {
       const std::optional<std::string> given = bearer_credentials(req.get_header_value("Authorization"));
-      if (given && same_secret(*given, expected)) return httplib::Server::HandlerResponse::Unhandled;
+      if (is_dashboard_path(req.path) || (given && same_secret(*given, expected))) {
+        return httplib::Server::HandlerResponse::Unhandled;  // the dashboard's files hold no data
+      }
       res.set_header("WWW-Authenticate", "Bearer realm=\"chuted\"");
       send_error(res, {401, "unauthorized", "this server needs 'Authorization: Bearer <token>'", ""});
       return httplib::Server::HandlerResponse::Handled;
@@ -350,6 +353,7 @@ void install_api(httplib::Server& svr, JobService& svc, const HttpOptions& opt) 
                      .dump());
           }));
   install_openapi_route(svr);
+  install_dashboard_route(svr);
   svr.Get("/v1/metrics", guarded([&svc](const Request&, Response& r) {
             send(r, 200, metrics_text(svc.metrics()), "text/plain; version=0.0.4");
           }));
