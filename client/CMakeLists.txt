@@ -8,6 +8,7 @@ add_executable(chute
   remote_cmds.cpp
   remote_client.cpp
   checkpoint_cmds.cpp
+  snapshot_cmds.cpp
 )
 # cpp-httplib through its pkg-config target: its defines change the library's ABI
 target_link_libraries(chute PRIVATE chute::core httplib::httplib)

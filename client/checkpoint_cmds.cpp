@@ -9,6 +9,7 @@
 #include <fstream>
 
 #include "progress_bar.hpp"
+#include "snapshot_cmds.hpp"
 
 namespace chute::cli {
 
@@ -34,6 +35,9 @@ void report_failed_writes(Checkpointer& ck) {
 
 Status execute_with_checkpoints(Run& run, const std::string& dir, const std::atomic<bool>* stop,
                                 const std::vector<StateSection>& sections) {
+  // the trajectory observes before the checkpointer: a frame due at a checkpoint's step is
+  // in the file before the checkpoint, so a run resumed from it finds the frame there
+  const auto trajectory = attach_trajectory(run, std::filesystem::path(dir) / "trajectory.h5");
   Checkpointer ck(run, CheckpointOptions::from_spec(run.spec(), dir));
   for (const StateSection& s : sections) ck.add_section(s);
   report_failed_writes(ck);

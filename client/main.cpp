@@ -18,6 +18,7 @@
 #include "remote_cmds.hpp"
 #include "results_cmds.hpp"
 #include "run_output.hpp"
+#include "snapshot_cmds.hpp"
 
 namespace {
 
@@ -35,11 +36,13 @@ const char* kUsage =
     "       chute inspect FILE.h5\n"
     "       chute profiles RESULT.json --csv DIR\n"
     "       chute plot RESULT.json -o DIR\n"
+    "       chute snapshot CKPT.h5|TRAJ.h5|DIR -o DIR\n"
     "  run      run a chute job locally and write its result JSON (checkpointing into DIR)\n"
     "  resume   continue the job checkpointed in DIR from its newest valid checkpoint\n"
     "  inspect  verify one checkpoint file and print a summary\n"
     "  profiles write the profiles of a result file as CSV\n"
-    "  plot     draw the profiles of a result file as SVG\n";
+    "  plot     draw the profiles of a result file as SVG\n"
+    "  snapshot write XDMF sidecars so that ParaView opens checkpoints and trajectories\n";
 
 
 int cmd_run(const std::vector<std::string>& args) {
@@ -73,7 +76,9 @@ int cmd_run(const std::vector<std::string>& args) {
   chute::cli::ProgressBar bar(!quiet && isatty(STDERR_FILENO));
   run.add_observer(&bar);
   chute::Status status;
+  std::unique_ptr<chute::TrajectoryWriter> trajectory;  // with a checkpoint dir, it goes there
   try {
+    if (checkpoint_dir.empty()) trajectory = chute::cli::attach_trajectory(run, chute::cli::trajectory_path_for_result(out_path));
     status = checkpoint_dir.empty() ? run.execute(&g_stop)
                                     : chute::cli::execute_with_checkpoints(run, checkpoint_dir, &g_stop);
   } catch (const std::exception& e) {
@@ -98,6 +103,7 @@ int main(int argc, char** argv) {
   if (cmd == "plot") return chute::cli::cmd_plot(args);
   if (cmd == "resume") return chute::cli::cmd_resume(args);
   if (cmd == "inspect") return chute::cli::cmd_inspect(args);
+  if (cmd == "snapshot") return chute::cli::cmd_snapshot(args);
   if (cmd == "-h" || cmd == "--help" || cmd == "help") { std::printf("%s", kUsage); return kExitOk; }
   std::fprintf(stderr, "chute: unknown command '%s'\n%s", cmd.c_str(), kUsage);
   return kExitUsage;

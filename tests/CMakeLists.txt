@@ -14,3 +14,9 @@ endfunction()
 add_subdirectory(core)
 add_subdirectory(server)
 add_subdirectory(e2e)
+
+# ParaView opens chute's XDMF sidecars with both its XDMF readers (skipped, exit 77, where
+# Debian's paraview / python3-paraview are not installed)
+add_test(NAME paraview_opens_snapshots
+         COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/paraview/paraview_test.sh $<TARGET_FILE:chute>)
+set_tests_properties(paraview_opens_snapshots PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300)

@@ -164,6 +164,7 @@ Spec from_json_value(const json& j) {
     r.number("dz", s.sampling.dz);
     r.number("dy", s.sampling.dy);
     r.integer("every", s.sampling.every);
+    r.integer("snapshot_every", s.sampling.snapshot_every);
     r.refuse_unknown();
   }
   if (const json* c = top.object("checkpoint")) {
@@ -229,6 +230,8 @@ json to_json_value(const Spec& s) {
     j["numerics"]["tolerance"] = s.numerics.tolerance;
   }
   j["sampling"] = {{"dz", s.sampling.dz}, {"dy", s.sampling.dy}, {"every", s.sampling.every}};
+  // like the model: only when asked for, so that the identity of every other spec stays
+  if (s.sampling.snapshot_every > 0) j["sampling"]["snapshot_every"] = s.sampling.snapshot_every;
   j["checkpoint"] = {{"every_t", s.checkpoint.every_t},
                      {"every_wall_s", s.checkpoint.every_wall_s},
                      {"keep", s.checkpoint.keep}};
@@ -315,6 +318,8 @@ void validate(const Spec& s) {
   require(sm.dz >= 0.01 && sm.dz <= 100, "sampling.dz", "must be in [0.01, 100] d, got " + fmt(sm.dz));
   require(sm.dy >= 0.01 && sm.dy <= g.W, "sampling.dy", "must be in [0.01, W] d, got " + fmt(sm.dy));
   require(sm.every >= 1, "sampling.every", "must be >= 1 step, got " + std::to_string(sm.every));
+  require(sm.snapshot_every >= 0, "sampling.snapshot_every",
+          "must be >= 0 steps (0: no trajectory), got " + std::to_string(sm.snapshot_every));
   const auto& ck = s.checkpoint;
   require(ck.every_t > 0, "checkpoint.every_t", "must be > 0, got " + fmt(ck.every_t));
   require(ck.every_wall_s > 0, "checkpoint.every_wall_s", "must be > 0 s, got " + fmt(ck.every_wall_s));

@@ -39,3 +39,8 @@ chute_add_test(measure_tests
 )
 target_include_directories(measure_tests PRIVATE ${PROJECT_SOURCE_DIR}/client)
 chute_add_test(measure_no_allocation_tests measure_no_allocation_test.cpp)
+
+# particles for ParaView: XDMF sidecars, the trajectory observer, `chute snapshot`
+chute_add_test(snapshot_tests snapshot_test.cpp)
+target_compile_definitions(snapshot_tests PRIVATE CHUTE_CLI="$<TARGET_FILE:chute>")
+add_dependencies(snapshot_tests chute)

@@ -51,6 +51,7 @@ struct SamplingSpec {
   double dz = 1.0;                  ///< slab height of the vertical profiles [d]
   double dy = 1.0;                  ///< cell width of the transverse profiles [d]
   int every = 50;                   ///< steps between samples
+  int snapshot_every = 0;           ///< steps between trajectory frames (chute/io/trajectory.hpp); 0: none
 };
 
 struct CheckpointSpec {

@@ -1,0 +1,334 @@
+// Particles for ParaView: the XDMF sidecar of a checkpoint and of a trajectory, the
+// trajectory observer (frames on schedule, resume = uninterrupted, no effect on the run, no
+// allocation between frames), the spec field, and `chute snapshot`.
+#include <gtest/gtest.h>
+#include <hdf5.h>
+#include <sys/wait.h>
+
+#include <atomic>
+#include <chrono>
+#include <cstdio>
+#include <fstream>
+#include <sstream>
+
+#include "core/allocation_counter.hpp"
+#include "core/checkpoint_support.hpp"
+#include "chute/io/checkpoint.hpp"
+#include "chute/io/trajectory.hpp"
+#include "chute/io/xdmf.hpp"
+#include "chute/spec.hpp"
+
+namespace chute {
+namespace {
+
+namespace fs = std::filesystem;
+using testing::scratch_dir;
+
+// sets `flag` at the first step boundary at or after `step` (the run stops right there)
+class StopAfter : public RunObserver {
+ public:
+  StopAfter(std::uint64_t step, std::atomic<bool>& flag) : step_(step), flag_(flag) {}
+  void on_boundary(const Simulation& sim) override {
+    if (sim.step_count() >= step_) flag_.store(true);
+  }
+
+ private:
+  std::uint64_t step_;
+  std::atomic<bool>& flag_;
+};
+
+// the tiny chute, capped at 1600 steps (spin-up only: a second or two of CPU)
+Spec short_chute() {
+  Spec s = testing::tiny_chute(1);
+  s.numerics.max_steps = 1600;
+  return s;
+}
+
+std::string slurp(const fs::path& p) {
+  std::ifstream f(p);
+  std::stringstream ss;
+  ss << f.rdbuf();
+  return ss.str();
+}
+
+std::size_t count_of(const std::string& text, const std::string& what) {
+  std::size_t n = 0;
+  for (std::size_t at = text.find(what); at != std::string::npos; at = text.find(what, at + 1)) ++n;
+  return n;
+}
+
+// a whole dataset as raw bytes (any element type, read as stored)
+std::vector<unsigned char> dataset_bytes(const fs::path& file, const std::string& path) {
+  hid_t f = H5Fopen(file.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT);
+  if (f < 0) return {};
+  hid_t ds = H5Dopen2(f, path.c_str(), H5P_DEFAULT);
+  std::vector<unsigned char> out;
+  if (ds >= 0) {
+    hid_t type = H5Dget_type(ds);
+    hid_t space = H5Dget_space(ds);
+    out.resize(static_cast<std::size_t>(H5Sget_simple_extent_npoints(space)) * H5Tget_size(type));
+    if (!out.empty() && H5Dread(ds, type, H5S_ALL, H5S_ALL, H5P_DEFAULT, out.data()) < 0) out.clear();
+    H5Sclose(space);
+    H5Tclose(type);
+    H5Dclose(ds);
+  }
+  H5Fclose(f);
+  return out;
+}
+
+std::vector<std::int64_t> steps_of(const fs::path& file) {
+  const auto b = dataset_bytes(file, "/particles/grains/position/step");
+  std::vector<std::int64_t> s(b.size() / 8);
+  if (!s.empty()) std::memcpy(s.data(), b.data(), b.size());
+  return s;
+}
+
+TEST(XdmfSidecar, CheckpointSidecarReferencesItsGrainsWithoutHyperSlabs) {
+  const fs::path dir = scratch_dir();
+  chute::Run run(short_chute());
+  run.execute();
+  const fs::path ck = dir / "ckpt.h5";
+  write_checkpoint(run, ck);
+  const fs::path xmf = dir / "out" / "ckpt.xmf";
+  fs::create_directories(xmf.parent_path());
+  ASSERT_EQ(write_xdmf_sidecar(ck, xmf), 1u);
+  const std::string doc = slurp(xmf);
+  const std::string n = std::to_string(run.simulation().particles().n);
+  EXPECT_NE(doc.find("TopologyType=\"Polyvertex\" NumberOfElements=\"" + n + "\""), std::string::npos) << doc;
+  EXPECT_NE(doc.find("GeometryType=\"XYZ\""), std::string::npos);
+  // the checkpoint's own H5MD arrays, named relative to the sidecar
+  EXPECT_NE(doc.find("Dimensions=\"1 " + n + " 3\" NumberType=\"Float\" Precision=\"8\" Format=\"HDF\">../ckpt.h5:"
+                     "/particles/grains/position/value"),
+            std::string::npos)
+      << doc;
+  for (const char* a : {"\"radius\"", "\"velocity\"", "\"angular_velocity\"", "\"id\""}) {
+    EXPECT_NE(doc.find(std::string("<Attribute Name=") + a), std::string::npos) << a;
+  }
+  EXPECT_EQ(doc.find("HyperSlab"), std::string::npos);
+  EXPECT_EQ(count_of(doc, "<Grid "), 1u);
+  // the checkpoint is untouched: still valid
+  EXPECT_NO_THROW(read_checkpoint(ck));
+}
+
+TEST(XdmfSidecar, FileWithoutGrainsIsRefusedNamingTheDataset) {
+  const fs::path dir = scratch_dir();
+  const fs::path f = dir / "empty.h5";
+  H5Fclose(H5Fcreate(f.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, H5P_DEFAULT));
+  try {
+    describe_grains_file(f);
+    FAIL() << "no error";
+  } catch (const XdmfError& e) {
+    EXPECT_NE(std::string(e.what()).find("/particles/grains/radius"), std::string::npos) << e.what();
+  }
+  std::ofstream(dir / "text.h5") << "not hdf5";
+  EXPECT_THROW(describe_grains_file(dir / "text.h5"), XdmfError);
+}
+
+TEST(Trajectory, FramesEveryKStepsAsH5mdSeriesWithTemporalSidecar) {
+  const fs::path dir = scratch_dir();
+  chute::Run run(short_chute());
+  TrajectoryWriter w(run, dir / "t.traj.h5", 100);
+  run.execute();
+  ASSERT_TRUE(w.error().empty()) << w.error();
+  EXPECT_EQ(w.frames(), 17u);  // steps 0, 100, ..., 1600
+  const auto steps = steps_of(dir / "t.traj.h5");
+  ASSERT_EQ(steps.size(), 17u);
+  for (std::size_t k = 0; k < steps.size(); ++k) EXPECT_EQ(steps[k], static_cast<std::int64_t>(100 * k));
+  const std::size_t n = run.simulation().particles().n;
+  // the last frame holds the final state, bit for bit
+  const auto all = dataset_bytes(dir / "t.traj.h5", "/particles/grains/position/value");
+  ASSERT_EQ(all.size(), 17 * n * 3 * sizeof(double));
+  const auto view = dataset_bytes(dir / "t.traj.h5", trajectory_frame_path(16, "position"));
+  ASSERT_EQ(view.size(), n * 3 * sizeof(double));
+  EXPECT_EQ(std::memcmp(view.data(), all.data() + 16 * n * 3 * sizeof(double), view.size()), 0)
+      << "the frame view is row 16 of the series";
+  const Particles& p = run.simulation().particles();
+  double last[3];
+  std::memcpy(last, view.data() + 3 * (n - 1) * sizeof(double), sizeof last);
+  EXPECT_EQ(last[0], p.x[n - 1]);
+  EXPECT_EQ(last[1], p.y[n - 1]);
+  EXPECT_EQ(last[2], p.z[n - 1]);
+  const std::string doc = slurp(dir / "t.traj.xmf");
+  EXPECT_NE(doc.find("CollectionType=\"Temporal\""), std::string::npos);
+  EXPECT_EQ(count_of(doc, "<Time Value="), 17u);
+  EXPECT_EQ(doc.find("HyperSlab"), std::string::npos);
+  // the sidecar the snapshot command writes for it is the same document
+  ASSERT_EQ(write_xdmf_sidecar(dir / "t.traj.h5", dir / "again.xmf"), 17u);
+  EXPECT_EQ(slurp(dir / "again.xmf"), doc);
+}
+
+TEST(Trajectory, WritingItDoesNotChangeTheRun) {
+  const fs::path dir = scratch_dir();
+  chute::Run plain(short_chute());
+  plain.execute();
+  chute::Run traced(short_chute());
+  TrajectoryWriter w(traced, dir / "t.h5", 37);  // boundaries the run would not have had
+  traced.execute();
+  EXPECT_GT(w.frames(), 40u);
+  testing::expect_identical(plain.export_state(), traced.export_state());
+}
+
+TEST(Trajectory, ResumedRunHasTheTrajectoryOfAnUninterruptedOne) {
+  const fs::path dir = scratch_dir();
+  chute::Run whole(short_chute());
+  TrajectoryWriter wa(whole, dir / "whole.h5", 100);
+  whole.execute();
+
+  const fs::path file = dir / "resumed.h5";
+  const fs::path ck = dir / "ckpt.h5";
+  {
+    chute::Run first(short_chute());
+    first.set_progress_interval(0);
+    TrajectoryWriter wb(first, file, 100);
+    std::atomic<bool> stop1{false}, stop2{false};
+    StopAfter at700(700, stop1);
+    first.add_observer(&at700);
+    ASSERT_EQ(first.execute(&stop1), Status::interrupted);
+    write_checkpoint(first, ck);
+    // the run goes on past its checkpoint and dies there: those frames must go
+    StopAfter at1200(1200, stop2);
+    first.add_observer(&at1200);
+    ASSERT_EQ(first.execute(&stop2), Status::interrupted);
+    ASSERT_GT(wb.frames(), 12u);
+  }
+  const Checkpoint c = read_checkpoint(ck);
+  const auto resumed = c.make_run();
+  ASSERT_EQ(resumed->simulation().step_count(), 700u);
+  TrajectoryWriter wc(*resumed, file, 100);
+  EXPECT_TRUE(wc.recovery().empty()) << wc.recovery();
+  EXPECT_EQ(wc.frames(), 8u) << "frames 0..700 kept, the later ones dropped";
+  resumed->execute();
+  EXPECT_EQ(wc.frames(), 17u);
+  for (const char* path : {"/particles/grains/position/step", "/particles/grains/position/time",
+                           "/particles/grains/position/value", "/particles/grains/velocity/value",
+                           "/particles/grains/angular_velocity/value", "/particles/grains/radius"}) {
+    const auto a = dataset_bytes(dir / "whole.h5", path);
+    const auto b = dataset_bytes(file, path);
+    EXPECT_FALSE(a.empty()) << path;
+    EXPECT_TRUE(a == b) << path;
+  }
+  std::string doc = slurp(dir / "resumed.xmf");
+  for (std::size_t at = doc.find("resumed.h5:"); at != std::string::npos; at = doc.find("resumed.h5:", at)) {
+    doc.replace(at, 10, "whole.h5");
+  }
+  EXPECT_EQ(doc, slurp(dir / "whole.xmf")) << "the same sidecar but for the file's name";
+}
+
+TEST(Trajectory, FileOfAnotherSpecIsSetAsideOnResume) {
+  const fs::path dir = scratch_dir();
+  Spec other = short_chute();
+  other.seed = 4;
+  {
+    chute::Run r(other);
+    TrajectoryWriter w(r, dir / "t.h5", 100);
+    r.execute();
+  }
+  chute::Run first(short_chute());
+  first.set_progress_interval(0);
+  std::atomic<bool> stop{false};
+  StopAfter at300(300, stop);
+  first.add_observer(&at300);
+  first.execute(&stop);
+  const fs::path ck = dir / "ckpt.h5";
+  write_checkpoint(first, ck);
+  const auto resumed = read_checkpoint(ck).make_run();
+  TrajectoryWriter w(*resumed, dir / "t.h5", 100);
+  EXPECT_NE(w.recovery().find("another spec"), std::string::npos) << w.recovery();
+  EXPECT_TRUE(fs::exists(dir / "t.h5.rejected"));
+  EXPECT_EQ(w.frames(), 0u);
+}
+
+TEST(Trajectory, NoAllocationBetweenFramesAndFrameWriteCost) {
+  const fs::path dir = scratch_dir();
+  chute::Run run(short_chute());
+  run.set_progress_interval(0);
+  TrajectoryWriter w(run, dir / "t.h5", 200);
+  std::atomic<bool> stop{false};
+  StopAfter at(900, stop);
+  run.add_observer(&at);
+  run.execute(&stop);
+  const Simulation& sim = run.simulation();
+  ASSERT_NE(sim.step_count() % 200, 0u) << "the probe needs a step without a frame";
+  const long before = g_allocations.load();
+  for (int i = 0; i < 100; ++i) {
+    w.on_boundary(sim);
+    (void)w.next_boundary(sim.step_count());
+  }
+  EXPECT_EQ(g_allocations.load() - before, 0) << "a boundary without a frame allocates nothing";
+  EXPECT_EQ(w.frames(), 5u);  // 0, 200, ..., 800
+  // the cost of one frame of this run's grains (reported, bounded loosely for a loaded machine)
+  run.execute();  // to step 1600: frames 1000 .. 1600
+  EXPECT_EQ(w.frames(), 9u);
+  chute::Run big(short_chute());
+  TrajectoryWriter wb(big, dir / "cost.h5", 1);  // step 0 only, written at the first boundary
+  big.set_progress_interval(1e9);
+  const long a0 = g_allocations.load();
+  const auto t1 = std::chrono::steady_clock::now();
+  wb.on_boundary(big.simulation());
+  const auto t2 = std::chrono::steady_clock::now();
+  const long frame_allocations = g_allocations.load() - a0;
+  const double ms = std::chrono::duration<double, std::milli>(t2 - t1).count();
+  std::printf("one frame of %zu grains: %.3f ms, %ld allocations\n", big.simulation().particles().n, ms,
+              frame_allocations);
+  EXPECT_EQ(wb.frames(), 1u);
+  EXPECT_LT(ms, 1000.0);
+}
+
+TEST(SnapshotSpec, SnapshotEveryIsValidatedAndKeepsOtherSpecsIdentity) {
+  const std::string base = R"({"name": "x", "geometry": {"W": 4, "Lx": 6, "N": 200}, "sampling": {"every": 10)";
+  try {
+    parse_spec(base + R"(, "snapshot_every": -5}})");
+    FAIL() << "accepted a negative snapshot_every";
+  } catch (const SpecError& e) {
+    EXPECT_NE(std::string(e.what()).find("sampling.snapshot_every"), std::string::npos) << e.what();
+  }
+  EXPECT_THROW(parse_spec(base + R"(, "snapshot_every": 2.5}})"), SpecError);
+  const Spec off = parse_spec(base + "}}");
+  EXPECT_EQ(off.sampling.snapshot_every, 0);
+  EXPECT_EQ(spec_to_json(off).find("snapshot_every"), std::string::npos) << "absent unless asked for";
+  const Spec on = parse_spec(base + R"(, "snapshot_every": 250}})");
+  EXPECT_EQ(on.sampling.snapshot_every, 250);
+  EXPECT_EQ(parse_spec(spec_to_json(on)).sampling.snapshot_every, 250) << "round trip";
+}
+
+int run_cli(const std::string& args, const fs::path& log) {
+  const std::string cmd = std::string(CHUTE_CLI) + " " + args + " > " + log.string() + " 2>&1";
+  const int rc = std::system(cmd.c_str());
+  return WIFEXITED(rc) ? WEXITSTATUS(rc) : -1;
+}
+
+TEST(SnapshotCommand, WritesSidecarsForACheckpointDirectoryAndRefusesAResult) {
+  const fs::path dir = scratch_dir();
+  const fs::path spec = dir / "spec.json";
+  std::ofstream(spec) << R"({"name": "snap", "seed": 3, "geometry": {"W": 4, "Lx": 6, "N": 200},
+    "material": {"kn": 1e4}, "protocol": {"t_start": 1, "t_transient_max": 3, "t_sample": 1,
+    "steady_window": 0.5, "steady_tol": 0.9}, "numerics": {"threads": 1, "max_steps": 600},
+    "sampling": {"every": 10, "snapshot_every": 200}})";
+  const fs::path ck = dir / "ck";
+  ASSERT_EQ(run_cli("run " + spec.string() + " --quiet --checkpoint-dir " + ck.string() + " -o " + (dir / "r.json").string(),
+                    dir / "run.log"),
+            0)
+      << slurp(dir / "run.log");
+  ASSERT_TRUE(fs::exists(ck / "trajectory.h5")) << "snapshot_every puts the trajectory in the checkpoint dir";
+  EXPECT_EQ(steps_of(ck / "trajectory.h5"), (std::vector<std::int64_t>{0, 200, 400, 600}));
+  EXPECT_TRUE(fs::exists(ck / "trajectory.xmf"));
+  const fs::path out = dir / "view";
+  ASSERT_EQ(run_cli("snapshot " + ck.string() + " -o " + out.string(), dir / "snap.log"), 0) << slurp(dir / "snap.log");
+  std::size_t ckpts = 0;
+  for (const auto& e : fs::directory_iterator(ck)) {
+    const std::string name = e.path().filename().string();
+    if (name.rfind("ckpt-", 0) != 0 || e.path().extension() != ".h5") continue;
+    ++ckpts;
+    const fs::path xmf = out / sidecar_path(e.path().filename());
+    ASSERT_TRUE(fs::exists(xmf)) << xmf;
+    EXPECT_NE(slurp(xmf).find("../ck/" + name + ":/particles/grains/position/value"), std::string::npos);
+  }
+  EXPECT_GE(ckpts, 1u);
+  EXPECT_EQ(count_of(slurp(out / "trajectory.xmf"), "<Time Value="), 4u);
+  EXPECT_EQ(run_cli("snapshot " + (dir / "r.json").string() + " -o " + out.string(), dir / "bad.log"), 5);
+  EXPECT_NE(slurp(dir / "bad.log").find("holds profiles, not grains"), std::string::npos) << slurp(dir / "bad.log");
+  EXPECT_EQ(run_cli("snapshot " + (dir / "r.json").string(), dir / "usage.log"), 2);
+}
+
+}  // namespace
+}  // namespace chute
