@@ -6,7 +6,7 @@ SUDO=""
 if [ "$(id -u)" -ne 0 ]; then SUDO="sudo"; fi
 PACKAGES="cmake ninja-build g++ pkgconf libhdf5-dev hdf5-tools libeigen3-dev libcpp-httplib-dev
   nlohmann-json3-dev libgtest-dev libsqlite3-dev curl python3-h5py
-  paraview python3-paraview"  # pvbatch for the ParaView test: large, about 5 min to install
+  paraview python3-paraview xvfb"  # pvbatch (+ X for its render) for the ParaView test: large, ~5 min
 missing=""
 for p in $PACKAGES; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing="$missing $p"

@@ -31,3 +31,17 @@ CKPT="$(ls "$WORK"/ck/ckpt-*.h5 | tail -1)"
 NAME="$(basename "$CKPT" .h5)"
 cd "$WORK"
 "$PVBATCH" "$HERE/open_snapshots.py" "view/$NAME.xmf" "$CKPT" "view/trajectory.xmf" 7
+# an offscreen render of the last frame (Debian's ParaView renders through X: a virtual one)
+if command -v xvfb-run >/dev/null; then
+  # xvfb-run -a can lose the race for a display number to another X server starting: once more
+  for try in 1 2; do
+    xvfb-run -a -s "-screen 0 1600x900x24" "$PVBATCH" "$HERE/render_snapshot.py" view/trajectory.xmf render.png \
+      > render.log 2>&1 && break
+    echo "render attempt $try failed: $(grep -m1 -iE 'error|cannot' render.log || tail -1 render.log)" >&2
+  done
+  size=$(stat -c %s render.png 2>/dev/null || echo 0)
+  if [ "$size" -lt 10000 ]; then echo "FAILED: the render gave no image (render.png: $size bytes)" >&2; exit 1; fi
+  echo "ok    offscreen render: render.png, $size bytes"
+else
+  echo "render not tried: xvfb-run is absent (scripts/setup.sh installs xvfb)"
+fi
