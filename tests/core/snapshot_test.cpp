@@ -4,6 +4,9 @@
 #include <gtest/gtest.h>
 #include <hdf5.h>
 #include <sys/wait.h>
+#include <unistd.h>
+
+#include <csignal>
 
 #include <atomic>
 #include <chrono>
@@ -328,6 +331,58 @@ TEST(SnapshotCommand, WritesSidecarsForACheckpointDirectoryAndRefusesAResult) {
   EXPECT_EQ(run_cli("snapshot " + (dir / "r.json").string() + " -o " + out.string(), dir / "bad.log"), 5);
   EXPECT_NE(slurp(dir / "bad.log").find("holds profiles, not grains"), std::string::npos) << slurp(dir / "bad.log");
   EXPECT_EQ(run_cli("snapshot " + (dir / "r.json").string(), dir / "usage.log"), 2);
+}
+
+}  // namespace
+}  // namespace chute
+
+namespace chute {
+namespace {
+
+// `chute run --checkpoint-dir` with a trajectory, killed with SIGKILL part-way, then
+// `chute resume`: the trajectory is the one of a run never killed.
+TEST(Trajectory, KilledAndResumedCliRunHasTheUninterruptedTrajectory) {
+  const fs::path dir = scratch_dir();
+  const fs::path spec = dir / "spec.json";
+  std::ofstream(spec) << R"({"name": "traj_kill", "seed": 3,
+    "geometry": {"W": 4, "Lx": 6, "N": 200}, "material": {"kn": 1e4},
+    "protocol": {"t_start": 1, "t_transient_max": 3, "t_sample": 2, "steady_window": 0.5, "steady_tol": 0.9},
+    "numerics": {"threads": 1, "max_steps": 2500}, "sampling": {"every": 10, "snapshot_every": 50},
+    "checkpoint": {"every_t": 0.25, "every_wall_s": 0.01, "keep": 3}})";
+  ASSERT_EQ(run_cli("run " + spec.string() + " --quiet --checkpoint-dir " + (dir / "whole").string() + " -o " +
+                        (dir / "whole.json").string(),
+                    dir / "whole.log"),
+            0)
+      << slurp(dir / "whole.log");
+  int killed = 0;
+  for (int delay_ms : {150, 300, 450}) {
+    const fs::path ck = dir / ("killed" + std::to_string(delay_ms));
+    const std::string cmd = "exec " + std::string(CHUTE_CLI) + " run " + spec.string() + " --quiet --checkpoint-dir " +
+                            ck.string() + " -o " + (dir / "k.json").string() + " > /dev/null 2>&1";
+    const pid_t pid = fork();
+    ASSERT_GE(pid, 0);
+    if (pid == 0) {
+      execl("/bin/sh", "sh", "-c", cmd.c_str(), static_cast<char*>(nullptr));
+      _exit(127);
+    }
+    usleep(static_cast<useconds_t>(delay_ms) * 1000);
+    kill(pid, SIGKILL);
+    int st = 0;
+    waitpid(pid, &st, 0);
+    if (WIFSIGNALED(st)) ++killed;
+    if (!fs::exists(ck / "trajectory.h5")) continue;  // killed before it began
+    ASSERT_EQ(run_cli("resume " + ck.string() + " --quiet -o " + (dir / "k.json").string(), dir / "resume.log"), 0)
+        << slurp(dir / "resume.log");
+    EXPECT_FALSE(fs::exists(ck / "trajectory.h5.rejected")) << slurp(dir / "resume.log");
+    for (const char* path : {"/particles/grains/position/step", "/particles/grains/position/value",
+                             "/particles/grains/velocity/value", "/particles/grains/angular_velocity/value"}) {
+      const auto a = dataset_bytes(dir / "whole" / "trajectory.h5", path);
+      EXPECT_FALSE(a.empty());
+      EXPECT_TRUE(a == dataset_bytes(ck / "trajectory.h5", path)) << path << " after a kill at " << delay_ms << " ms";
+    }
+    EXPECT_EQ(steps_of(ck / "trajectory.h5").size(), 51u);  // steps 0, 50, ..., 2500
+  }
+  EXPECT_GE(killed, 1) << "no run was killed while it ran";
 }
 
 }  // namespace

@@ -366,7 +366,11 @@ void TrajectoryWriter::write_frame(const Simulation& sim) {
 }
 
 void TrajectoryWriter::write_sidecar() {
-  if (frames_ == 0) return;
+  if (frames_ == 0) {  // no frame to show (yet): no sidecar naming views that are gone
+    std::error_code ec;
+    fs::remove(sidecar_path(file_), ec);
+    return;
+  }
   write_file_atomically(sidecar_path(file_), xdmf_document(trajectory_source(file_.filename().string(), n_, steps_, times_)));
 }
 
