@@ -11,6 +11,7 @@
 #include "exit_codes.hpp"
 #include "progress_bar.hpp"
 #include "run_output.hpp"
+#include "snapshot_cmds.hpp"
 
 namespace chute::cli {
 
@@ -65,7 +66,9 @@ int execute_and_write(const char* command, Run& run, RunArgs a) {
   std::signal(SIGINT, on_signal);
   std::signal(SIGTERM, on_signal);
   Status status;
+  std::unique_ptr<TrajectoryWriter> trajectory;  // with a checkpoint dir, it goes there
   try {
+    if (a.checkpoint_dir.empty()) trajectory = attach_trajectory(run, trajectory_path_for_result(a.out_path));
     status = a.checkpoint_dir.empty() ? run.execute(&g_stop) : execute_with_checkpoints(run, a.checkpoint_dir, &g_stop);
   } catch (const std::exception& e) {
     std::fprintf(stderr, "%s: %s\n", command, e.what());
@@ -79,6 +82,9 @@ int execute_and_write(const char* command, Run& run, RunArgs a) {
 
 Status execute_with_checkpoints(Run& run, const std::string& dir, const std::atomic<bool>* stop,
                                 const std::vector<StateSection>& sections) {
+  // the trajectory observes before the checkpointer: a frame due at a checkpoint's step is
+  // in the file before the checkpoint, so a run resumed from it finds the frame there
+  const auto trajectory = attach_trajectory(run, std::filesystem::path(dir) / "trajectory.h5");
   Checkpointer ck(run, CheckpointOptions::from_spec(run.spec(), dir));
   for (const StateSection& s : sections) ck.add_section(s);
   report_failed_writes(ck);

@@ -9,6 +9,7 @@
 #include "exit_codes.hpp"
 #include "remote_cmds.hpp"
 #include "results_cmds.hpp"
+#include "snapshot_cmds.hpp"
 
 namespace {
 
@@ -18,11 +19,13 @@ const char* kLocalUsage =
     "       chute inspect FILE.h5\n"
     "       chute profiles RESULT.json [--csv DIR]\n"
     "       chute plot RESULT.json [-o DIR]\n"
+    "       chute snapshot CKPT.h5|TRAJ.h5|DIR -o DIR\n"
     "  run      run a chute job locally and write its result JSON\n"
     "  resume   continue the job checkpointed in DIR from its newest valid checkpoint\n"
     "  inspect  verify one checkpoint file and print a summary\n"
     "  profiles print the scalars of a result file, or write its profiles as CSV\n"
     "  plot     draw the profiles of a result file as SVG\n"
+    "  snapshot write XDMF sidecars so that ParaView opens checkpoints and trajectories\n"
     "  -o RESULT.json        (run, resume) the result file; default NAME.result.json in the\n"
     "                        current directory, NAME the spec's name made safe as a file name\n"
     "  --quiet               (run, resume) no progress bar and no resume line\n"
@@ -30,6 +33,7 @@ const char* kLocalUsage =
     "                        end and on SIGINT/SIGTERM; `chute resume DIR` continues from there\n"
     "  --csv DIR             (profiles) write profiles.csv, transverse.csv, scalars.csv into DIR\n"
     "  -o DIR                (plot) write profiles.svg and transverse.svg into DIR (default .)\n"
+    "  -o DIR                (snapshot) write the .xmf sidecars into DIR\n"
     "  -h, --help            this text\n";
 
 void print_help() {
@@ -55,6 +59,7 @@ int main(int argc, char** argv) {
   if (cmd == "plot") return cmd_plot(args);
   if (cmd == "resume") return cmd_resume(args);
   if (cmd == "inspect") return cmd_inspect(args);
+  if (cmd == "snapshot") return chute::cli::cmd_snapshot(args);
   if (cmd == "-h" || cmd == "--help" || cmd == "help") {
     print_help();
     return kOk;

@@ -49,3 +49,8 @@ chute_add_test(campaign_tests
 )
 target_link_libraries(campaign_tests PRIVATE nlohmann_json::nlohmann_json)
 target_compile_definitions(campaign_tests PRIVATE CHUTE_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+
+# particles for ParaView: XDMF sidecars, the trajectory observer, `chute snapshot`
+chute_add_test(snapshot_tests snapshot_test.cpp)
+target_compile_definitions(snapshot_tests PRIVATE CHUTE_CLI="$<TARGET_FILE:chute>")
+add_dependencies(snapshot_tests chute)
