@@ -328,7 +328,7 @@ TEST(SnapshotCommand, WritesSidecarsForACheckpointDirectoryAndRefusesAResult) {
   }
   EXPECT_GE(ckpts, 1u);
   EXPECT_EQ(count_of(slurp(out / "trajectory.xmf"), "<Time Value="), 4u);
-  EXPECT_EQ(run_cli("snapshot " + (dir / "r.json").string() + " -o " + out.string(), dir / "bad.log"), 5);
+  EXPECT_EQ(run_cli("snapshot " + (dir / "r.json").string() + " -o " + out.string(), dir / "bad.log"), 11);
   EXPECT_NE(slurp(dir / "bad.log").find("holds profiles, not grains"), std::string::npos) << slurp(dir / "bad.log");
   EXPECT_EQ(run_cli("snapshot " + (dir / "r.json").string(), dir / "usage.log"), 2);
 }
