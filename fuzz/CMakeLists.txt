@@ -1,6 +1,4 @@
-# libFuzzer harnesses (clang only; scripts/fuzz-*.sh build and run them). Each harness file
-# fuzz/NAME.cmake adds its own targets.
-file(GLOB chute_fuzz_harnesses CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cmake)
-foreach(harness ${chute_fuzz_harnesses})
-  include(${harness})
-endforeach()
+# libFuzzer harnesses (clang only; scripts/fuzz-*.sh build and run them). The HTTP harness
+# needs the daemon's library and is built here; the spec harness needs only the spec parser
+# and scripts/fuzz-spec.sh compiles it directly.
+include(${CMAKE_CURRENT_SOURCE_DIR}/http.cmake)
