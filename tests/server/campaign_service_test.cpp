@@ -18,7 +18,7 @@ using nlohmann::json;
 namespace {
 
 const char* kTiny = R"({"geometry": {"W": 3, "Lx": 6, "N": 150}, "material": {"kn": 1e4},
-    "protocol": {"t_start": 1, "t_transient_max": 2, "t_sample": 1}, "numerics": {"threads": 1, "max_steps": 1500}})";
+    "protocol": {"t_start": 1, "t_transient_max": 2, "t_sample": 1, "steady_window": 0.5}, "numerics": {"threads": 1, "max_steps": 1500}})";
 
 json doc() { return {{"name", "unit"}, {"base", json::parse(kTiny)}, {"axes", {{"seed", {1, 2, 3}}}}}; }
 

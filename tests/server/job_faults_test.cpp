@@ -432,7 +432,13 @@ TEST(JobFaults, AfterRejectedCheckpointsTheListMatchesTheDirectoryAndSetAsideFil
   const std::vector<std::string> aside = set_aside_files(jd);
   EXPECT_EQ(aside.size(), svc.get(id)->job.rejected_checkpoints.size());
   EXPECT_EQ(std::set<std::string>(aside.begin(), aside.end()).size(), aside.size());
-  // the step-0 file was refused in the last two rounds and both copies are kept
-  EXPECT_TRUE(fs::exists(jd / "ckpt-00000000000000000000.h5.rejected"));
-  EXPECT_TRUE(fs::exists(jd / "ckpt-00000000000000000000.h5.rejected.1"));
+  // a file of the same name refused in two rounds keeps both copies, under distinct names
+  bool kept_twice = false;
+  const std::string again = ".rejected.1";
+  for (const std::string& n : aside) {
+    if (n.size() > again.size() && n.compare(n.size() - again.size(), again.size(), again) == 0) {
+      kept_twice = kept_twice || fs::exists(jd / n.substr(0, n.size() - 2));
+    }
+  }
+  EXPECT_TRUE(kept_twice) << "no checkpoint name was set aside twice with both copies kept";
 }
