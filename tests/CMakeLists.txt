@@ -24,4 +24,5 @@ include(${CMAKE_SOURCE_DIR}/docker/tests.cmake)
 # Debian's paraview / python3-paraview are not installed)
 add_test(NAME paraview_opens_snapshots
          COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/paraview/paraview_test.sh $<TARGET_FILE:chute>)
-set_tests_properties(paraview_opens_snapshots PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300)
+# RUN_SERIAL: its X render aborted once beside the other tests under ctest -j2 (it passes alone)
+set_tests_properties(paraview_opens_snapshots PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300 RUN_SERIAL TRUE)
