@@ -95,6 +95,11 @@ def test_cancel_stops_a_running_job_and_resume_queues_it_again(client):
     assert (e.value.status, e.value.code) == (409, "invalid_transition")
     resumed = client.resume(job["id"])
     assert resumed["status"] in ("queued", "running")
+    # a job cancelled while still queued never resumes: wait until a worker has taken it again
+    deadline = time.monotonic() + 60
+    while client.status(job["id"])["resumes"] < 1:
+        assert time.monotonic() < deadline, "the resumed job was not taken up again"
+        time.sleep(0.05)
     client.cancel(job["id"])
     assert client.wait(job["id"], timeout=60)["status"] == "cancelled"
     assert client.status(job["id"])["resumes"] >= 1
