@@ -742,7 +742,12 @@ void install_campaign_routes(httplib::Server& svr, CampaignService& cs) {
   svr.Get("/v1/campaigns", handle([&cs](const Request&, Response& r) { reply(r, 200, cs.list().dump()); }));
   svr.Get(id, handle([&cs](const Request& q, Response& r) { reply(r, 200, cs.view(campaign_id(q)).dump()); }));
   svr.Get(id + "/table", handle([&cs](const Request& q, Response& r) {
-            if (q.get_param_value("format") == "csv") {
+            const std::string format = q.has_param("format") ? q.get_param_value("format") : "json";
+            if (format != "json" && format != "csv") {
+              throw ServiceError(ErrorKind::invalid, "invalid_parameter",
+                                 "must be 'json' or 'csv', got '" + format.substr(0, 40) + "'", "format");
+            }
+            if (format == "csv") {
               reply(r, 200, cs.table_csv(campaign_id(q)), "text/csv");
             } else {
               reply(r, 200, cs.table(campaign_id(q)).dump());

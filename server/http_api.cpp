@@ -370,7 +370,18 @@ void install_api(httplib::Server& svr, JobService& svc, const HttpOptions& opt) 
       {"/v1/metrics", {"GET"}},
       {"/v1/openapi.json", {"GET"}},
   };
-  for (const Route& route : routes) {
+  std::vector<Route> all = routes;
+  if (opt.campaigns) {
+    const std::string c = "/v1/campaigns/" + id;
+    all.insert(all.end(), {{"/v1/campaigns", {"GET", "POST"}},
+                           {c, {"GET"}},
+                           {c + "/table", {"GET"}},
+                           {c + "/fits", {"GET"}},
+                           {c + "/figures/[A-Za-z0-9_]+\\.svg", {"GET"}},
+                           {c + "/cancel", {"POST"}},
+                           {c + "/resume", {"POST"}}});
+  }
+  for (const Route& route : all) {
     std::string allow;
     for (const std::string& m : route.methods) allow += (allow.empty() ? "" : ", ") + m;
     const auto has = [&](const char* m) {

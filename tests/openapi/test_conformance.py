@@ -185,10 +185,13 @@ def test_every_documented_operation_answers_as_documented(env, tmp_path_factory)
     assert api.call("POST", j(running, "/cancel"))[0] == 202     # running: cancelling
     # every other method of every route, and OPTIONS
     for template, item in DOC["paths"].items():
-        path = template.replace("{id}", done)
+        path = template.replace("{id}", done).replace("{name}", "phase_diagram")
         for m in METHODS:
             if m in item and "operationId" not in item[m]:
                 assert api.call(m.upper(), path, b"" if m != "get" else None)[0] in (204, 405)
+
+    # campaigns: a daemon of their own, whose worker is free to finish a tiny campaign
+    walk_campaigns(tmp_path_factory, api)
 
     # a full queue and a token: separate daemons
     full = Daemon(tmp_path_factory.mktemp("full") / "data", "--workers", "0", "--max-queued", "1").start()
@@ -208,7 +211,8 @@ def test_every_documented_operation_answers_as_documented(env, tmp_path_factory)
             for m in METHODS:
                 if m in item:
                     body = b"" if m == "post" else None
-                    status, headers, _ = lapi.call(m.upper(), template.replace("{id}", unknown), body)
+                    status, headers, _ = lapi.call(
+                        m.upper(), template.replace("{id}", unknown).replace("{name}", "theta_1"), body)
                     assert status == 401 and "www-authenticate" in headers
         api.seen |= lapi.seen
     finally:
@@ -219,6 +223,60 @@ def test_every_documented_operation_answers_as_documented(env, tmp_path_factory)
                   for s in op["responses"]}
     missing = documented - api.seen - set(UNREACHABLE)
     assert not missing, f"documented but never seen: {sorted(missing)}"
+
+
+def tiny_campaign(name, seeds=(1, 2)):
+    return {"name": name, "base": tiny_spec(1), "axes": {"seed": list(seeds)}}
+
+
+def walk_campaigns(tmp_path_factory, api):
+    """Every campaign operation and status, on a daemon that runs a two-member campaign to its end."""
+    d = Daemon(tmp_path_factory.mktemp("campaigns") / "data").start()
+    try:
+        capi = Api(d.url)
+        unknown = "0123456789abcdef"
+        k = lambda i, tail="": f"/v1/campaigns/{i}{tail}"  # noqa: E731
+        status, headers, body = capi.call("POST", "/v1/campaigns", json.dumps(tiny_campaign("walk")).encode())
+        assert status == 201
+        cid = json.loads(body)["id"]
+        assert headers["location"] == k(cid)
+        assert capi.call("POST", "/v1/campaigns", json.dumps(tiny_campaign("walk")).encode())[0] == 200
+        assert capi.call("POST", "/v1/campaigns", b"{not json")[0] == 400
+        status, _, body = capi.call("POST", "/v1/campaigns", json.dumps(
+            {"name": "bad", "base": tiny_spec(1), "axes": {"geometry.Width": [3]}}).encode())
+        assert status == 400 and json.loads(body)["error"]["field"] == "axes.geometry.Width"
+        status, _, body = capi.call("GET", "/v1/campaigns")
+        assert status == 200 and [c["id"] for c in json.loads(body)["campaigns"]] == [cid]
+        for i, code in ((cid, 200), (unknown, 404), ("not-an-id", 404)):
+            assert capi.call("GET", k(i))[0] == code
+            assert capi.call("GET", k(i, "/table"))[0] == code
+            assert capi.call("GET", k(i, "/fits"))[0] == code
+            assert capi.call("GET", k(i, "/figures/phase_diagram.svg"))[0] == code
+        assert capi.call("GET", k(cid, "/figures/no_such_figure.svg"))[0] == 404
+        assert capi.call("GET", k(cid, "/table"), query={"format": "xml"})[0] == 400
+        assert capi.call("POST", k(unknown, "/cancel"))[0] == 404
+        assert capi.call("POST", k(unknown, "/resume"))[0] == 404
+        deadline = time.monotonic() + 120
+        while json.loads(capi.call("GET", k(cid))[2])["state"] != "completed":
+            assert time.monotonic() < deadline, "the tiny campaign did not complete in 120 s"
+            time.sleep(0.2)
+        status, headers, body = capi.call("GET", k(cid, "/table"), query={"format": "csv"})
+        assert status == 200 and headers["content-type"].startswith("text/csv")
+        assert len(body.decode().strip().splitlines()) == 3  # the header and one row per member
+        for name in ("phase_diagram", "l_over_W", "h_over_W", "q_star_collapse", "theta_1", "q_star_vs_h_over_W"):
+            status, _, body = capi.call("GET", k(cid, f"/figures/{name}.svg"))
+            assert status == 200 and body.lstrip().startswith(b"<")
+        assert capi.call("GET", k(cid, "/fits"))[0] == 200
+        assert capi.call("POST", k(cid, "/cancel"))[0] == 409
+        assert capi.call("POST", k(cid, "/resume"))[0] == 202
+        # a second campaign, cancelled while its members wait or run
+        status, _, body = capi.call("POST", "/v1/campaigns", json.dumps(
+            {"name": "endless", "base": endless_spec(1), "axes": {"seed": [1, 2]}}).encode())
+        assert status == 201
+        assert capi.call("POST", k(json.loads(body)["id"], "/cancel"))[0] == 202
+        api.seen |= capi.seen
+    finally:
+        d.stop()
 
 
 def test_the_event_stream_is_contiguous_and_resumes_with_exactly_the_rest(env):
@@ -324,11 +382,12 @@ def test_bad_parameter_values_are_refused_naming_the_parameter(env, template, me
 @settings(max_examples=40, deadline=None, suppress_health_check=list(HealthCheck), derandomize=True, database=None)
 @given(job_id=st.text(alphabet=string.ascii_letters + string.digits + "-_.~", min_size=1, max_size=24).filter(
     lambda s: not re.fullmatch(r"[0-9a-f]{16}", s) and s not in (".", "..")))
-def test_anything_but_sixteen_hex_digits_names_no_job(env, job_id):
+def test_anything_but_sixteen_hex_digits_names_no_job_or_campaign(env, job_id):
     d, api, _ = env
-    for tail in ("", "/events", "/profiles", "/checkpoint"):
-        status, _, body = api.call("GET", f"/v1/jobs/{urllib.parse.quote(job_id, safe='')}{tail}")
-        assert status == 404 and json.loads(body)["error"]["code"] == "not_found", (job_id, tail, body)
+    for base, tail in [("jobs", t) for t in ("", "/events", "/profiles", "/checkpoint")] + [
+            ("campaigns", t) for t in ("", "/table", "/fits", "/figures/theta_1.svg")]:
+        status, _, body = api.call("GET", f"/v1/{base}/{urllib.parse.quote(job_id, safe='')}{tail}")
+        assert status == 404 and json.loads(body)["error"]["code"] == "not_found", (job_id, base, tail, body)
 
 
 PRIORITY = deref(DOC["components"]["schemas"]["SubmitBody"])["properties"]["priority"]
