@@ -6,6 +6,8 @@
     c.wait(job["id"])                       # follows the job's live events until it ends
     result = c.profiles(job["id"])          # the result document, profiles as numpy arrays
     result["profiles"]["vx"]
+    camp = c.campaign_submit("campaigns/paper-part1.json")  # a family of jobs (docs/campaigns.md)
+    c.campaign_wait(camp["id"]); c.campaign_fits(camp["id"])
 
 Only the standard library is needed (urllib). numpy, when it can be imported, turns the
 profile columns into float arrays (missing slabs become NaN); h5py, when it can be imported,
@@ -215,6 +217,86 @@ class Client:
     def resume(self, job_id):
         """Queues a cancelled job again, to continue from its newest checkpoint; returns the job."""
         return self._json("POST", self._job_path(job_id) + "/resume", body=b"")
+
+    # -- campaigns (docs/campaigns.md) ------------------------------------------------------
+
+    @staticmethod
+    def _campaign_path(campaign_id):
+        return "/v1/campaigns/" + urllib.parse.quote(str(campaign_id), safe="")
+
+    def campaign_submit(self, doc):
+        """Creates a campaign from its document (a dict, or the path of a JSON file) and its
+        members. Returns the campaign; campaign["created"] is False when it existed already."""
+        if isinstance(doc, (str, os.PathLike)):
+            with open(doc, encoding="utf-8") as f:
+                doc = json.load(f)
+        with self._request("POST", "/v1/campaigns", body=doc) as r:
+            campaign = json.loads(r.read())
+            campaign["created"] = r.status == 201
+            return campaign
+
+    def campaigns(self):
+        """Every campaign, without its document and member lists."""
+        return self._json("GET", "/v1/campaigns")["campaigns"]
+
+    def campaign(self, campaign_id):
+        """The campaign: state, members by status, progress, ETA, the cost estimate, its document."""
+        return self._json("GET", self._campaign_path(campaign_id))
+
+    def campaign_table(self, campaign_id, arrays=True):
+        """One row per member. With numpy (and arrays=True), "columns" is added: "job",
+        "status", "phase" and each axis as lists, each scalar NAME and NAME_uncertainty as a
+        float array over the rows (missing: NaN)."""
+        doc = self._json("GET", self._campaign_path(campaign_id) + "/table")
+        if arrays and _np is not None:
+            rows = doc["rows"]
+            cols = {k: [r[k] for r in rows] for k in ("job", "status", "phase")}
+            for axis in doc["axes"]:
+                cols[axis] = _column([r["axes"].get(axis) for r in rows])
+            names = sorted({n for r in rows for n in r["scalars"]})
+            for n in names:
+                for key, suffix in (("value", ""), ("uncertainty", "_uncertainty")):
+                    values = [r["scalars"].get(n, {}).get(key) for r in rows]
+                    cols[n + suffix] = _np.array([_np.nan if v is None else v for v in values], dtype=float)
+            doc["columns"] = cols
+        return doc
+
+    def campaign_table_csv(self, campaign_id):
+        """The table as CSV text (one row per member, NAME,NAME_uncertainty per scalar)."""
+        with self._request("GET", self._campaign_path(campaign_id) + "/table", query={"format": "csv"}) as r:
+            return r.read().decode("utf-8")
+
+    def campaign_fits(self, campaign_id):
+        """The cross-run fits over the members that have ended (docs/campaigns.md)."""
+        return self._json("GET", self._campaign_path(campaign_id) + "/fits")
+
+    def campaign_figure(self, campaign_id, name):
+        """A figure as SVG bytes: phase_diagram, l_over_W, h_over_W, q_star_collapse, theta_1,
+        q_star_vs_h_over_W."""
+        path = self._campaign_path(campaign_id) + "/figures/" + urllib.parse.quote(str(name), safe="") + ".svg"
+        with self._request("GET", path) as r:
+            return r.read()
+
+    def campaign_cancel(self, campaign_id):
+        """Cancels every queued or running member; returns the campaign."""
+        return self._json("POST", self._campaign_path(campaign_id) + "/cancel", body=b"")
+
+    def campaign_resume(self, campaign_id):
+        """Resumes every cancelled member; returns the campaign."""
+        return self._json("POST", self._campaign_path(campaign_id) + "/resume", body=b"")
+
+    def campaign_wait(self, campaign_id, timeout=None, poll_s=0.5):
+        """Polls the campaign until it is completed (every member ended and the fits are
+        published) or cancelled; returns it. timeout: seconds in all, then TimeoutError."""
+        deadline = None if timeout is None else time.monotonic() + timeout
+        while True:
+            campaign = self.campaign(campaign_id)
+            if campaign["state"] in ("completed", "cancelled"):
+                return campaign
+            if deadline is not None and time.monotonic() > deadline:
+                raise TimeoutError(f"campaign {campaign_id} is still {campaign['state']} "
+                                   f"({campaign['finished']} of {campaign['members']} members ended)")
+            time.sleep(poll_s)
 
 
 def _sse_messages(response):
