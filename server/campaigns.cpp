@@ -452,6 +452,20 @@ json CampaignService::view(const std::string& id) const {
   return view_locked(find_locked(id));
 }
 
+std::vector<Event> CampaignService::events(const std::string& id, std::int64_t after, std::size_t limit) const {
+  {
+    std::lock_guard lock(mu_);
+    find_locked(id);
+  }
+  return store_.read_stream(stream_of(id), after, limit);
+}
+
+std::pair<std::int64_t, std::string> CampaignService::version_and_end(const std::string& id) const {
+  std::lock_guard lock(mu_);
+  const Campaign& c = find_locked(id);
+  return {c.version, c.completed ? "completed" : c.cancelled ? "cancelled" : ""};
+}
+
 json CampaignService::table(const std::string& id) const {
   std::lock_guard lock(mu_);
   const Campaign& c = find_locked(id);

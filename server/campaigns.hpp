@@ -81,6 +81,10 @@ class CampaignService {
   nlohmann::json fits(const std::string& id) const;
   /// names: phase_diagram, l_over_W, h_over_W, q_star_collapse, theta_1
   std::string figure(const std::string& id, const std::string& name) const;
+  /// The campaign's stored events after version `after`. Throws ServiceError not_found.
+  std::vector<Event> events(const std::string& id, std::int64_t after, std::size_t limit) const;
+  /// The stream's version, and the state once completed or cancelled (empty while running).
+  std::pair<std::int64_t, std::string> version_and_end(const std::string& id) const;
   nlohmann::json cancel(const std::string& id);
   nlohmann::json resume(const std::string& id);
   /// One pass of the watcher (the thread calls it every poll_s).

@@ -6,6 +6,8 @@
 #include <charconv>
 #include <fstream>
 #include <memory>
+#include <optional>
+#include <thread>
 #include <nlohmann/json.hpp>
 
 #include "chute/spec_json.hpp"
@@ -302,7 +304,37 @@ void install_api(httplib::Server& svr, JobService& svc, const HttpOptions& opt) 
   });
 
   const std::string id = "([^/]+)";
-  if (opt.campaigns) install_campaign_routes(svr, *opt.campaigns);
+  if (opt.campaigns) {
+    install_campaign_routes(svr, *opt.campaigns);
+    CampaignService& cs = *opt.campaigns;
+    svr.Get("/v1/campaigns/" + id + "/events", guarded([&cs](const Request& q, Response& r) {
+              const std::string cid = q.matches[1];
+              if (!JobService::valid_id(cid)) throw HttpError{404, "not_found", "no campaign " + excerpt(cid), ""};
+              if (wants_event_stream(q)) {
+                EventSource src;
+                src.what = "campaign " + cid;
+                src.check = [&cs, cid] { cs.version_and_end(cid); };  // 404 before any byte
+                src.read = [&cs, cid](std::int64_t after, std::size_t limit) { return cs.events(cid, after, limit); };
+                src.final_state = [&cs, cid]() -> std::optional<EventSource::End> {
+                  const auto [version, end] = cs.version_and_end(cid);
+                  if (end.empty()) return std::nullopt;
+                  return EventSource::End{version, "\"campaign\":\"" + cid + "\",\"state\":\"" + end + "\""};
+                };
+                src.wait = [](std::int64_t, std::chrono::milliseconds timeout) {
+                  std::this_thread::sleep_for(timeout);  // the watcher appends at most every poll
+                };
+                return stream_source(std::move(src), q, r);
+              }
+              const auto after = query_int<std::int64_t>(q, "after", 0, 0, INT64_MAX);
+              const auto limit = query_int<std::size_t>(q, "limit", 1000, 1, 10000);
+              const std::vector<Event> page = cs.events(cid, after, limit);
+              std::int64_t last = page.empty() ? 0 : page.back().version;
+              last = std::max(last, cs.version_and_end(cid).first);
+              nlohmann::json list = nlohmann::json::array();
+              for (const Event& e : page) list.push_back(nlohmann::json::parse(event_json(e)));
+              send(r, 200, nlohmann::json{{"campaign", cid}, {"events", list}, {"last_version", last}}.dump());
+            }));
+  }
   svr.Post("/v1/jobs", guarded([&svc, opt](const Request& q, Response& r) { submit(svc, opt, q, r); }));
   svr.Get("/v1/jobs", guarded([&svc](const Request& q, Response& r) { list(svc, q, r); }));
   svr.Get("/v1/jobs/" + id, guarded([&svc](const Request& q, Response& r) {
@@ -378,6 +410,7 @@ void install_api(httplib::Server& svr, JobService& svc, const HttpOptions& opt) 
                            {c + "/table", {"GET"}},
                            {c + "/fits", {"GET"}},
                            {c + "/figures/[A-Za-z0-9_]+\\.svg", {"GET"}},
+                           {c + "/events", {"GET"}},
                            {c + "/cancel", {"POST"}},
                            {c + "/resume", {"POST"}}});
   }

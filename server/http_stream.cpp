@@ -7,6 +7,7 @@
 #include <chrono>
 #include <cstdint>
 #include <memory>
+#include <optional>
 #include <string>
 
 #include "server/job_json.hpp"
@@ -52,30 +53,29 @@ std::string message(const Event& e) {
   return "id: " + std::to_string(e.version) + "\nevent: " + e.type + "\ndata: " + event_json(e) + "\n\n";
 }
 
-// Writes what is new since the cursor, and the end of the stream once the job is final; else
+// Writes what is new since the cursor, and the end of the stream once the source is final; else
 // waits a little for new events and writes a heartbeat when one is due. False: the client is gone.
-bool send_next(JobService& svc, const std::string& id, Cursor& cursor, const StreamOptions& opt,
-               httplib::DataSink& sink) {
+bool send_next(const EventSource& src, Cursor& cursor, const StreamOptions& opt, httplib::DataSink& sink) {
   std::string out;
   if (!cursor.opened) {
-    out = ": events of job " + id + "\nretry: 1000\n\n";  // an EventSource reconnects after 1 s
+    out = ": events of " + src.what + "\nretry: 1000\n\n";  // an EventSource reconnects after 1 s
     cursor.opened = true;
   }
-  // the job's state before its events: once it is final, every event up to its version is stored
-  const std::optional<JobSnapshot> job = svc.get(id);
-  const std::vector<Event> batch = svc.events(id, cursor.after, kBatch);
+  // the state before the events: once it is final, every event up to its version is stored
+  const std::optional<EventSource::End> end = src.final_state();
+  const std::vector<Event> batch = src.read(cursor.after, kBatch);
   for (const Event& e : batch) {
     out += message(e);
     cursor.after = e.version;
   }
-  const bool ended = job && is_final(job->job.status) && cursor.after >= job->job.version;
+  const bool ended = end && cursor.after >= end->version;
   if (ended) {
-    out += "event: end\ndata: {\"job\":\"" + id + "\",\"status\":\"" + to_string(job->job.status) +
-           "\",\"last_version\":" + std::to_string(cursor.after) + "}\n\n";
+    out += "event: end\ndata: {" + end->fields + ",\"last_version\":" + std::to_string(cursor.after) + "}\n\n";
   }
-  // the running worker's progress, fresher than the stored events; no id: not part of the log
-  if (!ended && opt.live.count() > 0 && Clock::now() >= cursor.next_live) {
-    if (job && job->live) out += "event: live\ndata: " + job_json(*job, false) + "\n\n";
+  // fresher progress than the stored events; no id: not part of the log
+  if (!ended && opt.live.count() > 0 && src.live && Clock::now() >= cursor.next_live) {
+    const std::string live = src.live();
+    if (!live.empty()) out += "event: live\ndata: " + live + "\n\n";
     cursor.next_live = Clock::now() + opt.live;
   }
   if (!out.empty()) {
@@ -89,10 +89,10 @@ bool send_next(JobService& svc, const std::string& id, Cursor& cursor, const Str
   if (batch.size() == kBatch) return true;  // more are stored already
   const auto beat_at = cursor.last_write + opt.heartbeat;
   auto wait = std::min<Clock::duration>(kPoll, std::max<Clock::duration>(beat_at - Clock::now(), {}));
-  if (opt.live.count() > 0) {
+  if (opt.live.count() > 0 && src.live) {
     wait = std::min<Clock::duration>(wait, std::max<Clock::duration>(cursor.next_live - Clock::now(), {}));
   }
-  svc.wait_for_events(id, cursor.after, std::chrono::duration_cast<std::chrono::milliseconds>(wait));
+  src.wait(cursor.after, std::chrono::duration_cast<std::chrono::milliseconds>(wait));
   if (Clock::now() >= beat_at) {
     static constexpr char kBeat[] = ": heartbeat\n\n";
     if (!sink.write(kBeat, sizeof kBeat - 1)) return false;
@@ -107,11 +107,7 @@ bool wants_event_stream(const httplib::Request& req) {
   return req.has_param("stream") && parse_int(req.get_param_value("stream"), "stream", 0, 1) == 1;
 }
 
-void stream_events(JobService& svc, const httplib::Request& req, httplib::Response& res) {
-  const std::string id = req.matches[1];
-  if (!JobService::valid_id(id) || !svc.get(id)) {
-    throw ServiceError(ErrorKind::not_found, "not_found", "no job '" + id.substr(0, 40) + "'");
-  }
+void stream_source(EventSource src, const httplib::Request& req, httplib::Response& res) {
   auto cursor = std::make_shared<Cursor>();
   // Last-Event-ID is what a reconnecting EventSource sends; it wins over the URL's ?after=
   if (req.has_header("Last-Event-ID")) {
@@ -123,21 +119,46 @@ void stream_events(JobService& svc, const httplib::Request& req, httplib::Respon
   opt.heartbeat = std::chrono::seconds(
       req.has_param("heartbeat") ? parse_int(req.get_param_value("heartbeat"), "heartbeat", 1, 300)
                                  : kDefaultHeartbeatS);
-  if (req.has_param("live_ms")) {
+  if (src.live && req.has_param("live_ms")) {
     const std::int64_t ms = parse_int(req.get_param_value("live_ms"), "live_ms", 0, 60000);
     opt.live = std::chrono::milliseconds(ms == 0 ? 0 : std::max<std::int64_t>(ms, 100));  // at most 10 a second
   }
 
+  if (src.check) src.check();
   res.set_header("Cache-Control", "no-cache");
   res.set_header("X-Accel-Buffering", "no");  // nginx: pass each message on at once
-  res.set_chunked_content_provider(
-      "text/event-stream", [&svc, id, cursor, opt](std::size_t, httplib::DataSink& sink) {
-        try {
-          return send_next(svc, id, *cursor, opt, sink);
-        } catch (const std::exception&) {
-          return false;  // the store failed: close; the client resumes from its last id
-        }
-      });
+  auto shared = std::make_shared<EventSource>(std::move(src));
+  res.set_chunked_content_provider("text/event-stream", [shared, cursor, opt](std::size_t, httplib::DataSink& sink) {
+    try {
+      return send_next(*shared, *cursor, opt, sink);
+    } catch (const std::exception&) {
+      return false;  // the store failed: close; the client resumes from its last id
+    }
+  });
+}
+
+void stream_events(JobService& svc, const httplib::Request& req, httplib::Response& res) {
+  const std::string id = req.matches[1];
+  if (!JobService::valid_id(id) || !svc.get(id)) {
+    throw ServiceError(ErrorKind::not_found, "not_found", "no job '" + id.substr(0, 40) + "'");
+  }
+  EventSource src;
+  src.what = "job " + id;
+  src.read = [&svc, id](std::int64_t after, std::size_t limit) { return svc.events(id, after, limit); };
+  src.final_state = [&svc, id]() -> std::optional<EventSource::End> {
+    const std::optional<JobSnapshot> job = svc.get(id);
+    if (!job || !is_final(job->job.status)) return std::nullopt;
+    return EventSource::End{job->job.version,
+                            "\"job\":\"" + id + "\",\"status\":\"" + to_string(job->job.status) + "\""};
+  };
+  src.wait = [&svc, id](std::int64_t after, std::chrono::milliseconds timeout) {
+    svc.wait_for_events(id, after, timeout);
+  };
+  src.live = [&svc, id]() -> std::string {
+    const std::optional<JobSnapshot> job = svc.get(id);
+    return job && job->live ? job_json(*job, false) : std::string();
+  };
+  stream_source(std::move(src), req, res);
 }
 
 }  // namespace chute::server

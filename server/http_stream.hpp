@@ -4,6 +4,15 @@
 // with Last-Event-ID (or ?after=) gets exactly the events it missed. Comment lines keep an
 // idle stream open through proxies; the stream ends once the job is final. With ?live_ms=,
 // messages "live" without id carry the running worker's fresher progress (the job document).
+#include <chrono>
+#include <cstdint>
+#include <functional>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "server/event_store.hpp"
+
 namespace httplib {
 struct Request;
 struct Response;
@@ -13,10 +22,31 @@ namespace chute::server {
 
 class JobService;
 
+/// What a stream of stored events follows: a job's stream, or a campaign's.
+struct EventSource {
+  struct End {
+    std::int64_t version = 0;  ///< the stream's version once final
+    std::string fields;        ///< the end message's members before last_version, as JSON text
+  };
+  std::string what;  ///< "job <id>": the opening comment
+  /// Called once the parameters are valid, before anything is sent: throws ServiceError to refuse.
+  std::function<void()> check;
+  std::function<std::vector<Event>(std::int64_t after, std::size_t limit)> read;
+  /// Read before the events: set once the source is final (nothing will be appended after version).
+  std::function<std::optional<End>()> final_state;
+  /// Returns when an event after `after` is stored or the timeout has passed.
+  std::function<void(std::int64_t after, std::chrono::milliseconds timeout)> wait;
+  /// The `live` message's data (empty: none now); unset: ?live_ms= is ignored.
+  std::function<std::string()> live;
+};
+
 /// True when the request asks for the stream (?stream=1); ?stream=0 or none: the JSON page.
 /// Any other value is refused (400 invalid_parameter).
 bool wants_event_stream(const httplib::Request& req);
 /// Answers the stream for the job in req.matches[1]; refusals throw ServiceError before any byte is sent.
 void stream_events(JobService& service, const httplib::Request& req, httplib::Response& res);
+/// Answers the stream of `source` (Last-Event-ID or ?after=, ?heartbeat=, ?live_ms=); refusals
+/// of those parameters throw ServiceError before any byte is sent.
+void stream_source(EventSource source, const httplib::Request& req, httplib::Response& res);
 
 }  // namespace chute::server

@@ -229,6 +229,28 @@ def tiny_campaign(name, seeds=(1, 2)):
     return {"name": name, "base": tiny_spec(1), "axes": {"seed": list(seeds)}}
 
 
+def check_campaign_events(capi, cid):
+    """A completed campaign's events: the JSON page, and the stream from the first and resumed
+    with Last-Event-ID, each event once, in order, ending with the campaign's state."""
+    status, _, body = capi.call("GET", f"/v1/campaigns/{cid}/events")
+    assert status == 200
+    page = json.loads(body)
+    stored = page["events"]
+    types = [e["type"] for e in stored]
+    assert types[0] == "campaign_created" and types.count("member_added") == 2
+    assert types.count("member_finished") == 2 and "fit_published" in types and types[-1] == "campaign_completed"
+    assert [e["version"] for e in stored] == list(range(1, len(stored) + 1)) and page["last_version"] == len(stored)
+    status, headers, body = capi.call("GET", f"/v1/campaigns/{cid}/events", query={"stream": 1})
+    assert status == 200 and headers["content-type"].startswith("text/event-stream")
+    assert [int(x) for x in re.findall(rb"^id: (\d+)$", body, re.M)] == list(range(1, len(stored) + 1))
+    assert [x.decode() for x in re.findall(rb"^event: (\w+)$", body, re.M)] == types + ["end"]
+    _, _, rest = capi.call("GET", f"/v1/campaigns/{cid}/events", query={"stream": 1, "after": 0},
+                           headers={"Last-Event-ID": "3"})
+    datas = [json.loads(x) for x in re.findall(rb"^data: (.*)$", rest, re.M)]
+    assert datas[:-1] == stored[3:]
+    assert datas[-1] == {"campaign": cid, "state": "completed", "last_version": len(stored)}
+
+
 def walk_campaigns(tmp_path_factory, api):
     """Every campaign operation and status, on a daemon that runs a two-member campaign to its end."""
     d = Daemon(tmp_path_factory.mktemp("campaigns") / "data").start()
@@ -267,6 +289,11 @@ def walk_campaigns(tmp_path_factory, api):
             status, _, body = capi.call("GET", k(cid, f"/figures/{name}.svg"))
             assert status == 200 and body.lstrip().startswith(b"<")
         assert capi.call("GET", k(cid, "/fits"))[0] == 200
+        check_campaign_events(capi, cid)
+        assert capi.call("GET", k(unknown, "/events"))[0] == 404
+        assert capi.call("GET", k(unknown, "/events"), query={"stream": 1})[0] == 404
+        assert capi.call("GET", k(cid, "/events"), query={"after": -1})[0] == 400
+        assert capi.call("GET", k(cid, "/events"), query={"stream": 1}, headers={"Last-Event-ID": "x"})[0] == 400
         assert capi.call("POST", k(cid, "/cancel"))[0] == 409
         assert capi.call("POST", k(cid, "/resume"))[0] == 202
         # a second campaign, cancelled while its members wait or run
