@@ -1,4 +1,5 @@
-// The chuted dashboard: the job list (#/) and a job's page (#/jobs/ID) with its profiles.
+// The chuted dashboard: the job and campaign lists (#/), a job's page (#/jobs/ID) with its
+// profiles, and a campaign's page (#/campaigns/ID) with its members, fits and figures.
 // Plain browser JavaScript, uPlot for the charts; everything comes from the /v1 API.
 "use strict";
 (() => {
@@ -19,12 +20,13 @@
     $("token").focus();
   }
 
-  async function api(path) {
+  async function api(path, raw) {
     const r = await fetch(path, { headers: headers() });
     if (r.status === 401) {
       askToken();
       throw new ApiError("this server needs its token (enter it above)");
     }
+    if (raw && r.ok) return r.blob();
     const body = await r.json();
     if (!r.ok) throw new ApiError(`${path}: ${(body.error && body.error.message) || r.status}`);
     return body;
@@ -93,8 +95,9 @@
     let stopped = false;
     async function refresh() {
       try {
-        const [list] = await Promise.all([api("/v1/jobs?limit=100"), showHealth()]);
+        const [list, campaigns] = await Promise.all([api("/v1/jobs?limit=100"), api("/v1/campaigns"), showHealth()]);
         if (stopped) return;
+        renderCampaigns(campaigns);
         const body = $("jobs").tBodies[0];
         body.replaceChildren(
           ...list.jobs.map((j) => {
@@ -124,7 +127,25 @@
       }
       if (!stopped) timer = setTimeout(refresh, 2000);
     }
-    // CAMPAIGNS: when the daemon has a /v1/campaigns API, list them here into #campaigns.
+    function renderCampaigns(list) {
+      $("campaigns-table").tBodies[0].replaceChildren(...list.campaigns.map((c) => {
+        const tr = document.createElement("tr");
+        tr.dataset.campaign = c.id;
+        const cells = [c.id, c.name, c.state, String(c.members), String(c.finished), `${(100 * c.progress).toFixed(0)} %`];
+        cells.forEach((text, i) => {
+          const td = document.createElement("td");
+          if (i === 0) {
+            const a = document.createElement("a");
+            a.href = `#/campaigns/${c.id}`;
+            a.textContent = text;
+            td.append(a);
+          } else td.textContent = text;
+          td.dataset.field = ["id", "name", "state", "members", "finished", "progress"][i];
+          tr.append(td);
+        });
+        return tr;
+      }));
+    }
     $("jobs-view").hidden = false;
     refresh();
     return { stop() { stopped = true; clearTimeout(timer); $("jobs-view").hidden = true; } };
@@ -289,13 +310,158 @@
     };
   }
 
+  // ---- a campaign's page: members by status, the fits, the figures; refreshed at each of
+  // its events (the stream ends once the campaign is completed or cancelled)
+
+  const FIGURES = ["phase_diagram", "l_over_W", "h_over_W", "q_star_collapse", "theta_1", "q_star_vs_h_over_W"];
+
+  function campaignView(id) {
+    const controller = new AbortController();
+    const urls = [];
+    let pending = null;
+    let refreshes = 0;
+
+    function renderCampaign(c) {
+      $("campaign-id").textContent = c.id;
+      $("campaign-name").textContent = `(${c.name})`;
+      statusCell($("campaign-status"), c.state);
+      $("campaign-members-n").textContent = String(c.members);
+      $("campaign-finished").textContent = String(c.finished);
+      $("campaign-progress").textContent = `${(100 * c.progress).toFixed(0)} %`;
+      $("campaign-eta").textContent = c.eta_s === null ? "–" : `${c.eta_s.toFixed(0)} s`;
+      $("campaign-estimate").textContent = `${num(c.estimate.cpu_s_total)} CPU s`;
+      $("campaign-members").replaceChildren(...Object.entries(c.members_by_status).map(([status, jobs]) => {
+        const li = document.createElement("li");
+        li.dataset.status = status;
+        li.dataset.count = String(jobs.length);
+        const label = document.createElement("span");
+        statusCell(label, status);
+        li.append(label, `: ${jobs.length}`);
+        for (const j of jobs) {
+          const a = document.createElement("a");
+          a.href = `#/jobs/${j}`;
+          a.textContent = j;
+          li.append(" ", a);
+        }
+        return li;
+      }));
+    }
+
+    function row(cells, numeric) {
+      const tr = document.createElement("tr");
+      cells.forEach((text, i) => {
+        const td = document.createElement("td");
+        td.textContent = text;
+        if (numeric.includes(i)) td.className = "num";
+        tr.append(td);
+      });
+      return tr;
+    }
+
+    function renderFits(f) {
+      $("campaign-fits").tBodies[0].replaceChildren(...f.fits.flatMap((fit) => {
+        if (!fit.ok || fit.coefficients.length === 0) {
+          const tr = row([fit.name, "–", "–", "–", "–", fit.reason || "not fitted"], []);
+          tr.dataset.fit = fit.name;
+          return [tr];
+        }
+        return fit.coefficients.map((k) => {
+          const tr = row([fit.name, k.name, num(k.value, 4), num(k.uncertainty, 2), num(k.paper, 3), k.paper_note || ""], [2, 3, 4]);
+          tr.dataset.fit = fit.name;
+          tr.dataset.coefficient = k.name;
+          if (typeof k.value === "number") tr.children[2].dataset.value = String(k.value);
+          return tr;
+        });
+      }));
+    }
+
+    async function renderFigures() {
+      // fetched with the token, shown from blob: addresses (an <img src> cannot send it)
+      const blobs = await Promise.all(FIGURES.map((name) => api(`/v1/campaigns/${id}/figures/${name}.svg`, true)));
+      if (controller.signal.aborted) return;
+      for (const u of urls.splice(0)) URL.revokeObjectURL(u);
+      $("campaign-figures").replaceChildren(...blobs.map((b, i) => {
+        const fig = document.createElement("figure");
+        fig.dataset.figure = FIGURES[i];
+        fig.dataset.bytes = String(b.size);
+        const img = document.createElement("img");
+        const u = URL.createObjectURL(b);
+        urls.push(u);
+        img.src = u;
+        img.alt = FIGURES[i];
+        img.width = 520;
+        fig.append(img);
+        return fig;
+      }));
+    }
+
+    async function refresh() {
+      const [c, f] = await Promise.all([api(`/v1/campaigns/${id}`), api(`/v1/campaigns/${id}/fits`), showHealth()]);
+      if (controller.signal.aborted) return;
+      renderCampaign(c);
+      renderFits(f);
+      await renderFigures();
+      if (controller.signal.aborted) return;
+      refreshes += 1;
+      $("campaign-view").dataset.refreshes = String(refreshes);
+      $("campaign-view").dataset.state = c.state;
+    }
+
+    // at most one refresh in flight, and one more queued behind it
+    function scheduleRefresh() {
+      if (pending) { pending.again = true; return; }
+      pending = { again: false };
+      refresh().catch(showError).finally(() => {
+        const again = pending.again;
+        pending = null;
+        if (again && !controller.signal.aborted) scheduleRefresh();
+      });
+    }
+
+    // every stored event of the campaign may change what the page shows: refetch
+    async function follow() {
+      let lastId = 0;
+      while (!controller.signal.aborted) {
+        let ended = false;
+        try {
+          await readStream(`/v1/campaigns/${id}/events?stream=1`, lastId, controller.signal, (m) => {
+            if (m.event === "end") ended = true;
+            else if (m.id) lastId = m.id;
+            scheduleRefresh();
+          });
+        } catch (e) {
+          if (controller.signal.aborted) return;
+          showError(e);
+        }
+        if (ended) return;
+        await new Promise((r) => setTimeout(r, 1000)); // dropped: resume after the last event seen
+      }
+    }
+
+    $("campaign-view").hidden = false;
+    delete $("campaign-view").dataset.refreshes;
+    delete $("campaign-view").dataset.state;
+    $("campaign-members").replaceChildren();
+    $("campaign-fits").tBodies[0].replaceChildren();
+    $("campaign-figures").replaceChildren();
+    refresh().then(() => { showError(null); return follow(); }).catch(showError);
+    return {
+      stop() {
+        controller.abort();
+        for (const u of urls.splice(0)) URL.revokeObjectURL(u);
+        $("campaign-view").hidden = true;
+      },
+    };
+  }
+
   // ---- routing
 
   function route() {
     if (view) view.stop();
     showError(null);
     const m = location.hash.match(/^#\/jobs\/([0-9a-f]{16})$/);
-    view = m ? jobView(m[1]) : jobsView();
+    const c = location.hash.match(/^#\/campaigns\/([0-9a-f]{16})$/);
+    view = m ? jobView(m[1]) : c ? campaignView(c[1]) : jobsView();
   }
 
   $("token-form").addEventListener("submit", (ev) => {

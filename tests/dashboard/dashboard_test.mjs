@@ -1,6 +1,7 @@
 // The dashboard in a real browser: Debian's chromium, headless, driven by playwright-core,
-// against a real chuted running a small job. The page must show the job's live state and
-// its profiles while it runs, agree with the API at the end, and log no console error.
+// against a real chuted running a small job and a tiny campaign. The page must show the job's
+// live state and its profiles while it runs, the campaign's members, fits and figures, agree
+// with the API at the end, and log no console error.
 //
 //   node tests/dashboard/dashboard_test.mjs CHUTED [ARTEFACT_DIR]
 //
@@ -139,6 +140,56 @@ try {
   await page.waitForFunction((id) => location.hash === `#/jobs/${id}`
     && document.getElementById("job-id").textContent === id, job.id, { timeout: 10000 });
   check(true, "the list's link opens the job's page");
+
+  // a tiny campaign (two seeds of a short run): its page follows it to its end through the
+  // campaign's event stream and agrees with the API; the list links to it
+  const tiny = {
+    seed: 1, geometry: { W: 3, Lx: 6, N: 150 }, material: { kn: 1e4 },
+    protocol: { t_start: 1, t_transient_max: 2, t_sample: 1, steady_window: 0.5 },
+    numerics: { threads: 1, max_steps: 1500 },
+  };
+  const camp = await api("/v1/campaigns", { method: "POST", headers: { "Content-Type": "application/json" },
+    body: JSON.stringify({ name: "dashboard-tiny", base: tiny, axes: { seed: [1, 2] } }) });
+  await page.goto(`${url}/#/campaigns/${camp.id}`);
+  await page.waitForSelector('#campaign-view:not([hidden])[data-state="completed"]', { timeout: 120000 });
+  const refreshes = Number(await page.getAttribute("#campaign-view", "data-refreshes"));
+  check(refreshes >= 2, `the campaign page refreshed at its events until completed (${refreshes} times)`);
+  const cdoc = await api(`/v1/campaigns/${camp.id}`);
+  const cfits = await api(`/v1/campaigns/${camp.id}/fits`);
+  check(await page.textContent("#campaign-id") === camp.id, "the campaign page names the campaign");
+  check(await page.textContent("#campaign-status") === cdoc.state && cdoc.state === "completed", `state matches the API (${cdoc.state})`);
+  check(await page.textContent("#campaign-members-n") === String(cdoc.members) && cdoc.members === 2, "the member count matches the API (2)");
+  check(await page.textContent("#campaign-finished") === String(cdoc.finished), `finished matches the API (${cdoc.finished})`);
+  for (const [status, jobs] of Object.entries(cdoc.members_by_status)) {
+    const shown = await page.$$eval(`#campaign-members li[data-status="${status}"] a`, (as) => as.map((a) => a.textContent));
+    check(JSON.stringify(shown.sort()) === JSON.stringify([...jobs].sort()), `members ${status}: the API's ${jobs.length} jobs`);
+  }
+  const fitRows = cfits.fits.reduce((n, f) => n + (f.ok && f.coefficients.length ? f.coefficients.length : 1), 0);
+  check(await page.$$eval("#campaign-fits tbody tr", (r) => r.length) === fitRows, `the fits table has a row per coefficient or unfitted law (${fitRows})`);
+  for (const f of cfits.fits.filter((x) => x.ok)) {
+    for (const k of f.coefficients.filter((x) => typeof x.value === "number")) {
+      const shown = await page.getAttribute(`tr[data-fit="${f.name}"][data-coefficient="${k.name}"] td.num`, "data-value");
+      check(Number(shown) === k.value, `fit ${f.name} ${k.name} shows the API's ${k.value}`);
+    }
+  }
+  const figs = await page.$$eval("#campaign-figures figure", (fs) => fs.map((f) => ({
+    name: f.dataset.figure, bytes: Number(f.dataset.bytes), w: f.querySelector("img").naturalWidth })));
+  for (const fig of figs) {
+    const svg = await (await fetch(`${url}/v1/campaigns/${camp.id}/figures/${fig.name}.svg`)).text();
+    check(fig.bytes === new Blob([svg]).size && fig.w > 0, `figure ${fig.name}: the API's SVG (${fig.bytes} bytes), drawn ${fig.w} px wide`);
+  }
+  check(figs.length === 6, "six figures are shown");
+  await page.screenshot({ path: path.join(artefacts, "campaign.png"), fullPage: true });
+  await page.click("a.brand");
+  await page.waitForFunction((id) => {
+    const td = document.querySelector(`tr[data-campaign="${id}"] td[data-field="state"]`);
+    return td && td.textContent === "completed";
+  }, camp.id, { timeout: 10000 });
+  check(true, "the list shows the campaign completed");
+  await page.click(`tr[data-campaign="${camp.id}"] a`);
+  await page.waitForFunction((id) => location.hash === `#/campaigns/${id}`
+    && document.getElementById("campaign-id").textContent === id, camp.id, { timeout: 10000 });
+  check(true, "the list's link opens the campaign's page");
   check(problems.length === 0, `no console errors (${problems.join("; ") || "none"})`);
 
   // with --token-file the page loads without the token, asks for it, then shows the jobs
