@@ -63,6 +63,41 @@
     }
   }
 
+  // At most one refresh in flight, and one more queued behind it: returns the scheduler.
+  function serialized(refresh, signal) {
+    let pending = null;
+    const schedule = () => {
+      if (pending) { pending.again = true; return; }
+      pending = { again: false };
+      refresh().catch(showError).finally(() => {
+        const again = pending.again;
+        pending = null;
+        if (again && !signal.aborted) schedule();
+      });
+    };
+    return schedule;
+  }
+
+  // Follows an event stream until its `end`, resuming a dropped connection after the last
+  // event seen (Last-Event-ID); onMessage(m) for every message, `end` included.
+  async function follow(path, lastId, signal, onMessage) {
+    while (!signal.aborted) {
+      let ended = false;
+      try {
+        await readStream(path, lastId, signal, (m) => {
+          if (m.event === "end") ended = true;
+          else if (m.id) lastId = m.id;
+          onMessage(m);
+        });
+      } catch (e) {
+        if (signal.aborted) return;
+        showError(e);
+      }
+      if (ended) return;
+      await new Promise((r) => setTimeout(r, 1000)); // dropped: resume after the last event seen
+    }
+  }
+
   function showError(e) {
     $("error").textContent = e ? (e instanceof ApiError ? e.message : `error: ${e.message || e}`) : "";
   }
@@ -181,7 +216,6 @@
     const charts = new Map();
     const statuses = [];
     let job = null;
-    let pending = null;
     let profileUpdates = 0;
 
     function renderJob(j) {
@@ -263,44 +297,19 @@
       }
     }
 
-    // at most one refresh in flight, and one more queued behind it
-    function scheduleRefresh() {
-      if (pending) { pending.again = true; return; }
-      pending = { again: false };
-      refresh().catch(showError).finally(() => {
-        const again = pending.again;
-        pending = null;
-        if (again && !controller.signal.aborted) scheduleRefresh();
-      });
-    }
+    const scheduleRefresh = serialized(refresh, controller.signal);
 
-    // follows the job's event stream: stored events mean new state or profiles (refetched),
-    // `live` carries the worker's progress, `end` says the job is final
-    async function follow() {
-      let lastId = job ? job.version : 0;
-      while (!controller.signal.aborted) {
-        let ended = false;
-        try {
-          await readStream(`/v1/jobs/${id}/events?stream=1&live_ms=1000`, lastId, controller.signal, (m) => {
-            if (m.event === "live") renderJob(JSON.parse(m.data));
-            else if (m.event === "end") { ended = true; scheduleRefresh(); }
-            else { if (m.id) lastId = m.id; scheduleRefresh(); }
-          });
-        } catch (e) {
-          if (controller.signal.aborted) return;
-          showError(e);
-        }
-        if (ended) return;
-        await new Promise((r) => setTimeout(r, 1000)); // dropped: resume after the last event seen
-      }
-    }
+    // the job's event stream: stored events mean new state or profiles (refetched), `live`
+    // carries the worker's progress, `end` says the job is final
+    const followJob = () => follow(`/v1/jobs/${id}/events?stream=1&live_ms=1000`, job ? job.version : 0, controller.signal,
+      (m) => (m.event === "live" ? renderJob(JSON.parse(m.data)) : scheduleRefresh()));
 
     $("job-view").hidden = false;
     $("charts").replaceChildren();
     $("scalars").tBodies[0].replaceChildren();
     delete $("charts").dataset.updates;
     delete $("job-view").dataset.statuses;
-    refresh().then(() => { showError(null); return follow(); }).catch(showError);
+    refresh().then(() => { showError(null); return followJob(); }).catch(showError);
     return {
       stop() {
         controller.abort();
@@ -318,7 +327,6 @@
   function campaignView(id) {
     const controller = new AbortController();
     const urls = [];
-    let pending = null;
     let refreshes = 0;
 
     function renderCampaign(c) {
@@ -407,36 +415,10 @@
       $("campaign-view").dataset.state = c.state;
     }
 
-    // at most one refresh in flight, and one more queued behind it
-    function scheduleRefresh() {
-      if (pending) { pending.again = true; return; }
-      pending = { again: false };
-      refresh().catch(showError).finally(() => {
-        const again = pending.again;
-        pending = null;
-        if (again && !controller.signal.aborted) scheduleRefresh();
-      });
-    }
+    const scheduleRefresh = serialized(refresh, controller.signal);
 
     // every stored event of the campaign may change what the page shows: refetch
-    async function follow() {
-      let lastId = 0;
-      while (!controller.signal.aborted) {
-        let ended = false;
-        try {
-          await readStream(`/v1/campaigns/${id}/events?stream=1`, lastId, controller.signal, (m) => {
-            if (m.event === "end") ended = true;
-            else if (m.id) lastId = m.id;
-            scheduleRefresh();
-          });
-        } catch (e) {
-          if (controller.signal.aborted) return;
-          showError(e);
-        }
-        if (ended) return;
-        await new Promise((r) => setTimeout(r, 1000)); // dropped: resume after the last event seen
-      }
-    }
+    const followCampaign = () => follow(`/v1/campaigns/${id}/events?stream=1`, 0, controller.signal, scheduleRefresh);
 
     $("campaign-view").hidden = false;
     delete $("campaign-view").dataset.refreshes;
@@ -444,7 +426,7 @@
     $("campaign-members").replaceChildren();
     $("campaign-fits").tBodies[0].replaceChildren();
     $("campaign-figures").replaceChildren();
-    refresh().then(() => { showError(null); return follow(); }).catch(showError);
+    refresh().then(() => { showError(null); return followCampaign(); }).catch(showError);
     return {
       stop() {
         controller.abort();
