@@ -452,6 +452,20 @@ json CampaignService::view(const std::string& id) const {
   return view_locked(find_locked(id));
 }
 
+std::vector<Event> CampaignService::events(const std::string& id, std::int64_t after, std::size_t limit) const {
+  {
+    std::lock_guard lock(mu_);
+    find_locked(id);
+  }
+  return store_.read_stream(stream_of(id), after, limit);
+}
+
+std::pair<std::int64_t, std::string> CampaignService::version_and_end(const std::string& id) const {
+  std::lock_guard lock(mu_);
+  const Campaign& c = find_locked(id);
+  return {c.version, c.completed ? "completed" : c.cancelled ? "cancelled" : ""};
+}
+
 json CampaignService::table(const std::string& id) const {
   std::lock_guard lock(mu_);
   const Campaign& c = find_locked(id);
@@ -742,7 +756,12 @@ void install_campaign_routes(httplib::Server& svr, CampaignService& cs) {
   svr.Get("/v1/campaigns", handle([&cs](const Request&, Response& r) { reply(r, 200, cs.list().dump()); }));
   svr.Get(id, handle([&cs](const Request& q, Response& r) { reply(r, 200, cs.view(campaign_id(q)).dump()); }));
   svr.Get(id + "/table", handle([&cs](const Request& q, Response& r) {
-            if (q.get_param_value("format") == "csv") {
+            const std::string format = q.has_param("format") ? q.get_param_value("format") : "json";
+            if (format != "json" && format != "csv") {
+              throw ServiceError(ErrorKind::invalid, "invalid_parameter",
+                                 "must be 'json' or 'csv', got '" + format.substr(0, 40) + "'", "format");
+            }
+            if (format == "csv") {
               reply(r, 200, cs.table_csv(campaign_id(q)), "text/csv");
             } else {
               reply(r, 200, cs.table(campaign_id(q)).dump());
