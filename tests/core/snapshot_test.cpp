@@ -370,7 +370,14 @@ TEST(Trajectory, KilledAndResumedCliRunHasTheUninterruptedTrajectory) {
     int st = 0;
     waitpid(pid, &st, 0);
     if (WIFSIGNALED(st)) ++killed;
-    if (!fs::exists(ck / "trajectory.h5")) continue;  // killed before it began
+    // killed before its first checkpoint: there is nothing to resume from (resume exits 11)
+    bool checkpointed = false;
+    std::error_code ec;
+    for (const auto& e : fs::directory_iterator(ck, ec)) {
+      const std::string n = e.path().filename().string();
+      checkpointed = checkpointed || (n.rfind("ckpt-", 0) == 0 && e.path().extension() == ".h5");
+    }
+    if (!fs::exists(ck / "trajectory.h5") || !checkpointed) continue;
     ASSERT_EQ(run_cli("resume " + ck.string() + " --quiet -o " + (dir / "k.json").string(), dir / "resume.log"), 0)
         << slurp(dir / "resume.log");
     EXPECT_FALSE(fs::exists(ck / "trajectory.h5.rejected")) << slurp(dir / "resume.log");
