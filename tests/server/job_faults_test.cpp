@@ -389,7 +389,7 @@ TEST(JobFaults, AfterRejectedCheckpointsTheListMatchesTheDirectoryAndSetAsideFil
   JobService svc(store, fast_retries(dir.path(), 1));
   svc.start();
   chute::Spec spec = endless(8);
-  spec.checkpoint.every_t = 0.5;  // about 600 steps: the step-0 file is still kept when a run is cancelled at 2
+  spec.checkpoint.every_t = 0.5;  // about 600 steps between checkpoints
   spec.checkpoint.keep = 3;
   const std::string id = svc.submit(spec, 0).job.job.id;
   const fs::path jd = dir.path() / "jobs" / id;
