@@ -80,13 +80,11 @@ int execute_and_write(const char* command, Run& run, RunArgs a) {
 
 }  // namespace
 
-Status execute_with_checkpoints(Run& run, const std::string& dir, const std::atomic<bool>* stop,
-                                const std::vector<StateSection>& sections) {
+Status execute_with_checkpoints(Run& run, const std::string& dir, const std::atomic<bool>* stop) {
   // the trajectory observes before the checkpointer: a frame due at a checkpoint's step is
   // in the file before the checkpoint, so a run resumed from it finds the frame there
   const auto trajectory = attach_trajectory(run, std::filesystem::path(dir) / "trajectory.h5");
   Checkpointer ck(run, CheckpointOptions::from_spec(run.spec(), dir));
-  for (const StateSection& s : sections) ck.add_section(s);
   report_failed_writes(ck);
   return run.execute(stop);
 }

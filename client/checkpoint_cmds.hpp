@@ -19,10 +19,8 @@ int cmd_inspect(const std::vector<std::string>& args);
 
 /// Executes `run` like Run::execute(stop), checkpointing into `dir` on the schedule of the
 /// run's spec (`checkpoint` field), at each phase end, at the end and when *stop is set.
-/// `sections`: observers' state to include (e.g. state_section("profiles", sampler)).
 /// Failed writes are reported on stderr and the run goes on. Throws std::runtime_error when
 /// `dir` holds another spec's checkpoints or a later checkpoint of this one.
-Status execute_with_checkpoints(Run& run, const std::string& dir, const std::atomic<bool>* stop,
-                                const std::vector<StateSection>& sections = {});
+Status execute_with_checkpoints(Run& run, const std::string& dir, const std::atomic<bool>* stop);
 
 }  // namespace chute::cli

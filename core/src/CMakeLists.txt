@@ -1,10 +1,11 @@
-# the engine (simulation, neighbours, particles), the protocol driver (run, run_state), the spec
+# the engine (simulation, neighbours, particles), the protocol driver (run, its observers, run_state), the spec
 target_sources(chute_core PRIVATE
   particles.cpp
   neighbours.cpp
   simulation.cpp
   spec.cpp
   run.cpp
+  run_observers.cpp
   run_state.cpp
 )
 # the four-lane contact law: one file compiled for AVX2 (without FMA, so that it gives the

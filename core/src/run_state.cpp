@@ -12,6 +12,43 @@
 
 namespace chute {
 
+ObserverState save_state(std::string name, Checkpointable& observer) {
+  ObserverState s;
+  s.name = std::move(name);
+  for (const StateArray& a : observer.state_arrays()) s.arrays.emplace_back(a.name, *a.data);
+  for (const StateInt& c : observer.state_counters()) s.counters.emplace_back(c.name, *c.value);
+  // in name order, the order a reader of the file lists them in
+  std::sort(s.arrays.begin(), s.arrays.end(), [](const auto& x, const auto& y) { return x.first < y.first; });
+  std::sort(s.counters.begin(), s.counters.end());
+  return s;
+}
+
+void load_state(const ObserverState& s, Checkpointable& observer) {
+  const std::string where = "observer state '" + s.name + "': ";
+  const auto arrays = observer.state_arrays();
+  const auto counters = observer.state_counters();
+  if (s.arrays.size() != arrays.size() || s.counters.size() != counters.size()) {
+    throw std::invalid_argument(where + "holds " + std::to_string(s.arrays.size()) + " arrays and " +
+                                std::to_string(s.counters.size()) + " counters, the observer " +
+                                std::to_string(arrays.size()) + " and " + std::to_string(counters.size()));
+  }
+  for (const StateArray& a : arrays) {
+    const auto it = std::find_if(s.arrays.begin(), s.arrays.end(), [&](const auto& e) { return e.first == a.name; });
+    if (it == s.arrays.end()) throw std::invalid_argument(where + "no array " + a.name);
+    *a.data = it->second;
+  }
+  for (const StateInt& c : counters) {
+    const auto it = std::find_if(s.counters.begin(), s.counters.end(), [&](const auto& e) { return e.first == c.name; });
+    if (it == s.counters.end()) throw std::invalid_argument(where + "no counter " + c.name);
+    *c.value = it->second;
+  }
+  try {
+    observer.restored();
+  } catch (const std::runtime_error& e) {
+    throw std::invalid_argument(where + e.what());
+  }
+}
+
 RunState Run::export_state() const {
   if (ramping()) {
     throw std::logic_error("export_state: the run is inside the stiffness ramp begun by start_from");
@@ -22,18 +59,12 @@ RunState Run::export_state() const {
   s.phase = phase_;
   s.status = status_;
   s.phase_start_step = phase_start_step_;
-  s.series = series_;
-  s.steady_time = steady_time_;
+  s.series = series_.points();
+  s.steady_time = steady_.steady_time();
   s.steps_run = steps_run_;
   s.wall_s = wall_s_;
   s.rng = rng_state_;
-  s.sampler.name = "profiles";
-  for (const auto& a : sampler_->state_arrays()) s.sampler.arrays.emplace_back(a.name, *a.data);
-  for (const auto& c : sampler_->state_counters()) s.sampler.counters.emplace_back(c.name, *c.value);
-  // in name order, the order a reader of the file lists them in
-  std::sort(s.sampler.arrays.begin(), s.sampler.arrays.end(),
-            [](const auto& x, const auto& y) { return x.first < y.first; });
-  std::sort(s.sampler.counters.begin(), s.sampler.counters.end());
+  s.sampler = save_state("profiles", *sampler_);
   return s;
 }
 
@@ -50,38 +81,25 @@ void Run::import_state(const RunState& s) {
   phase_ = s.phase;
   status_ = s.status;
   phase_start_step_ = s.phase_start_step;
-  series_ = s.series;
-  steady_time_ = s.steady_time;
+  series_.restore(s.series);
+  steady_.restore(s.steady_time, s.phase_start_step);
+  guard_.rearm();
   steps_run_ = s.steps_run;
   wall_s_ = s.wall_s;
   rng_state_ = s.rng;
 
-  // the profile sampler: every array and counter by name, then its own consistency check
-  const auto& sa = s.sampler.arrays;
-  const auto& sc = s.sampler.counters;
-  const auto arrays = sampler_->state_arrays();
-  const auto counters = sampler_->state_counters();
-  if (sa.size() != arrays.size() || sc.size() != counters.size()) {
-    throw std::invalid_argument("import_state: the sampler state has other arrays or counters than this sampler");
+  try {
+    load_state(s.sampler, *sampler_);
+  } catch (const std::invalid_argument& e) {
+    throw std::invalid_argument(std::string("import_state: ") + e.what());
   }
-  for (const auto& a : arrays) {
-    const auto it = std::find_if(sa.begin(), sa.end(), [&](const auto& e) { return e.first == a.name; });
-    if (it == sa.end()) throw std::invalid_argument("import_state: no sampler array " + a.name);
-    *a.data = it->second;
-  }
-  for (const auto& c : counters) {
-    const auto it = std::find_if(sc.begin(), sc.end(), [&](const auto& e) { return e.first == c.name; });
-    if (it == sc.end()) throw std::invalid_argument("import_state: no sampler counter " + c.name);
-    *c.value = it->second;
-  }
-  sampler_->restored();
 }
 
 void Run::start_from(const RunState& s, double ramp_time) {
   Simulation& sim = *sim_;
   const Particles& mine = sim.particles();
   auto refuse = [](const std::string& why) { throw std::invalid_argument("start_from: " + why); };
-  if (sim.step_count() != 0 || series_.size() > 0) refuse("this run has already started");
+  if (sim.step_count() != 0 || !series_.points().empty()) refuse("this run has already started");
   if (s.particles.n != mine.n || s.particles.n_frozen != mine.n_frozen) {
     refuse("the state holds " + std::to_string(s.particles.n) + " grains (" + std::to_string(s.particles.n_frozen) +
            " in the base), this run's spec " + std::to_string(mine.n) + " (" + std::to_string(mine.n_frozen) + ")");

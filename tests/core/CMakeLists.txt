@@ -8,6 +8,7 @@ chute_add_test(engine_tests
   chute_scene_test.cpp
   stability_test.cpp
   start_from_test.cpp
+  steady_state_test.cpp
 )
 chute_add_test(no_allocation_tests no_allocation_test.cpp)
 # the committed digests of a fixed run (scripts/digest-builds.sh runs it in the scalar build too)

@@ -38,7 +38,7 @@ Written small_checkpoint() {
   run.execute();
   w.state = run.export_state();
   w.file = scratch_dir() / "c.h5";
-  write_checkpoint(run, w.file, {state_section("probe", probe)});
+  write_checkpoint(run, w.file, {save_state("probe", probe)});
   return w;
 }
 
@@ -270,7 +270,7 @@ TEST(CheckpointFile, RoundTripKeepsEveryByte) {
   EXPECT_EQ(ck.spec.name, w.spec.name);
   EXPECT_EQ(ck.digest.size(), 16u);
   Probe back;
-  ck.restore(state_section("probe", back));
+  ck.restore("probe", back);
   EXPECT_EQ(back.ke_, (std::vector<double>{1.0, 2.0, 3.0}));
   EXPECT_EQ(back.samples_, 3);
 }

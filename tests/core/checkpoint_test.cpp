@@ -26,7 +26,8 @@ namespace {
 struct Observed {
   explicit Observed(const Spec& spec) : run(std::make_unique<Run>(spec)) { run->add_observer(&probe); }
   explicit Observed(std::unique_ptr<Run> restored) : run(std::move(restored)) { run->add_observer(&probe); }
-  std::vector<StateSection> sections() { return {state_section("probe", probe)}; }
+  void add_sections(Checkpointer& ck) { ck.add_section("probe", probe); }
+  void restore_sections(const Checkpoint& ck) { ck.restore("probe", probe); }
 
   std::unique_ptr<Run> run;
   Probe probe;
@@ -42,16 +43,14 @@ nlohmann::json result_without_timing(const Run& run) {
 
 // the probes' state and the profile samplers' (also inside RunState) as raw bytes
 void expect_same_observers(Observed& a, Observed& b) {
-  const std::vector<StateSection> sa = {state_section("profiles", a.run->sampler()), state_section("probe", a.probe)};
-  const std::vector<StateSection> sb = {state_section("profiles", b.run->sampler()), state_section("probe", b.probe)};
+  const std::vector<ObserverState> sa = {save_state("profiles", a.run->sampler()), save_state("probe", a.probe)};
+  const std::vector<ObserverState> sb = {save_state("profiles", b.run->sampler()), save_state("probe", b.probe)};
   for (std::size_t s = 0; s < sa.size(); ++s) {
     ASSERT_EQ(sa[s].arrays.size(), sb[s].arrays.size());
     for (std::size_t k = 0; k < sa[s].arrays.size(); ++k) {
-      EXPECT_TRUE(same_bytes(*sa[s].arrays[k].data, *sb[s].arrays[k].data)) << sa[s].name << "/" << sa[s].arrays[k].name;
+      EXPECT_TRUE(same_bytes(sa[s].arrays[k].second, sb[s].arrays[k].second)) << sa[s].name << "/" << sa[s].arrays[k].first;
     }
-    for (std::size_t k = 0; k < sa[s].counters.size(); ++k) {
-      EXPECT_EQ(sa[s].counters[k].get(), sb[s].counters[k].get()) << sa[s].name << "/" << sa[s].counters[k].name;
-    }
+    EXPECT_EQ(sa[s].counters, sb[s].counters) << sa[s].name;
   }
 }
 
@@ -87,14 +86,14 @@ TEST_P(ResumeInPhase, ResumedRunIsBitIdenticalToTheUninterruptedOne) {
     b.run->set_progress_interval(0);
     ASSERT_EQ(b.run->execute(&stop), Status::interrupted);
     ASSERT_EQ(b.run->phase(), phase) << "stopped at step " << b.run->simulation().step_count();
-    write_checkpoint(*b.run, file, b.sections());
+    write_checkpoint(*b.run, file, {save_state("probe", b.probe)});
   }
 
   const Checkpoint ck = read_checkpoint(file, spec_hash(spec));
   EXPECT_EQ(ck.state.phase, phase);
   EXPECT_EQ(ck.state.status, Status::running);
   Observed b(ck.make_run());
-  for (const StateSection& s : b.sections()) ck.restore(s);
+  b.restore_sections(ck);
   EXPECT_EQ(b.run->simulation().step_count(), ck.state.step);
   EXPECT_EQ(b.run->execute(), Status::steady);
 
@@ -124,7 +123,7 @@ TEST(Checkpointer, FrequentCheckpointsDoNotChangeTheTrajectory) {
   Observed b(spec);
   b.run->set_progress_interval(0);
   Checkpointer ck(*b.run, CheckpointOptions::from_spec(spec, dir));
-  for (const StateSection& s : b.sections()) ck.add_section(s);
+  b.add_sections(ck);
   EXPECT_EQ(b.run->execute(), Status::steady);
 
   expect_identical(a->run->export_state(), b.run->export_state());
@@ -152,7 +151,7 @@ TEST(Checkpointer, StopRequestSavesAndResumeFinishesTheRun) {
     b.run->add_observer(&stopper);
     b.run->set_progress_interval(0);
     Checkpointer ck(*b.run, CheckpointOptions::from_spec(spec, dir));
-    for (const StateSection& s : b.sections()) ck.add_section(s);
+    b.add_sections(ck);
     EXPECT_EQ(b.run->execute(&stop), Status::interrupted);
     stopped_at = b.run->simulation().step_count();
     ASSERT_TRUE(ck.last().has_value());
@@ -162,9 +161,9 @@ TEST(Checkpointer, StopRequestSavesAndResumeFinishesTheRun) {
   EXPECT_TRUE(r.rejected.empty());
   EXPECT_EQ(r.path, checkpoint_path(dir, stopped_at));
   Observed b(std::move(r.run));
-  for (const StateSection& s : b.sections()) r.checkpoint.restore(s);
+  b.restore_sections(r.checkpoint);
   Checkpointer ck(*b.run, CheckpointOptions::from_spec(spec, dir));
-  for (const StateSection& s : b.sections()) ck.add_section(s);
+  b.add_sections(ck);
   EXPECT_EQ(b.run->execute(), Status::steady);
 
   expect_identical(a->run->export_state(), b.run->export_state());

@@ -16,6 +16,7 @@
 #include <nlohmann/json.hpp>
 
 #include "chute/run_events.hpp"
+#include "chute/run_observers.hpp"
 #include "chute/simulation.hpp"
 #include "chute/spec.hpp"
 
@@ -46,14 +47,17 @@ class Run {
   Phase phase() const { return phase_; }
   Status status() const { return status_; }
   double dt() const { return dt_; }
-  double diag_interval() const { return diag_steps_ * dt_; }
-  const std::vector<SeriesPoint>& series() const { return series_; }
-  double steady_time() const { return steady_time_; }
+  double diag_interval() const { return series_.interval(); }
+  const std::vector<SeriesPoint>& series() const { return series_.points(); }
+  double steady_time() const { return steady_.steady_time(); }
   double wall_seconds() const { return wall_s_; }
   /// Why the run failed (empty unless status is failed).
   const std::string& diagnostic() const { return diagnostic_; }
 
-  /// The profile sampler of the sampling phase (always registered as the first observer).
+  /// The steady-state detector of the transient; watch() adds a quantity to its test.
+  SteadyStateDetector& steady_detector() { return steady_; }
+  /// The profile sampler of the sampling phase (registered after the protocol's own
+  /// observers, before any other).
   const measure::ProfileSampler& sampler() const { return *sampler_; }
   measure::ProfileSampler& sampler() { return *sampler_; }
 
@@ -87,13 +91,11 @@ class Run {
  private:
   void enter(Phase p);
   void record_series();
-  bool transient_decision();  // true when the transient phase is over
   /// Empty, or the warning that the sampling period so far fails the steady test.
   std::string sampling_drift() const;
   /// warnings() for the overlaps of the current state, which result() reports too.
   std::vector<std::string> warnings_for(const Simulation::OverlapStats& ov) const;
   bool health_check();
-  bool energy_guard();
   Progress progress(double steps_per_s) const;
   /// The protocol's decision after the steps that end at this boundary; false: the run ends.
   bool after_steps(std::uint64_t every);
@@ -103,16 +105,14 @@ class Run {
   Spec spec_;
   double dt_;
   std::unique_ptr<Simulation> sim_;
+  EnergyGuard guard_;
+  DiagnosticSeries series_;
+  SteadyStateDetector steady_;
   std::unique_ptr<measure::ProfileSampler> sampler_;
   std::vector<RunObserver*> observers_;
   Phase phase_ = Phase::spinup;
   Status status_ = Status::running;
   std::uint64_t phase_start_step_ = 0;
-  std::uint64_t diag_steps_ = 1;
-  std::uint64_t guard_steps_ = 1;   // steps between energy-guard checks
-  double guard_ke_ = -1;            // kinetic energy per grain at the last guard check (not state: re-armed on restart)
-  std::vector<SeriesPoint> series_;
-  double steady_time_ = -1;
   std::string diagnostic_;
   double progress_interval_s_ = 0.5;
   double wall_s_ = 0;

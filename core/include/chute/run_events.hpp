@@ -5,7 +5,10 @@
 // beyond a forward declaration.
 #include <cstdint>
 #include <optional>
+#include <string>
 #include <string_view>
+#include <utility>
+#include <vector>
 
 namespace chute {
 
@@ -65,5 +68,47 @@ class RunObserver {
   /// Run::execute returns `status` (the state is the one of the last on_boundary or later).
   virtual void on_end(Status, const Simulation&) {}
 };
+
+// ---- observer state ------------------------------------------------------------------
+
+/// A named array of an observer's state, by reference; restoring resizes it to the stored
+/// length.
+struct StateArray {
+  std::string name;
+  std::vector<double>* data;
+};
+
+/// A named integer of an observer's state, by reference.
+struct StateInt {
+  std::string name;
+  std::int64_t* value;
+};
+
+/// An observer whose accumulators are part of the run's state (the profile sampler, a
+/// probe of a test): a checkpoint stores them under /sampler/<name> and a restore puts them
+/// back before the run continues. Names are unique within an observer and contain no '/'.
+class Checkpointable {
+ public:
+  virtual ~Checkpointable() = default;
+  virtual std::vector<StateArray> state_arrays() = 0;
+  virtual std::vector<StateInt> state_counters() { return {}; }
+  /// Called once every array and counter is restored: checks that they agree (throws
+  /// std::runtime_error naming what does not) and resets what is derived from them.
+  virtual void restored() {}
+};
+
+/// An observer's state as plain copies, each list in name order: what a checkpoint holds.
+struct ObserverState {
+  std::string name;
+  std::vector<std::pair<std::string, std::vector<double>>> arrays;
+  std::vector<std::pair<std::string, std::int64_t>> counters;
+};
+
+/// Copies the state of `observer` out under `name`.
+ObserverState save_state(std::string name, Checkpointable& observer);
+/// Copies `state` into `observer` (every array and counter by name, then restored()).
+/// Throws std::invalid_argument naming the section and the array or counter when the two
+/// hold different names, and when restored() refuses the result.
+void load_state(const ObserverState& state, Checkpointable& observer);
 
 }  // namespace chute

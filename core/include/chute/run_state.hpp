@@ -17,14 +17,6 @@
 
 namespace chute {
 
-/// An observer's state as plain copies: named arrays and named integer counters, each
-/// in name order.
-struct ObserverState {
-  std::string name;
-  std::vector<std::pair<std::string, std::vector<double>>> arrays;
-  std::vector<std::pair<std::string, std::int64_t>> counters;
-};
-
 /// The engine's state (Simulation::export_state) and the protocol driver's.
 struct RunState : EngineState {
   // protocol driver

@@ -307,8 +307,19 @@ void frame_clock(Writer& w, const std::string& element, std::uint64_t step, doub
   w.dataset("/particles/grains/" + element + "/time", &time, {1});
 }
 
+bool valid_name(const std::string& s) {
+  return !s.empty() && s.find('/') == std::string::npos && s != "." && s != "..";
+}
+
+// the Run's profile sampler first, then the further observers
+std::vector<const ObserverState*> observer_sections(const RunState& s, const std::vector<ObserverState>& further) {
+  std::vector<const ObserverState*> out{&s.sampler};
+  for (const ObserverState& sec : further) out.push_back(&sec);
+  return out;
+}
+
 void write_contents(hid_t file, Writer& w, const RunState& s, const Spec& spec,
-                    const std::vector<StateSection>& sections) {
+                    const std::vector<ObserverState>& sections) {
   const Particles& p = s.particles;
   const std::size_t n = p.n;
   const std::string g = "/particles/grains/";
@@ -405,19 +416,13 @@ void write_contents(hid_t file, Writer& w, const RunState& s, const Spec& spec,
     w.vector("/state/series/contacts_per_grain", nc);
   }
 
-  // observers: the Run's profile sampler, then the extra sections
+  // observers: the Run's profile sampler, then the further ones
   w.group("/sampler");
-  {
-    const std::string base = "/sampler/" + s.sampler.name + "/";
-    w.group("/sampler/" + s.sampler.name);
-    for (const auto& [name, data] : s.sampler.arrays) w.vector(base + name, data);
-    for (const auto& [name, value] : s.sampler.counters) w.scalar<std::int64_t>(base + name, value);
-  }
-  for (const StateSection& sec : sections) {
-    const std::string base = "/sampler/" + sec.name + "/";
-    w.group("/sampler/" + sec.name);
-    for (const StateArray& a : sec.arrays) w.vector(base + a.name, *a.data);
-    for (const StateCounter& c : sec.counters) w.scalar<std::int64_t>(base + c.name, c.get());
+  for (const ObserverState* sec : observer_sections(s, sections)) {
+    const std::string base = "/sampler/" + sec->name + "/";
+    w.group("/sampler/" + sec->name);
+    for (const auto& [name, data] : sec->arrays) w.vector(base + name, data);
+    for (const auto& [name, value] : sec->counters) w.scalar<std::int64_t>(base + name, value);
   }
 
   // spec
@@ -433,25 +438,18 @@ void write_contents(hid_t file, Writer& w, const RunState& s, const Spec& spec,
   w.attr_strings(file, "digest", {digest_of(w.sums())}, false);
 }
 
-bool valid_name(const std::string& s) {
-  return !s.empty() && s.find('/') == std::string::npos && s != "." && s != "..";
-}
 
 }  // namespace
 
 CheckpointInfo write_checkpoint(const RunState& state, const Spec& spec, const fs::path& path,
-                                const std::vector<StateSection>& sections) {
+                                const std::vector<ObserverState>& sections) {
   const auto t0 = std::chrono::steady_clock::now();
   const std::string where = path.string();
-  bool sampler_ok = valid_name(state.sampler.name);
-  for (const auto& a : state.sampler.arrays) sampler_ok = sampler_ok && valid_name(a.first);
-  for (const auto& c : state.sampler.counters) sampler_ok = sampler_ok && valid_name(c.first);
-  if (!sampler_ok) throw CheckpointError(CheckpointCheck::io, where, "the sampler state has an invalid name");
-  for (const StateSection& sec : sections) {
-    bool ok = valid_name(sec.name) && sec.name != state.sampler.name;
-    for (const auto& a : sec.arrays) ok = ok && valid_name(a.name) && a.data;
-    for (const auto& c : sec.counters) ok = ok && valid_name(c.name) && c.get;
-    if (!ok) throw CheckpointError(CheckpointCheck::io, where, "observer section '" + sec.name + "' has an invalid name or null entry");
+  for (const ObserverState* sec : observer_sections(state, sections)) {
+    bool ok = valid_name(sec->name) && (sec == &state.sampler || sec->name != state.sampler.name);
+    for (const auto& a : sec->arrays) ok = ok && valid_name(a.first);
+    for (const auto& c : sec->counters) ok = ok && valid_name(c.first);
+    if (!ok) throw CheckpointError(CheckpointCheck::io, where, "observer state '" + sec->name + "' has an invalid name");
   }
   const fs::path tmp = temporary_path(path);
   std::error_code ec;
@@ -501,7 +499,7 @@ CheckpointInfo write_checkpoint(const RunState& state, const Spec& spec, const f
   return info;
 }
 
-CheckpointInfo write_checkpoint(const Run& run, const fs::path& path, const std::vector<StateSection>& sections) {
+CheckpointInfo write_checkpoint(const Run& run, const fs::path& path, const std::vector<ObserverState>& sections) {
   return write_checkpoint(run.export_state(), run.spec(), path, sections);
 }
 
@@ -683,21 +681,6 @@ bool read_string_attr(hid_t obj, const char* name, std::string& out) {
   return true;
 }
 
-std::optional<Phase> phase_from(const std::string& s) {
-  for (Phase p : {Phase::spinup, Phase::transient, Phase::sampling, Phase::done}) {
-    if (s == to_string(p)) return p;
-  }
-  return std::nullopt;
-}
-
-std::optional<Status> status_from(const std::string& s) {
-  for (Status v : {Status::running, Status::steady, Status::jammed, Status::not_steady, Status::capped,
-                   Status::failed}) {
-    if (s == to_string(v)) return v;
-  }
-  return std::nullopt;
-}
-
 void read_contents(Reader& r, hid_t file, Checkpoint& ck, std::optional<std::uint64_t> expected) {
   using C = CheckpointCheck;
   constexpr hsize_t kAny = Reader::kAny;
@@ -810,7 +793,8 @@ void read_contents(Reader& r, hid_t file, Checkpoint& ck, std::optional<std::uin
   const auto ph = phase_from(phase);
   const auto st = status_from(status);
   if (!ph) r.fail(C::inconsistent, "unknown phase '" + phase + "'");
-  if (!st) r.fail(C::inconsistent, "unknown status '" + status + "'");
+  // a stopped run is stored as running (write_checkpoint)
+  if (!st || *st == Status::interrupted) r.fail(C::inconsistent, "unknown status '" + status + "'");
   s.phase = *ph;
   s.status = *st;
   s.phase_start_step = r.scalar<std::uint64_t>("/state/phase_start_step");
@@ -903,34 +887,13 @@ std::unique_ptr<Run> Checkpoint::make_run() const {
   return run;
 }
 
-void Checkpoint::restore(const StateSection& section) const {
-  const auto it = std::find_if(sections.begin(), sections.end(), [&](const ObserverState& d) { return d.name == section.name; });
-  if (it == sections.end()) {
-    throw CheckpointError(CheckpointCheck::missing, "", "no /sampler/" + section.name + " in the checkpoint");
-  }
-  const ObserverState& d = *it;
-  if (d.arrays.size() != section.arrays.size() || d.counters.size() != section.counters.size()) {
-    throw CheckpointError(CheckpointCheck::inconsistent, "", "/sampler/" + section.name + " holds " +
-                              std::to_string(d.arrays.size()) + " arrays and " + std::to_string(d.counters.size()) +
-                              " counters, the observer " + std::to_string(section.arrays.size()) + " and " +
-                              std::to_string(section.counters.size()));
-  }
-  for (const StateArray& a : section.arrays) {
-    const auto f = std::find_if(d.arrays.begin(), d.arrays.end(), [&](const auto& e) { return e.first == a.name; });
-    if (f == d.arrays.end()) throw CheckpointError(CheckpointCheck::missing, "", "no /sampler/" + section.name + "/" + a.name);
-    *a.data = f->second;
-  }
-  for (const StateCounter& c : section.counters) {
-    const auto f = std::find_if(d.counters.begin(), d.counters.end(), [&](const auto& e) { return e.first == c.name; });
-    if (f == d.counters.end()) throw CheckpointError(CheckpointCheck::missing, "", "no /sampler/" + section.name + "/" + c.name);
-    c.set(f->second);
-  }
-  if (section.after_restore) {
-    try {
-      section.after_restore();
-    } catch (const std::exception& e) {
-      throw CheckpointError(CheckpointCheck::inconsistent, "", "/sampler/" + section.name + ": " + e.what());
-    }
+void Checkpoint::restore(const std::string& name, Checkpointable& observer) const {
+  const auto it = std::find_if(sections.begin(), sections.end(), [&](const ObserverState& d) { return d.name == name; });
+  if (it == sections.end()) throw CheckpointError(CheckpointCheck::missing, "", "no /sampler/" + name + " in the checkpoint");
+  try {
+    load_state(*it, observer);
+  } catch (const std::invalid_argument& e) {
+    throw CheckpointError(CheckpointCheck::inconsistent, "", std::string("/sampler/") + name + ": " + e.what());
   }
 }
 

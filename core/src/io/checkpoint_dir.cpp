@@ -188,7 +188,9 @@ Checkpointer::Checkpointer(Run& run, CheckpointOptions options) : run_(run), opt
 
 Checkpointer::~Checkpointer() = default;
 
-void Checkpointer::add_section(StateSection section) { sections_.push_back(std::move(section)); }
+void Checkpointer::add_section(std::string name, Checkpointable& observer) {
+  sections_.emplace_back(std::move(name), &observer);
+}
 
 void Checkpointer::set_event_handler(std::function<void(const CheckpointEvent&)> handler) {
   handler_ = std::move(handler);
@@ -226,7 +228,9 @@ void Checkpointer::save() {
   if (step == saved_step_) return;
   const fs::path path = checkpoint_path(opt_.dir, step);
   try {
-    CheckpointInfo info = write_checkpoint(run_, path, sections_);
+    std::vector<ObserverState> sections;
+    for (const auto& [name, observer] : sections_) sections.push_back(save_state(name, *observer));
+    CheckpointInfo info = write_checkpoint(run_, path, sections);
     saved_step_ = step;
     ++written_;
     last_ = info;

@@ -448,12 +448,12 @@ ProfileData ProfileSampler::profiles(int block) const {
   return d;
 }
 
-std::vector<NamedArray> ProfileSampler::state_arrays() {
+std::vector<StateArray> ProfileSampler::state_arrays() {
   return {{"grid", &grid_},       {"vertical", &vert_}, {"transverse", &trans_},
           {"transverse_blocks", &trans_blk_}, {"outflow", &outflow_}, {"outside", &outside_}};
 }
 
-std::vector<NamedCounter> ProfileSampler::state_counters() {
+std::vector<StateInt> ProfileSampler::state_counters() {
   return {{"samples", &samples_}, {"begun", &begun_}, {"finished", &finished_},
           {"slabs", &nz_},        {"cells_y", &ny_},  {"blocks", &blocks_},
           {"expected_samples", &expected_}};

@@ -15,6 +15,7 @@
 #include <optional>
 #include <stdexcept>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "chute/run.hpp"
@@ -32,66 +33,6 @@ std::uint64_t fnv1a64(const void* data, std::size_t bytes);
 std::uint64_t spec_hash(const Spec& spec);
 /// 16 lower-case hex digits.
 std::string hex64(std::uint64_t v);
-
-// ---- observer state ------------------------------------------------------------------
-
-/// A named array of an observer's state; restoring resizes it to the stored length.
-struct StateArray {
-  std::string name;
-  std::vector<double>* data;
-};
-
-/// A named integer of an observer's state.
-struct StateInt {
-  std::string name;
-  std::int64_t* value;
-};
-
-/// An observer whose accumulators are state (sampler, outflow counter, detector).
-class Checkpointable {
- public:
-  virtual ~Checkpointable() = default;
-  virtual std::vector<StateArray> state_arrays() = 0;
-  virtual std::vector<StateInt> state_counters() { return {}; }
-};
-
-/// An integer counter of any integer type, reached through get/set.
-struct StateCounter {
-  std::string name;
-  std::function<std::int64_t()> get;
-  std::function<void(std::int64_t)> set;
-};
-
-template <class Int>
-StateCounter state_counter(std::string name, Int& value) {
-  return StateCounter{std::move(name), [&value] { return static_cast<std::int64_t>(value); },
-                      [&value](std::int64_t v) { value = static_cast<Int>(v); }};
-}
-
-/// One observer's state, stored under /sampler/<name>. The Run's own profile sampler is
-/// part of RunState (/sampler/profiles); sections are for further observers. The pointers
-/// must stay valid while a Checkpointer or Checkpoint::restore uses the section.
-struct StateSection {
-  std::string name;
-  std::vector<StateArray> arrays;
-  std::vector<StateCounter> counters;
-  std::function<void()> after_restore;  ///< optional: called once everything is restored
-};
-
-/// The section of any object with `state_arrays()` (items with .name and .data, a
-/// std::vector<double>*), optionally `state_counters()` (items with .name and .value, a
-/// pointer to an integer) and optionally `restored()` (checks the restored state): a
-/// Checkpointable, or any object shaped like measure::ProfileSampler.
-template <class T>
-StateSection state_section(std::string name, T& observer) {
-  StateSection s{std::move(name), {}, {}, {}};
-  for (auto&& a : observer.state_arrays()) s.arrays.push_back(StateArray{std::string(a.name), a.data});
-  if constexpr (requires { observer.state_counters(); }) {
-    for (auto&& c : observer.state_counters()) s.counters.push_back(state_counter(std::string(c.name), *c.value));
-  }
-  if constexpr (requires { observer.restored(); }) s.after_restore = [&observer] { observer.restored(); };
-  return s;
-}
 
 // ---- errors --------------------------------------------------------------------------
 
@@ -133,15 +74,15 @@ struct Checkpoint {
   std::uint64_t spec_hash = 0;  ///< fnv1a64 of spec_json
   Spec spec;
   RunState state;
-  std::vector<ObserverState> sections;  ///< the extra observers' sections (the Run's sampler is in state)
+  std::vector<ObserverState> sections;  ///< further observers' state (the Run's sampler is in state)
   std::string digest;           ///< fnv1a64 over every dataset's path and checksum, hex
 
   /// A Run of the stored spec, continued from the stored state (with the stored thread count).
   std::unique_ptr<Run> make_run() const;
-  /// Copies the stored state of `section.name` into the section's arrays and counters,
-  /// then calls its after_restore; throws CheckpointError (missing / inconsistent) when
+  /// Copies the stored state of the observer saved as `name` into `observer`
+  /// (load_state); throws CheckpointError (missing / inconsistent) when there is none or
   /// the names differ.
-  void restore(const StateSection& section) const;
+  void restore(const std::string& name, Checkpointable& observer) const;
 };
 
 /// What was written.
@@ -158,10 +99,11 @@ struct CheckpointInfo {
 /// flushed, closed and fsynced, renamed over `path`, then the directory fsynced. A state
 /// with status `interrupted` is stored as `running` (it continues where it stopped).
 /// Throws CheckpointError (io, not_finite) and leaves no temporary file behind.
+/// `sections`: further observers' state (save_state), each under /sampler/<name>.
 CheckpointInfo write_checkpoint(const RunState& state, const Spec& spec, const std::filesystem::path& path,
-                                const std::vector<StateSection>& sections = {});
+                                const std::vector<ObserverState>& sections = {});
 CheckpointInfo write_checkpoint(const Run& run, const std::filesystem::path& path,
-                                const std::vector<StateSection>& sections = {});
+                                const std::vector<ObserverState>& sections = {});
 
 /// Reads and verifies one file. With `expected_spec_hash`, a file of another spec is refused.
 Checkpoint read_checkpoint(const std::filesystem::path& path,
@@ -255,8 +197,9 @@ class Checkpointer : public RunObserver {
   Checkpointer(const Checkpointer&) = delete;
   Checkpointer& operator=(const Checkpointer&) = delete;
 
-  /// Adds an observer's state to every checkpoint (see state_section).
-  void add_section(StateSection section);
+  /// Adds `observer`'s state to every checkpoint, under /sampler/<name>; keep it alive
+  /// while this Checkpointer saves.
+  void add_section(std::string name, Checkpointable& observer);
   void set_event_handler(std::function<void(const CheckpointEvent&)> handler);
 
   std::size_t files_written() const { return written_; }
@@ -274,7 +217,7 @@ class Checkpointer : public RunObserver {
 
   Run& run_;
   CheckpointOptions opt_;
-  std::vector<StateSection> sections_;
+  std::vector<std::pair<std::string, Checkpointable*>> sections_;
   std::function<void(const CheckpointEvent&)> handler_;
   std::uint64_t next_step_ = 0;          // simulated-time schedule
   std::uint64_t saved_step_ = UINT64_MAX;

@@ -49,18 +49,6 @@
 
 namespace chute::measure {
 
-/// A named accumulator array, for generic checkpointing.
-struct NamedArray {
-  std::string name;
-  std::vector<double>* data;
-};
-
-/// A named integer counter, for generic checkpointing.
-struct NamedCounter {
-  std::string name;
-  std::int64_t* value;
-};
-
 struct SamplerConfig {
   double W = 10.0;           ///< gap between the sidewalls [d], > 0
   double Lx = 25.3;          ///< periodic length [d], > 0
@@ -100,7 +88,7 @@ struct ProfileData {
   double outside_fraction = 0;  ///< share of the grain volume that fell outside the grid
 };
 
-class ProfileSampler : public RunObserver {
+class ProfileSampler : public RunObserver, public Checkpointable {
  public:
   explicit ProfileSampler(SamplerConfig config);
 
@@ -131,10 +119,10 @@ class ProfileSampler : public RunObserver {
   // --- checkpoint ---
   /// The accumulators. To restore: assign each saved array to *data (any size),
   /// set every counter, then call restored().
-  std::vector<NamedArray> state_arrays();
-  std::vector<NamedCounter> state_counters();
+  std::vector<StateArray> state_arrays() override;
+  std::vector<StateInt> state_counters() override;
   /// Checks that restored arrays and counters agree; throws std::runtime_error if not.
-  void restored();
+  void restored() override;
 
  private:
   void sample_grain(std::size_t i, const Particles& p, std::size_t b);
