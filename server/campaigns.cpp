@@ -11,6 +11,7 @@
 
 #include "chute/analysis/svg_chart.hpp"
 #include "chute/spec_json.hpp"
+#include "server/http_errors.hpp"
 #include "server/job_json.hpp"
 #include "server/sha256.hpp"
 
@@ -710,31 +711,15 @@ namespace {
 using httplib::Request;
 using httplib::Response;
 
-void reply(Response& res, int status, const std::string& body, const char* type = "application/json") {
-  res.status = status;
-  res.set_content(body, type);
-}
-
+// a campaign's spec errors are invalid_campaign, every other refusal as for a job
 template <class F>
 httplib::Server::Handler handle(F f) {
-  return [f](const Request& req, Response& res) {
-    try {
-      f(req, res);
-    } catch (const ServiceError& e) {
-      const int code = e.kind() == ErrorKind::not_found   ? 404
-                       : e.kind() == ErrorKind::invalid   ? 400
-                       : e.kind() == ErrorKind::unavailable ? 503
-                                                            : 409;
-      reply(res, code, error_json(e.code(), e.what(), e.field()));
-    } catch (const SpecError& e) {
-      reply(res, 400, error_json("invalid_campaign", e.reason(), e.field()));
-    }
-  };
+  return guarded(std::move(f), "invalid_campaign");
 }
 
 std::string campaign_id(const Request& req) {
   const std::string id = req.matches[1];
-  if (!JobService::valid_id(id)) throw ServiceError(ErrorKind::not_found, "not_found", "no campaign " + id.substr(0, 40));
+  if (!valid_job_id(id)) throw ServiceError(ErrorKind::not_found, "not_found", "no campaign " + id.substr(0, 40));
   return id;
 }
 
@@ -751,10 +736,10 @@ void install_campaign_routes(httplib::Server& svr, CampaignService& cs) {
              }
              const CampaignService::Submitted s = cs.submit(doc);
              r.set_header("Location", "/v1/campaigns/" + s.view["id"].get<std::string>());
-             reply(r, s.created ? 201 : 200, s.view.dump());
+             send(r, s.created ? 201 : 200, s.view.dump());
            }));
-  svr.Get("/v1/campaigns", handle([&cs](const Request&, Response& r) { reply(r, 200, cs.list().dump()); }));
-  svr.Get(id, handle([&cs](const Request& q, Response& r) { reply(r, 200, cs.view(campaign_id(q)).dump()); }));
+  svr.Get("/v1/campaigns", handle([&cs](const Request&, Response& r) { send(r, 200, cs.list().dump()); }));
+  svr.Get(id, handle([&cs](const Request& q, Response& r) { send(r, 200, cs.view(campaign_id(q)).dump()); }));
   svr.Get(id + "/table", handle([&cs](const Request& q, Response& r) {
             const std::string format = q.has_param("format") ? q.get_param_value("format") : "json";
             if (format != "json" && format != "csv") {
@@ -762,17 +747,17 @@ void install_campaign_routes(httplib::Server& svr, CampaignService& cs) {
                                  "must be 'json' or 'csv', got '" + format.substr(0, 40) + "'", "format");
             }
             if (format == "csv") {
-              reply(r, 200, cs.table_csv(campaign_id(q)), "text/csv");
+              send(r, 200, cs.table_csv(campaign_id(q)), "text/csv");
             } else {
-              reply(r, 200, cs.table(campaign_id(q)).dump());
+              send(r, 200, cs.table(campaign_id(q)).dump());
             }
           }));
-  svr.Get(id + "/fits", handle([&cs](const Request& q, Response& r) { reply(r, 200, cs.fits(campaign_id(q)).dump()); }));
+  svr.Get(id + "/fits", handle([&cs](const Request& q, Response& r) { send(r, 200, cs.fits(campaign_id(q)).dump()); }));
   svr.Get(id + "/figures/([A-Za-z0-9_]+)\\.svg", handle([&cs](const Request& q, Response& r) {
-            reply(r, 200, cs.figure(campaign_id(q), q.matches[2]), "image/svg+xml");
+            send(r, 200, cs.figure(campaign_id(q), q.matches[2]), "image/svg+xml");
           }));
-  svr.Post(id + "/cancel", handle([&cs](const Request& q, Response& r) { reply(r, 202, cs.cancel(campaign_id(q)).dump()); }));
-  svr.Post(id + "/resume", handle([&cs](const Request& q, Response& r) { reply(r, 202, cs.resume(campaign_id(q)).dump()); }));
+  svr.Post(id + "/cancel", handle([&cs](const Request& q, Response& r) { send(r, 202, cs.cancel(campaign_id(q)).dump()); }));
+  svr.Post(id + "/resume", handle([&cs](const Request& q, Response& r) { send(r, 202, cs.resume(campaign_id(q)).dump()); }));
 }
 
 }  // namespace chute::server

@@ -14,10 +14,10 @@ void install_dashboard_route(httplib::Server& svr) {
   const auto serve = [](const httplib::Request& req, httplib::Response& res) {
     if (kDashboardFileCount == 0) {
       res.status = 503;
-      res.set_content(error_json("dashboard_not_built",
-                                 "this chuted was built without its dashboard: uPlot was not installed in "
-                                 "server/dashboard/node_modules at configure time (run scripts/setup.sh, or "
-                                 "'npm ci --prefix server/dashboard' and cmake again); the /v1 API works"),
+      res.set_content(wire(error_json("dashboard_not_built",
+                                      "this chuted was built without its dashboard: uPlot was not installed in "
+                                      "server/dashboard/node_modules at configure time (run scripts/setup.sh, or "
+                                      "'npm ci --prefix server/dashboard' and cmake again); the /v1 API works")),
                       "application/json");
       return;
     }
@@ -29,7 +29,7 @@ void install_dashboard_route(httplib::Server& svr) {
       return;
     }
     res.status = 404;
-    res.set_content(error_json("not_found", "the dashboard has no file " + req.path.substr(0, 80)),
+    res.set_content(wire(error_json("not_found", "the dashboard has no file " + req.path.substr(0, 80))),
                     "application/json");
   };
   svr.Get("/", serve);

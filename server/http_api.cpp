@@ -11,6 +11,7 @@
 #include <nlohmann/json.hpp>
 
 #include "chute/spec_json.hpp"
+#include "server/http_errors.hpp"
 #include "server/http_front.hpp"
 #include "server/campaigns.hpp"
 #include "server/job_json.hpp"
@@ -30,52 +31,6 @@ namespace {
 
 constexpr const char* kJson = "application/json";
 
-// A refused request: the status and the error document's fields.
-struct HttpError {
-  int status;
-  std::string code;
-  std::string message;
-  std::string field;
-};
-
-void send(Response& res, int status, const std::string& body, const char* type = kJson) {
-  res.status = status;
-  res.set_content(body, type);
-}
-
-void send_error(Response& res, const HttpError& e) { send(res, e.status, error_json(e.code, e.message, e.field)); }
-
-int status_of(ErrorKind k) {
-  switch (k) {
-    case ErrorKind::invalid: return 400;
-    case ErrorKind::not_found: return 404;
-    case ErrorKind::conflict:
-    case ErrorKind::not_ready: return 409;
-    case ErrorKind::unavailable: return 503;
-  }
-  return 500;
-}
-
-// Runs a handler and turns every refusal into its JSON error.
-template <class F>
-httplib::Server::Handler guarded(F f) {
-  return [f](const Request& req, Response& res) {
-    try {
-      f(req, res);
-    } catch (const HttpError& e) {
-      send_error(res, e);
-    } catch (const ServiceError& e) {
-      if (e.kind() == ErrorKind::unavailable) res.set_header("Retry-After", "5");
-      send_error(res, {status_of(e.kind()), e.code(), e.what(), e.field()});
-    } catch (const StoreError& e) {  // a read of the event store failed
-      res.set_header("Retry-After", "5");
-      send_error(res, {503, "store_unavailable", e.what(), ""});
-    } catch (const SpecError& e) {
-      send_error(res, {400, "invalid_spec", e.reason(), e.field()});
-    }
-  };
-}
-
 // What a client sent, shortened and printable, for messages.
 std::string excerpt(const std::string& s) {
   std::string out;
@@ -85,7 +40,7 @@ std::string excerpt(const std::string& s) {
 
 std::string job_id(const Request& req) {
   const std::string id = req.matches[1];
-  if (!JobService::valid_id(id)) throw HttpError{404, "not_found", "no job '" + excerpt(id) + "'", ""};
+  if (!valid_job_id(id)) throw HttpError{404, "not_found", "no job '" + excerpt(id) + "'", ""};
   return id;
 }
 
@@ -309,7 +264,7 @@ void install_api(httplib::Server& svr, JobService& svc, const HttpOptions& opt) 
     CampaignService& cs = *opt.campaigns;
     svr.Get("/v1/campaigns/" + id + "/events", guarded([&cs](const Request& q, Response& r) {
               const std::string cid = q.matches[1];
-              if (!JobService::valid_id(cid)) throw HttpError{404, "not_found", "no campaign " + excerpt(cid), ""};
+              if (!valid_job_id(cid)) throw HttpError{404, "not_found", "no campaign " + excerpt(cid), ""};
               if (wants_event_stream(q)) {
                 EventSource src;
                 src.what = "campaign " + cid;
@@ -331,8 +286,8 @@ void install_api(httplib::Server& svr, JobService& svc, const HttpOptions& opt) 
               std::int64_t last = page.empty() ? 0 : page.back().version;
               last = std::max(last, cs.version_and_end(cid).first);
               nlohmann::json list = nlohmann::json::array();
-              for (const Event& e : page) list.push_back(nlohmann::json::parse(event_json(e)));
-              send(r, 200, nlohmann::json{{"campaign", cid}, {"events", list}, {"last_version", last}}.dump());
+              for (const Event& e : page) list.push_back(event_json(e));
+              send(r, 200, nlohmann::json{{"campaign", cid}, {"events", list}, {"last_version", last}});
             }));
   }
   svr.Post("/v1/jobs", guarded([&svc, opt](const Request& q, Response& r) { submit(svc, opt, q, r); }));

@@ -71,7 +71,7 @@ const char* reason_of(int status) {
 
 // A whole response that ends the connection, for the refusals the front makes itself.
 std::string closing_response(const HeadRefusal& r) {
-  const std::string body = error_json(r.code, r.message);
+  const std::string body = wire(error_json(r.code, r.message));
   return "HTTP/1.1 " + std::to_string(r.status) + " " + reason_of(r.status) +
          "\r\nContent-Type: application/json\r\nContent-Length: " + std::to_string(body.size()) +
          "\r\nConnection: close\r\n\r\n" + body;

@@ -50,7 +50,7 @@ struct StreamOptions {
 };
 
 std::string message(const Event& e) {
-  return "id: " + std::to_string(e.version) + "\nevent: " + e.type + "\ndata: " + event_json(e) + "\n\n";
+  return "id: " + std::to_string(e.version) + "\nevent: " + e.type + "\ndata: " + wire(event_json(e)) + "\n\n";
 }
 
 // Writes what is new since the cursor, and the end of the stream once the source is final; else
@@ -139,7 +139,7 @@ void stream_source(EventSource src, const httplib::Request& req, httplib::Respon
 
 void stream_events(JobService& svc, const httplib::Request& req, httplib::Response& res) {
   const std::string id = req.matches[1];
-  if (!JobService::valid_id(id) || !svc.get(id)) {
+  if (!valid_job_id(id) || !svc.get(id)) {
     throw ServiceError(ErrorKind::not_found, "not_found", "no job '" + id.substr(0, 40) + "'");
   }
   EventSource src;
@@ -156,7 +156,7 @@ void stream_events(JobService& svc, const httplib::Request& req, httplib::Respon
   };
   src.live = [&svc, id]() -> std::string {
     const std::optional<JobSnapshot> job = svc.get(id);
-    return job && job->live ? job_json(*job, false) : std::string();
+    return job && job->live ? wire(job_json(*job, false)) : std::string();
   };
   stream_source(std::move(src), req, res);
 }

@@ -15,7 +15,7 @@ json text_or_null(const std::string& s) { return s.empty() ? json(nullptr) : jso
 
 }  // namespace
 
-std::string job_json(const JobSnapshot& s, bool with_spec) {
+json job_json(const JobSnapshot& s, bool with_spec) {
   const Job& j = s.job;
   const ProgressState& p = j.progress;
   json spec = json::parse(j.spec_json, nullptr, false);
@@ -66,46 +66,40 @@ std::string job_json(const JobSnapshot& s, bool with_spec) {
   out["rejected_checkpoints"] = j.rejected_checkpoints;
   out["checkpoint_failures"] = j.checkpoint_failures;
   if (with_spec) out["spec"] = spec;
-  return out.dump();
+  return out;
 }
 
-std::string job_page_json(const JobPage& page, std::size_t offset, std::size_t limit) {
+json job_page_json(const JobPage& page, std::size_t offset, std::size_t limit) {
   json jobs = json::array();
-  for (const JobSnapshot& s : page.jobs) jobs.push_back(json::parse(job_json(s, false)));
+  for (const JobSnapshot& s : page.jobs) jobs.push_back(job_json(s, false));
   const std::size_t next = offset + page.jobs.size();
   return json{{"jobs", jobs},
               {"total", page.total},
               {"offset", offset},
               {"limit", limit},
-              {"next_offset", next < page.total ? json(next) : json(nullptr)}}
-      .dump();
+              {"next_offset", next < page.total ? json(next) : json(nullptr)}};
 }
 
-namespace {
-json event_object(const Event& e) {
+json event_json(const Event& e) {
+  // the event's data is stored as text (event_store.hpp): parsed here, on its way out
   return {{"version", e.version},
           {"position", e.position},
           {"type", e.type},
           {"time", e.time},
           {"data", json::parse(e.data, nullptr, false)}};
 }
-}  // namespace
 
-std::string event_json(const Event& e) { return event_object(e).dump(); }
-
-std::string events_json(const std::string& id, const std::vector<Event>& events, std::int64_t last_version) {
+json events_json(const std::string& id, const std::vector<Event>& events, std::int64_t last_version) {
   json list = json::array();
-  for (const Event& e : events) list.push_back(event_object(e));
-  return json{{"job", id},
-              {"events", list},
-              {"last_version", last_version}}
-      .dump();
+  for (const Event& e : events) list.push_back(event_json(e));
+  return json{{"job", id}, {"events", list}, {"last_version", last_version}};
 }
 
-std::string error_json(const std::string& code, const std::string& message, const std::string& field) {
-  return json{{"error", {{"code", code}, {"message", message}, {"field", text_or_null(field)}}}}.dump(
-      -1, ' ', false, json::error_handler_t::replace);
+json error_json(const std::string& code, const std::string& message, const std::string& field) {
+  return json{{"error", {{"code", code}, {"message", message}, {"field", text_or_null(field)}}}};
 }
+
+std::string wire(const json& doc) { return doc.dump(-1, ' ', false, json::error_handler_t::replace); }
 
 std::string metrics_text(const Metrics& m) {
   std::ostringstream o;

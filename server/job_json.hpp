@@ -1,7 +1,8 @@
 #pragma once
-// The API's JSON documents (shapes in docs/api.md). Text in, text out, so that callers
-// need not include a JSON library.
+// The API's JSON documents (shapes in docs/api.md), as JSON values; `wire` gives the text
+// that is sent.
 #include <cstddef>
+#include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
 
@@ -11,16 +12,19 @@
 namespace chute::server {
 
 /// One job; `with_spec` adds the canonical spec (the single-job view).
-std::string job_json(const JobSnapshot& s, bool with_spec);
+nlohmann::json job_json(const JobSnapshot& s, bool with_spec);
 /// A page of jobs, with the offset of the next page (null on the last one).
-std::string job_page_json(const JobPage& page, std::size_t offset, std::size_t limit);
+nlohmann::json job_page_json(const JobPage& page, std::size_t offset, std::size_t limit);
 /// One event: version, position, type, time, data (an object).
-std::string event_json(const Event& e);
+nlohmann::json event_json(const Event& e);
 /// A page of a job's events, each with its data as a JSON object; `last_version` is the version of the stream's last event, which
 /// the page reaches only when nothing is left after it.
-std::string events_json(const std::string& id, const std::vector<Event>& events, std::int64_t last_version);
+nlohmann::json events_json(const std::string& id, const std::vector<Event>& events, std::int64_t last_version);
 /// {"error":{"code","message","field"}}; an empty field becomes null.
-std::string error_json(const std::string& code, const std::string& message, const std::string& field = {});
+nlohmann::json error_json(const std::string& code, const std::string& message, const std::string& field = {});
+/// A document as it goes on the wire: compact, invalid UTF-8 (from a client's text quoted in
+/// a message) replaced.
+std::string wire(const nlohmann::json& doc);
 /// Prometheus text exposition format 0.0.4.
 std::string metrics_text(const Metrics& m);
 

@@ -135,12 +135,6 @@ JobService::JobService(EventStore& store, ServiceOptions options) : store_(store
 
 JobService::~JobService() { shutdown(); }
 
-bool JobService::valid_id(const std::string& id) {
-  return id.size() == 16 && std::all_of(id.begin(), id.end(), [](char c) {
-           return (c >= '0' && c <= '9') || (c >= 'a' && c <= 'f');
-         });
-}
-
 std::filesystem::path JobService::job_dir(const std::string& id) const { return opt_.data_dir / "jobs" / id; }
 
 const Job& JobService::append_locked(const std::string& id, const std::vector<NewEvent>& events) {
@@ -500,10 +494,7 @@ JobSnapshot JobService::resume(const std::string& id) {
 
 Metrics JobService::metrics() const {
   Metrics m;
-  for (const char* s : {"queued", "running", "cancelling", "cancelled", "completed", "jammed", "not_steady",
-                        "capped", "failed"}) {
-    m.jobs_by_status[s] = 0;
-  }
+  for (JobStatus s : kJobStatuses) m.jobs_by_status[to_string(s)] = 0;
   {
     std::shared_lock lock(table_mu_);
     for (const auto& [id, job] : table_.jobs()) {

@@ -147,8 +147,6 @@ class JobService {
   /// A copy of the job table (the projection only, no live progress).
   JobTable table() const;
 
-  /// Server-made ids: 16 lowercase hex digits. Anything else names no job.
-  static bool valid_id(const std::string& id);
   const ServiceOptions& options() const { return opt_; }
 
  private:

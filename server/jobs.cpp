@@ -8,37 +8,6 @@ namespace chute::server {
 
 using nlohmann::json;
 
-const char* to_string(JobStatus s) {
-  switch (s) {
-    case JobStatus::queued: return "queued";
-    case JobStatus::running: return "running";
-    case JobStatus::cancelling: return "cancelling";
-    case JobStatus::cancelled: return "cancelled";
-    case JobStatus::completed: return "completed";
-    case JobStatus::jammed: return "jammed";
-    case JobStatus::not_steady: return "not_steady";
-    case JobStatus::capped: return "capped";
-    case JobStatus::failed: return "failed";
-  }
-  return "?";
-}
-
-std::optional<JobStatus> job_status_from(const std::string& name) {
-  for (JobStatus s : {JobStatus::queued, JobStatus::running, JobStatus::cancelling, JobStatus::cancelled,
-                      JobStatus::completed, JobStatus::jammed, JobStatus::not_steady, JobStatus::capped,
-                      JobStatus::failed}) {
-    if (name == to_string(s)) return s;
-  }
-  return std::nullopt;
-}
-
-bool has_final_result(JobStatus s) {
-  return s == JobStatus::completed || s == JobStatus::jammed || s == JobStatus::not_steady ||
-         s == JobStatus::capped;
-}
-
-bool is_final(JobStatus s) { return has_final_result(s) || s == JobStatus::failed || s == JobStatus::cancelled; }
-
 namespace {
 
 template <class T>

@@ -7,18 +7,13 @@
 #include <string>
 #include <vector>
 
+#include "chute/job_vocabulary.hpp"
 #include "server/event_store.hpp"
 
 namespace chute::server {
 
-enum class JobStatus { queued, running, cancelling, cancelled, completed, jammed, not_steady, capped, failed };
-
-const char* to_string(JobStatus s);
-std::optional<JobStatus> job_status_from(const std::string& name);
-/// No further events change the outcome (a cancelled job can still be resumed).
-bool is_final(JobStatus s);
-/// A result document (profiles) was published and stays valid.
-bool has_final_result(JobStatus s);
+// JobStatus, its names, is_final and has_final_result: chute/job_vocabulary.hpp
+using chute::JobStatus;
 
 struct CheckpointRef {
   std::string file;      ///< name inside the job directory

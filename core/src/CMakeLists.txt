@@ -1,9 +1,10 @@
-# the engine (simulation, neighbours, particles), the protocol driver (run, its observers, run_state), the spec
+# the engine (simulation, neighbours, particles), the protocol driver (run, its observers, run_state), the spec, the job vocabulary
 target_sources(chute_core PRIVATE
   particles.cpp
   neighbours.cpp
   simulation.cpp
   spec.cpp
+  job_vocabulary.cpp
   run.cpp
   run_observers.cpp
   run_state.cpp

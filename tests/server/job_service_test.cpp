@@ -68,7 +68,7 @@ TEST_F(JobServiceTest, TheSameSpecAndSeedGiveTheSameJob) {
   EXPECT_TRUE(other.created);
   EXPECT_NE(other.job.job.id, first.job.job.id);
   EXPECT_EQ(store_.read_all().size(), 2u);
-  EXPECT_TRUE(JobService::valid_id(first.job.job.id));
+  EXPECT_TRUE(chute::valid_job_id(first.job.job.id));
 }
 
 TEST_F(JobServiceTest, RefusesJobsPastItsLimitsNamingTheFieldAndStoresNothing) {
