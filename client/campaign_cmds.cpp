@@ -266,10 +266,8 @@ int cmd_campaign(const std::vector<std::string>& args) {
   }
   Call c;
   c.sub = args[0];
-  const char* env_server = std::getenv("CHUTE_SERVER");
-  c.server = env_server && *env_server ? env_server : "http://127.0.0.1:8080";
-  const char* env_token = std::getenv("CHUTE_TOKEN");
-  c.token = env_token ? env_token : "";
+  c.server = default_server();
+  c.token = default_token();
   for (std::size_t i = 1; i < args.size(); ++i) {
     const std::string& a = args[i];
     const bool takes = a == "--server" || a == "--token-file" || a == "-o";

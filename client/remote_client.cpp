@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cctype>
+#include <cstdlib>
 
 namespace chute::cli {
 
@@ -27,6 +28,16 @@ std::string lower(std::string s) {
 }
 
 }  // namespace
+
+std::string default_server() {
+  const char* env = std::getenv("CHUTE_SERVER");
+  return env && *env ? env : "http://127.0.0.1:8080";
+}
+
+std::string default_token() {
+  const char* env = std::getenv("CHUTE_TOKEN");
+  return env ? env : "";
+}
 
 std::string HttpReply::header(const std::string& name) const {
   const std::string want = lower(name) + ": ";

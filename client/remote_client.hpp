@@ -14,6 +14,12 @@ struct HttpReply {
   std::string headers_text;     ///< "Name: value\n" lines, for header()
 };
 
+/// The daemon to talk to unless --server says otherwise: $CHUTE_SERVER, or
+/// http://127.0.0.1:8080 when it is unset or empty.
+std::string default_server();
+/// The bearer token unless --token-file says otherwise: $CHUTE_TOKEN, or none.
+std::string default_token();
+
 class ApiClient {
  public:
   /// base_url: "http://host:port"; token: sent as a bearer token when not empty.

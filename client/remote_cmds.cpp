@@ -19,6 +19,7 @@
 #include <stdexcept>
 #include <thread>
 
+#include "chute/job_vocabulary.hpp"
 #include "chute/run.hpp"
 #include "exit_codes.hpp"
 #include "progress_bar.hpp"
@@ -96,10 +97,8 @@ Invocation parse(const std::string& cmd, const std::vector<std::string>& args,
                  const std::vector<std::string>& allowed, std::size_t positional) {
   Invocation inv;
   inv.cmd = cmd;
-  const char* env_server = std::getenv("CHUTE_SERVER");
-  inv.server = env_server && *env_server ? env_server : "http://127.0.0.1:8080";
-  const char* env_token = std::getenv("CHUTE_TOKEN");
-  inv.token = env_token ? env_token : "";
+  inv.server = default_server();
+  inv.token = default_token();
   for (std::size_t i = 0; i < args.size(); ++i) {
     const std::string& a = args[i];
     if (a.size() > 1 && a[0] == '-') {
@@ -192,13 +191,6 @@ bool ok(const HttpReply& r) { return r.status >= 200 && r.status < 300; }
 
 std::string job_path(const std::string& id) { return "/v1/jobs/" + encode(id); }
 
-Phase phase_from(const std::string& s) {
-  for (Phase p : {Phase::spinup, Phase::transient, Phase::sampling, Phase::done}) {
-    if (s == to_string(p)) return p;
-  }
-  return Phase::done;
-}
-
 double num(const json& j, const char* key, double fallback = 0) {
   auto it = j.find(key);
   return it != j.end() && it->is_number() ? it->get<double>() : fallback;
@@ -207,7 +199,7 @@ double num(const json& j, const char* key, double fallback = 0) {
 Progress progress_of(const json& job) {
   const json& p = job.contains("progress") && job["progress"].is_object() ? job["progress"] : json::object();
   Progress out{};
-  out.phase = phase_from(job.value("phase", "done"));
+  out.phase = phase_from(job.value("phase", "done")).value_or(Phase::done);
   out.t = num(p, "t");
   out.t_target = num(p, "t_target");
   out.step = static_cast<std::uint64_t>(num(p, "step"));
@@ -219,8 +211,10 @@ Progress progress_of(const json& job) {
   return out;
 }
 
+// a status the server names that no further event changes
 bool final_status(const std::string& s) {
-  return s == "completed" || s == "jammed" || s == "not_steady" || s == "capped" || s == "failed" || s == "cancelled";
+  const auto status = job_status_from(s);
+  return status && is_final(*status);
 }
 
 int exit_for_status(const std::string& s) {
@@ -566,11 +560,8 @@ bool is_remote_command(const std::string& cmd, const std::vector<std::string>& a
     }
     if (args[i].empty() || args[i][0] == '-') continue;
     const std::string& a = args[i];
-    const bool id = a.size() == 16 && std::all_of(a.begin(), a.end(), [](char c) {
-                      return (c >= '0' && c <= '9') || (c >= 'a' && c <= 'f');
-                    });
     std::error_code ec;
-    return id && !std::filesystem::exists(a, ec);
+    return valid_job_id(a) && !std::filesystem::exists(a, ec);
   }
   return false;
 }

@@ -56,53 +56,56 @@ bool print_scalars(const std::string& text) {
   return true;
 }
 
-}  // namespace
-
-int cmd_profiles(const std::vector<std::string>& args) {
-  std::string input, dir;
+// `chute NAME RESULT.json [FLAG DIR]`: the arguments and the result's text
+struct ResultArgs {
+  std::string input, dir, text;
   bool has_dir = false;
-  if (!parse_args(args, "--csv", input, dir, has_dir)) {
-    std::fprintf(stderr, "%s", kProfilesUsage);
+};
+
+// kOk, or the exit code to return (the reason said on stderr)
+int read_result_args(const char* name, const char* usage, const std::string& flag,
+                     const std::vector<std::string>& args, ResultArgs& a) {
+  if (!parse_args(args, flag, a.input, a.dir, a.has_dir)) {
+    std::fprintf(stderr, "%s", usage);
     return kUsage;
   }
-  std::string text;
-  if (!read_text_file(input, text)) {
-    std::fprintf(stderr, "chute profiles: cannot read %s: %s\n", input.c_str(), std::strerror(errno));
+  if (!read_text_file(a.input, a.text)) {
+    std::fprintf(stderr, "chute %s: cannot read %s: %s\n", name, a.input.c_str(), std::strerror(errno));
     return kIo;
   }
-  if (!has_dir) {
-    if (print_scalars(text)) return kOk;
-    std::fprintf(stderr, "chute profiles: %s is not a chute result with scalars\n", input.c_str());
-    return kNoProfiles;
-  }
+  return kOk;
+}
+
+// the files `write(text, dir)` writes, each said on stdout
+template <class Write>
+int write_files(const char* name, const ResultArgs& a, Write write) {
   try {
-    for (const auto& path : chute::measure::write_profiles_csv(text, dir)) std::printf("wrote %s\n", path.c_str());
+    for (const auto& path : write(a.text, a.dir)) std::printf("wrote %s\n", path.c_str());
   } catch (const chute::measure::ResultsError& e) {
-    std::fprintf(stderr, "chute profiles: %s: %s\n", input.c_str(), e.what());
+    std::fprintf(stderr, "chute %s: %s: %s\n", name, a.input.c_str(), e.what());
     return e.kind() == chute::measure::ResultsError::Kind::io ? kIo : kNoProfiles;
   }
   return kOk;
 }
 
+}  // namespace
+
+int cmd_profiles(const std::vector<std::string>& args) {
+  ResultArgs a;
+  if (const int rc = read_result_args("profiles", kProfilesUsage, "--csv", args, a); rc != kOk) return rc;
+  if (!a.has_dir) {
+    if (print_scalars(a.text)) return kOk;
+    std::fprintf(stderr, "chute profiles: %s is not a chute result with scalars\n", a.input.c_str());
+    return kNoProfiles;
+  }
+  return write_files("profiles", a, chute::measure::write_profiles_csv);
+}
+
 int cmd_plot(const std::vector<std::string>& args) {
-  std::string input, dir = ".";
-  bool has_dir = false;
-  if (!parse_args(args, "-o", input, dir, has_dir)) {
-    std::fprintf(stderr, "%s", kPlotUsage);
-    return kUsage;
-  }
-  std::string text;
-  if (!read_text_file(input, text)) {
-    std::fprintf(stderr, "chute plot: cannot read %s: %s\n", input.c_str(), std::strerror(errno));
-    return kIo;
-  }
-  try {
-    for (const auto& path : chute::measure::write_profile_plots(text, dir)) std::printf("wrote %s\n", path.c_str());
-  } catch (const chute::measure::ResultsError& e) {
-    std::fprintf(stderr, "chute plot: %s: %s\n", input.c_str(), e.what());
-    return e.kind() == chute::measure::ResultsError::Kind::io ? kIo : kNoProfiles;
-  }
-  return kOk;
+  ResultArgs a;
+  a.dir = ".";
+  if (const int rc = read_result_args("plot", kPlotUsage, "-o", args, a); rc != kOk) return rc;
+  return write_files("plot", a, chute::measure::write_profile_plots);
 }
 
 }  // namespace chute::cli
