@@ -19,10 +19,10 @@ jobs=${JOBS:-2}
 cmake -S . -B "$build" -G Ninja -DCMAKE_BUILD_TYPE=Release "${launcher[@]}" >/dev/null
 cmake --build "$build" -j"$jobs" --target golden_digest_tests
 echo "== default build (four and two lanes)"
-"$build/tests/golden_digest_tests"
+"$build/tests/core/golden_digest_tests"
 
 cmake -S . -B "$scalar" -G Ninja -DCMAKE_BUILD_TYPE=Release -DCHUTE_BUILD_BENCH=OFF \
   -DCMAKE_CXX_FLAGS=-DCHUTE_SCALAR_PAIRS "${launcher[@]}" >/dev/null
 cmake --build "$scalar" -j"$jobs" --target golden_digest_tests
 echo "== scalar build (one lane)"
-"$scalar/tests/golden_digest_tests"
+"$scalar/tests/core/golden_digest_tests"

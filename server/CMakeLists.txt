@@ -29,7 +29,12 @@ add_library(chute_server STATIC
   campaigns.cpp
   options.cpp
 )
-target_include_directories(chute_server PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/..)
+# Its headers are included as "server/....hpp": a folder in the build tree holds one link,
+# server -> this folder, so that nothing else of the repository is on the include path.
+set(CHUTE_SERVER_INCLUDE ${CMAKE_CURRENT_BINARY_DIR}/include)
+file(MAKE_DIRECTORY ${CHUTE_SERVER_INCLUDE})
+file(CREATE_LINK ${CMAKE_CURRENT_SOURCE_DIR} ${CHUTE_SERVER_INCLUDE}/server SYMBOLIC)
+target_include_directories(chute_server PUBLIC ${CHUTE_SERVER_INCLUDE})
 target_link_libraries(chute_server
   PUBLIC chute::core Threads::Threads
   PRIVATE PkgConfig::SQLITE3 httplib::httplib nlohmann_json::nlohmann_json)

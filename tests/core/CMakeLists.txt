@@ -25,22 +25,20 @@ find_program(CHUTE_H5DUMP_PROGRAM h5dump)
 if(NOT CHUTE_H5DUMP_PROGRAM)
   set(CHUTE_H5DUMP_PROGRAM "")
 endif()
-target_include_directories(checkpoint_tests PRIVATE ${PROJECT_SOURCE_DIR}/client)
+target_link_libraries(checkpoint_tests PRIVATE chute_cli)
 target_compile_definitions(checkpoint_tests PRIVATE CHUTE_CLI="$<TARGET_FILE:chute>" CHUTE_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
                            CHUTE_H5DUMP="${CHUTE_H5DUMP_PROGRAM}")
 add_dependencies(checkpoint_tests chute)
 
-# measurement: geometry, sampler, fits, result JSON, and the client's export commands
+# measurement: geometry, sampler, fits, result JSON, and the client's export commands (chute_cli)
 chute_add_test(measure_tests
   measure_geometry_test.cpp
   measure_profiles_test.cpp
   fits_test.cpp
   measure_results_test.cpp
   measure_run_test.cpp
-  ${PROJECT_SOURCE_DIR}/client/results_cmds.cpp
-  ${PROJECT_SOURCE_DIR}/client/run_output.cpp
 )
-target_include_directories(measure_tests PRIVATE ${PROJECT_SOURCE_DIR}/client)
+target_link_libraries(measure_tests PRIVATE chute_cli)
 chute_add_test(measure_no_allocation_tests measure_no_allocation_test.cpp)
 
 # campaigns: member grids, the theta_1 bisection, the cross-run fits (pure, in core)
