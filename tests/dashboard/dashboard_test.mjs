@@ -14,6 +14,7 @@ import path from "node:path";
 const [chuted, artefacts = fs.mkdtempSync(path.join(os.tmpdir(), "chute-dashboard-"))] = process.argv.slice(2);
 const browserPath = process.env.CHROMIUM || "/usr/bin/chromium";
 
+const daemons = [];  // started below; skip() stops those already running
 function skip(reason) {
   console.log(`SKIPPED: ${reason}`);
   for (const d of daemons) d.kill("SIGTERM");
@@ -35,7 +36,6 @@ try {
 
 // ---- daemons of our own, on free ports: one open, one that needs a token
 
-const daemons = [];
 const data = fs.mkdtempSync(path.join(os.tmpdir(), "chute-dashboard-data-"));
 function startDaemon(name, ...extra) {
   const proc = spawn(chuted, ["--data", path.join(data, name), "--listen", "127.0.0.1:0", "--progress-every", "0.1", ...extra], {
