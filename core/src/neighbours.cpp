@@ -4,6 +4,8 @@
 #include <cmath>
 #include <limits>
 
+#include <omp.h>
+
 namespace chute {
 
 namespace {
@@ -19,42 +21,68 @@ int clamp_index(double coord, double lo, double size, int count) {
 
 }  // namespace
 
-template <class Visit>
-void NeighbourList::for_each_candidate(const Particles& p, const Box& box, std::size_t i,
-                                       Visit&& visit) const {
-  const int cx = clamp_index(p.x[i], lox_, csx_, ncx_);
-  const int cy = clamp_index(p.y[i], loy_, csy_, ncy_);
-  const int cz = clamp_index(p.z[i], loz_, csz_, ncz_);
-  const bool i_frozen = i < p.n_frozen;
+// Slots [k, end) hold grains of up to three neighbouring cells of one row of the grid.
+// The test is branch-free: every slot is written, and kept only if it passes.
+void NeighbourList::scan_slots(const Box& box, std::uint32_t k, std::uint32_t end, double xi, double yi,
+                               double zi, double ri, std::uint32_t lowest, Found& out) const {
+  const bool periodic = box.periodic_x;
+  const double lx = box.lx, h = 0.5 * box.lx;
+  std::size_t m = out.used;
+  if (out.slot.size() < m + (end - k)) out.slot.resize(2 * (m + (end - k)));  // only while it grows
+  std::uint32_t* o = out.slot.data();
+  for (; k < end; ++k) {
+    const Slot& s = slots_[k];
+    const std::uint32_t j = cell_items_[k];
+    // the same arithmetic as Box::wrap_dx, without its branches
+    double ddx = xi - s.x;
+    if (periodic) ddx = (ddx > h) ? ddx - lx : ((ddx < -h) ? ddx + lx : ddx);
+    const double ddy = yi - s.y;
+    const double ddz = zi - s.z;
+    const double cut = ri + s.r + cut_extra_;
+    const bool keep = (j >= lowest) & (ddx * ddx + ddy * ddy + ddz * ddz < cut * cut);
+    o[m] = j;
+    m += keep;
+  }
+  out.used = m;
+}
+
+std::uint32_t NeighbourList::collect_partners(const Particles& p, const Box& box, std::size_t i,
+                                              Found& out) const {
+  const std::uint32_t c = cell_of_[i];
+  const int cx = static_cast<int>(c % static_cast<std::uint32_t>(ncx_));
+  const int cy = static_cast<int>(c / static_cast<std::uint32_t>(ncx_) % static_cast<std::uint32_t>(ncy_));
+  const int cz = static_cast<int>(c / static_cast<std::uint32_t>(ncx_ * ncy_));
+  // partners have a larger index; a frozen grain has no frozen partners
+  const std::uint32_t lowest = static_cast<std::uint32_t>(
+      i < p.n_frozen ? std::max<std::size_t>(i + 1, p.n_frozen) : i + 1);
   const double xi = p.x[i], yi = p.y[i], zi = p.z[i], ri = p.radius[i];
+  const std::size_t before = out.used;
   for (int dz = -1; dz <= 1; ++dz) {
     const int z = cz + dz;
     if (z < 0 || z >= ncz_) continue;
     for (int dy = -1; dy <= 1; ++dy) {
       const int y = cy + dy;
       if (y < 0 || y >= ncy_) continue;
-      for (int dx = -1; dx <= 1; ++dx) {
-        int x = cx + dx;
-        if (box.periodic_x) {
-          if (ncx_ == 1 && dx != 0) continue;  // one column holds every image
-          x = (x + ncx_) % ncx_;
-        } else if (x < 0 || x >= ncx_) {
-          continue;
-        }
-        const std::size_t cell = (static_cast<std::size_t>(z) * ncy_ + y) * ncx_ + x;
-        for (std::uint32_t k = cell_start_[cell]; k < cell_start_[cell + 1]; ++k) {
-          const std::uint32_t j = cell_items_[k];
-          if (j <= i) continue;
-          if (i_frozen && j < p.n_frozen) continue;
-          const double ddx = box.wrap_dx(xi - p.x[j]);
-          const double ddy = yi - p.y[j];
-          const double ddz = zi - p.z[j];
-          const double cut = ri + p.radius[j] + cut_extra_;
-          if (ddx * ddx + ddy * ddy + ddz * ddz < cut * cut) visit(j);
-        }
+      const std::size_t row = (static_cast<std::size_t>(z) * ncy_ + y) * ncx_;
+      auto scan_cells = [&](int first, int last) {  // cells first..last of this row, inclusive
+        scan_slots(box, cell_start_[row + first], cell_start_[row + last + 1], xi, yi, zi, ri, lowest, out);
+      };
+      if (ncx_ == 1) {
+        scan_cells(0, 0);  // one column holds every image
+      } else if (!box.periodic_x) {
+        scan_cells(std::max(cx - 1, 0), std::min(cx + 1, ncx_ - 1));
+      } else if (cx == 0) {  // periodic: the row wraps around (ncx_ >= 3 here)
+        scan_cells(0, 1);
+        scan_cells(ncx_ - 1, ncx_ - 1);
+      } else if (cx == ncx_ - 1) {
+        scan_cells(0, 0);
+        scan_cells(cx - 1, cx);
+      } else {
+        scan_cells(cx - 1, cx + 1);
       }
     }
   }
+  return static_cast<std::uint32_t>(out.used - before);
 }
 
 void NeighbourList::build(const Particles& p, const Box& box, double skin_length,
@@ -63,29 +91,39 @@ void NeighbourList::build(const Particles& p, const Box& box, double skin_length
   build_in_team(p, box, skin_length, partitions);
 }
 
+// One pass over the candidates: each thread collects the partners of a block of rows into
+// its own buffer; once the counts are summed into offsets, it copies them into place,
+// sorted, with the springs carried over. The list does not depend on the team's size.
 void NeighbourList::build_in_team(const Particles& p, const Box& box, double skin_length,
                                   int partitions) {
+  const int team = omp_get_num_threads();
+  const int tid = omp_get_thread_num();
 #pragma omp single
-  sort_into_cells(p, box, skin_length);
+  sort_into_cells(p, box, skin_length, team);
 
-  // pass 1: count partners; pass 2: fill, sort and carry springs over
-  const long long ln = static_cast<long long>(p.n);
-#pragma omp for schedule(static)
-  for (long long ii = 0; ii < ln; ++ii) {
-    std::uint32_t c = 0;
-    for_each_candidate(p, box, static_cast<std::size_t>(ii), [&](std::uint32_t) { ++c; });
-    new_offset_[ii + 1] = c;
-  }
+  const std::size_t n = p.n;
+  const std::size_t lo = n * static_cast<std::size_t>(tid) / static_cast<std::size_t>(team);
+  const std::size_t hi = n * static_cast<std::size_t>(tid + 1) / static_cast<std::size_t>(team);
+  Found& found = found_[static_cast<std::size_t>(tid)];
+  found.used = 0;
+  for (std::size_t i = lo; i < hi; ++i) new_offset_[i + 1] = collect_partners(p, box, i, found);
+#pragma omp barrier
 #pragma omp single
   size_new_list();
-  const bool have_old = offset.size() == p.n + 1;
-#pragma omp for schedule(static)
-  for (long long ii = 0; ii < ln; ++ii) {
-    const std::size_t i = static_cast<std::size_t>(ii);
+  const bool have_old = offset.size() == n + 1;
+  std::size_t from = 0;
+  for (std::size_t i = lo; i < hi; ++i) {
+    const std::size_t m = new_offset_[i + 1] - new_offset_[i];
     std::uint32_t* out = new_partner_.data() + new_offset_[i];
-    std::size_t m = 0;
-    for_each_candidate(p, box, i, [&](std::uint32_t j) { out[m++] = j; });
-    std::sort(out, out + m);
+    std::copy_n(found.slot.data() + from, m, out);
+    from += m;
+    // rows are short: insertion sort
+    for (std::size_t a = 1; a < m; ++a) {
+      const std::uint32_t v = out[a];
+      std::size_t b = a;
+      for (; b > 0 && out[b - 1] > v; --b) out[b] = out[b - 1];
+      out[b] = v;
+    }
     std::size_t k_old = have_old ? offset[i] : 0;
     const std::size_t k_old_end = have_old ? offset[i + 1] : 0;
     for (std::size_t k = 0; k < m; ++k) {
@@ -100,11 +138,12 @@ void NeighbourList::build_in_team(const Particles& p, const Box& box, double ski
       }
     }
   }
+#pragma omp barrier
 #pragma omp single
   finish_build(p, partitions);
 }
 
-void NeighbourList::sort_into_cells(const Particles& p, const Box& box, double skin_length) {
+void NeighbourList::sort_into_cells(const Particles& p, const Box& box, double skin_length, int team) {
   const std::size_t n = p.n;
   skin = skin_length;
   cut_extra_ = skin_length;
@@ -162,6 +201,18 @@ void NeighbourList::sort_into_cells(const Particles& p, const Box& box, double s
   for (std::size_t i = 0; i < n; ++i) {
     const std::uint32_t c = cell_of_[i];
     cell_items_[cell_start_[c] + count_[c]++] = static_cast<std::uint32_t>(i);
+  }
+
+  slots_.resize(n);
+  for (std::size_t k = 0; k < n; ++k) {
+    const std::uint32_t i = cell_items_[k];
+    slots_[k] = Slot{p.x[i], p.y[i], p.z[i], p.radius[i]};
+  }
+  if (found_.size() < static_cast<std::size_t>(team)) found_.resize(static_cast<std::size_t>(team));
+  for (auto& f : found_) {
+    // about 7 partners per grain in a dense packing, and each scan writes a cell row ahead
+    const std::size_t want = 8 * (n / static_cast<std::size_t>(team) + 1) + 256;
+    if (f.slot.size() < want) f.slot.resize(want + want / 4);
   }
 
   new_offset_.resize(n + 1);

@@ -50,21 +50,34 @@ class NeighbourList {
   std::size_t springs_in_use() const;
 
  private:
-  /// The serial parts of a build: (1) the grid and the grains sorted into cells;
-  /// (2) the partner counts summed into offsets and the new arrays sized;
-  /// (3) the new list swapped in, reference positions and partitions.
-  void sort_into_cells(const Particles& p, const Box& box, double skin_length);
+  /// The serial parts of a build: (1) the grid, the grains sorted into cells and their
+  /// coordinates copied in cell order; (2) the partner counts summed into offsets and the
+  /// new arrays sized; (3) the new list swapped in, reference positions and partitions.
+  void sort_into_cells(const Particles& p, const Box& box, double skin_length, int team);
   void size_new_list();
   void finish_build(const Particles& p, int partitions);
 
-  template <class Visit>
-  void for_each_candidate(const Particles& p, const Box& box, std::size_t i, Visit&& visit) const;
+  /// A thread's partners found so far: slot[0, used); slot grows, and is kept, as needed.
+  struct Found {
+    std::vector<std::uint32_t> slot;
+    std::size_t used = 0;
+  };
+  /// Appends grain i's partners j > i (unsorted) to `out`; returns how many.
+  std::uint32_t collect_partners(const Particles& p, const Box& box, std::size_t i, Found& out) const;
+  /// Appends the grains of sorted slots [k, end) within the cut-off of grain i (at xi,
+  /// yi, zi, radius ri) whose index is at least `lowest`.
+  void scan_slots(const Box& box, std::uint32_t k, std::uint32_t end, double xi, double yi, double zi,
+                  double ri, std::uint32_t lowest, Found& out) const;
+
+  struct alignas(32) Slot { double x, y, z, r; };  // a grain's coordinates, in cell order
 
   // grid and scratch, kept between builds so that rebuilding does not allocate
   int ncx_ = 0, ncy_ = 0, ncz_ = 0;
   double lox_ = 0, loy_ = 0, loz_ = 0, csx_ = 1, csy_ = 1, csz_ = 1;
   double cut_extra_ = 0;
   std::vector<std::uint32_t> cell_of_, cell_start_, cell_items_, count_;
+  std::vector<Slot> slots_;                         // slots_[k]: grain cell_items_[k]
+  std::vector<Found> found_;                        // per thread: the partners of its rows
   std::vector<std::uint32_t> new_offset_, new_partner_;
   std::vector<double> new_xi_x_, new_xi_y_, new_xi_z_;
 };
