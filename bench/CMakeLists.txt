@@ -23,3 +23,7 @@ target_include_directories(chute_soak PRIVATE ${PROJECT_SOURCE_DIR}/tests)
 target_link_libraries(chute_soak PRIVATE httplib::httplib nlohmann_json::nlohmann_json Threads::Threads)
 target_compile_definitions(chute_soak PRIVATE CHUTED_BIN="$<TARGET_FILE:chuted>" CHUTE_BIN="$<TARGET_FILE:chute>")
 add_dependencies(chute_soak chuted chute)
+
+# chute_rebuild: the cost of one neighbour-list build on a checkpoint's grains.
+add_executable(chute_rebuild rebuild.cpp)
+target_link_libraries(chute_rebuild PRIVATE chute::core)

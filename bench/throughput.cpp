@@ -5,7 +5,13 @@
 //   dilute  the initial lattice of build_chute, gravity at 70 degrees
 //   dense   a bed settled under vertical gravity, then tilted to 50 degrees
 //
-// Both states are cached as LAMMPS data files (atom_style sphere) together with
+//   flowing a steadily flowing chute from a real run's checkpoint (--checkpoint FILE,
+//           named flowing-<spec name>), at that run's own geometry, angle and numerics
+//           unless --flow-kn / --flow-dt-over-tc / --flow-skin say otherwise; the
+//           grains' positions, velocities and spins are taken, the contact history is
+//           not (LAMMPS cannot read it either), so both engines start alike
+//
+// Every state is cached as a LAMMPS data file (atom_style sphere) together with
 // a LAMMPS include file of the matching parameters, so that LAMMPS runs on the
 // very same grains (bench/lammps/in.chute, driven by bench/run_throughput.sh).
 //
@@ -29,6 +35,7 @@
 #include <thread>
 #include <vector>
 
+#include "chute/io/checkpoint.hpp"
 #include "chute/material.hpp"
 #include "chute/particles.hpp"
 #include "chute/scene/chute.hpp"
@@ -81,13 +88,18 @@ struct Options {
   std::int64_t n_mobile = 12000;
   std::uint64_t seed = 1;
   bool independent = false;  // also time T one-thread simulations at once, for each T > 1
+  std::vector<fs::path> checkpoints;  // flowing states
+  std::optional<double> flow_kn, flow_dt_over_tc, flow_skin;  // their numerics, if not the run's
+  int build_repeat = 20;     // neighbour builds timed alone after each run, for the rebuild share
 };
 
 [[noreturn]] void usage(const std::string& why) {
   std::cerr << "chute_throughput: " << why << "\n"
             << "usage: chute_throughput [--steps S] [--repeat R] [--threads 1,2] [--states dilute,dense]\n"
             << "                        [--cache DIR] [--prepare-only] [--refresh] [--prep-threads T]\n"
-            << "                        [--n N] [--seed SEED] [--independent]\n";
+            << "                        [--n N] [--seed SEED] [--independent]\n"
+            << "                        [--checkpoint CKPT.h5 ...] [--flow-kn K] [--flow-dt-over-tc F]\n"
+            << "                        [--flow-skin S] [--build-repeat B]\n";
   std::exit(2);
 }
 
@@ -99,6 +111,13 @@ std::vector<std::string> split(const std::string& s, char sep) {
     if (!item.empty()) out.push_back(item);
   }
   return out;
+}
+
+bool has_option(int argc, char** argv, const std::string& name) {
+  for (int a = 1; a < argc; ++a) {
+    if (argv[a] == name) return true;
+  }
+  return false;
 }
 
 Options parse_options(int argc, char** argv) {
@@ -123,17 +142,25 @@ Options parse_options(int argc, char** argv) {
       else if (arg == "--n") o.n_mobile = std::stoll(value());
       else if (arg == "--seed") o.seed = std::stoull(value());
       else if (arg == "--independent") o.independent = true;
+      else if (arg == "--checkpoint") o.checkpoints.emplace_back(value());
+      else if (arg == "--flow-kn") o.flow_kn = std::stod(value());
+      else if (arg == "--flow-dt-over-tc") o.flow_dt_over_tc = std::stod(value());
+      else if (arg == "--flow-skin") o.flow_skin = std::stod(value());
+      else if (arg == "--build-repeat") o.build_repeat = std::stoi(value());
       else usage("unknown option " + arg);
     } catch (const std::logic_error&) {
       usage("bad value for " + arg);
     }
   }
-  if (o.steps < 1 || o.repeat < 1 || o.prep_threads < 1) usage("steps, repeat and prep-threads must be >= 1");
+  if (o.steps < 1 || o.repeat < 1 || o.prep_threads < 1 || o.build_repeat < 0) {
+    usage("steps, repeat and prep-threads must be >= 1, build-repeat >= 0");
+  }
   for (int t : o.threads) {
     if (t < 1) usage("thread counts must be >= 1");
   }
+  if (!o.checkpoints.empty() && !has_option(argc, argv, "--states")) o.states.clear();
   for (const auto& s : o.states) {
-    if (s != "dilute" && s != "dense") usage("unknown state " + s);
+    if (s != "dilute" && s != "dense") usage("unknown state " + s + " (flowing states come from --checkpoint)");
   }
   return o;
 }
@@ -419,6 +446,7 @@ struct State {
   double theta = 0;
   fs::path data;
   Particles particles;
+  chute::Spec spec;  // geometry and numerics the state is timed at
 };
 
 // Cached as CACHE/STATE-SCENE.data, so that builds with different scenes keep
@@ -427,6 +455,7 @@ State load_or_prepare(const std::string& name, const chute::Spec& spec, const Op
                       const std::string& scene) {
   State st;
   st.name = name;
+  st.spec = spec;
   st.theta = name == "dense" ? kDenseTheta : kDiluteTheta;
   st.data = o.cache / (name + "-" + scene + ".data");
   const std::string key = cache_key(name, spec, scene);
@@ -449,16 +478,41 @@ State load_or_prepare(const std::string& name, const chute::Spec& spec, const Op
   return st;
 }
 
-chute::EngineParams engine_params(const chute::Spec& spec, const State& st, int threads) {
+// A flowing state: the grains of a real run's checkpoint, written as a LAMMPS data file
+// (with its velocities) for the other engine.
+State load_flowing(const fs::path& file, const Options& o) {
+  const chute::Checkpoint cp = chute::read_checkpoint(file);
+  State st;
+  st.spec = cp.spec;
+  if (o.flow_kn) st.spec.material.kn = *o.flow_kn;
+  if (o.flow_dt_over_tc) st.spec.numerics.dt_over_tc = *o.flow_dt_over_tc;
+  if (o.flow_skin) st.spec.numerics.skin = *o.flow_skin;
+  chute::validate(st.spec);
+  st.name = "flowing-" + cp.spec.name;
+  st.theta = cp.spec.protocol.theta;
+  st.particles = cp.state.particles;
+  st.data = o.cache / (st.name + "-" + std::to_string(cp.state.step) + ".data");
+  write_data(st.data, "chute throughput state " + st.name + " from " + file.string(), st.particles,
+             bench_box(st.spec));
+  write_lammps_params(o.cache / (st.name + ".lmp"), st.data, st.spec, st.theta);
+  std::fprintf(stderr, "%s: step %llu, t = %.1f of %s (phase %s)\n", st.name.c_str(),
+               static_cast<unsigned long long>(cp.state.step), cp.state.time, file.c_str(),
+               chute::to_string(cp.state.phase));
+  return st;
+}
+
+chute::EngineParams engine_params(const State& st, int threads) {
+  const chute::Spec& spec = st.spec;
   chute::EngineParams ep = chute::engine_params(spec, bench_box(spec));
   ep.gravity = chute::gravity_for(st.theta);
   ep.threads = threads;
   return ep;
 }
 
-void describe(const State& st, const chute::Spec& spec) {
+void describe(const State& st) {
+  const chute::Spec& spec = st.spec;
   const Particles& p = st.particles;
-  chute::Simulation sim(p, engine_params(spec, st, 1));
+  chute::Simulation sim(p, engine_params(st, 1));
   const std::size_t mobile = p.n - p.n_frozen;
   std::vector<double> z(p.z.begin() + static_cast<long>(p.n_frozen), p.z.end());
   std::sort(z.begin(), z.end());
@@ -498,11 +552,11 @@ std::uint64_t state_digest(const chute::Simulation& sim) {
 // The machine's ceiling for T threads: T one-thread simulations of the state, each on
 // its own std::thread, started together. Their summed rate is what T cores give to
 // work that never meets, the figure a T-thread run of one simulation can approach.
-void time_independent(const State& st, const chute::Spec& spec, const Options& o, int copies) {
+void time_independent(const State& st, const Options& o, int copies) {
   for (int rep = 0; rep < o.repeat; ++rep) {
     std::vector<std::unique_ptr<chute::Simulation>> sims;
     for (int c = 0; c < copies; ++c) {
-      sims.push_back(std::make_unique<chute::Simulation>(st.particles, engine_params(spec, st, 1)));
+      sims.push_back(std::make_unique<chute::Simulation>(st.particles, engine_params(st, 1)));
     }
     std::vector<double> seconds(static_cast<std::size_t>(copies));
     std::vector<std::thread> team;
@@ -533,21 +587,41 @@ void time_independent(const State& st, const chute::Spec& spec, const Options& o
   }
 }
 
-void time_runs(const State& st, const chute::Spec& spec, const Options& o) {
+// Seconds per neighbour build of `sim`'s grains now, on `threads` threads: the median
+// of `repeat` builds of a copy of its list (the copy carries the springs over, as the
+// run does).
+double seconds_per_build(const chute::Simulation& sim, int threads, int repeat) {
+  if (repeat < 1) return 0;
+  chute::NeighbourList nl = sim.neighbours();
+  std::vector<double> s;
+  for (int r = 0; r < repeat; ++r) {
+    const auto t0 = std::chrono::steady_clock::now();
+    nl.build(sim.particles(), sim.params().box, sim.params().skin, threads);
+    s.push_back(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
+  }
+  std::sort(s.begin(), s.end());
+  return s[s.size() / 2];
+}
+
+void time_runs(const State& st, const Options& o) {
   for (int threads : o.threads) {
-    if (o.independent && threads > 1) time_independent(st, spec, o, threads);
+    if (o.independent && threads > 1) time_independent(st, o, threads);
     for (int rep = 0; rep < o.repeat; ++rep) {
-      chute::Simulation sim(st.particles, engine_params(spec, st, threads));
+      chute::Simulation sim(st.particles, engine_params(st, threads));
       const std::uint64_t builds0 = sim.neighbours().builds;
       const auto t0 = std::chrono::steady_clock::now();
       sim.run(o.steps);
       const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
       const double psps = static_cast<double>(st.particles.n) * static_cast<double>(o.steps) / s;
+      const std::uint64_t builds = sim.neighbours().builds - builds0;
+      const double build_s = seconds_per_build(sim, threads, o.build_repeat);
       std::printf("run state=%s engine=chute threads=%d rep=%d particles=%zu steps=%llu seconds=%.4f "
-                  "psps=%.4e rebuilds=%llu contacts=%zu digest=%016llx\n",
+                  "psps=%.4e rebuilds=%llu rebuilds_per_1000=%.1f build_ms=%.3f rebuild_share=%.3f "
+                  "contacts=%zu digest=%016llx\n",
                   st.name.c_str(), threads, rep + 1, st.particles.n,
-                  static_cast<unsigned long long>(o.steps), s, psps,
-                  static_cast<unsigned long long>(sim.neighbours().builds - builds0), sim.contacts(),
+                  static_cast<unsigned long long>(o.steps), s, psps, static_cast<unsigned long long>(builds),
+                  1000.0 * static_cast<double>(builds) / static_cast<double>(o.steps), 1e3 * build_s,
+                  std::min(1.0, static_cast<double>(builds) * build_s / s), sim.contacts(),
                   static_cast<unsigned long long>(state_digest(sim)));
       std::fflush(stdout);
     }
@@ -565,10 +639,11 @@ int main(int argc, char** argv) {
     std::ostringstream scene;
     scene << std::hex << scene_hash(spec);
     for (const auto& name : o.states) states.push_back(load_or_prepare(name, spec, o, scene.str()));
-    for (const auto& st : states) describe(st, spec);
+    for (const auto& file : o.checkpoints) states.push_back(load_flowing(file, o));
+    for (const auto& st : states) describe(st);
     std::fflush(stdout);
     if (o.prepare_only) return 0;
-    for (const auto& st : states) time_runs(st, spec, o);
+    for (const auto& st : states) time_runs(st, o);
   } catch (const std::exception& e) {
     std::cerr << "chute_throughput: " << e.what() << "\n";
     return 1;
