@@ -1,11 +1,11 @@
 // chute_rebuild: the cost of one neighbour-list build on the grains of a checkpoint.
 //
-//   chute_rebuild CKPT.h5 [--repeat R] [--threads 1,2] [--skin S]
+//   chute_rebuild CKPT.h5 [--repeat R] [--threads 1,2] [--skin S] [--narrow]
 //
 // Builds the list R times from the checkpoint's list (springs carried over, as a run
 // does) and prints the median wall time per build and per grain, the pair count and
 // a digest of the list (offsets, partners and springs): two builds of the engine that
-// print the same digest made the same list, bit for bit.
+// print the same digest made the same list, bit for bit. --narrow: the one-lane search.
 #include <algorithm>
 #include <bit>
 #include <chrono>
@@ -37,7 +37,7 @@ std::uint64_t list_digest(const chute::NeighbourList& nl) {
 }
 
 [[noreturn]] void usage(const char* why) {
-  std::fprintf(stderr, "chute_rebuild: %s\nusage: chute_rebuild CKPT.h5 [--repeat R] [--threads 1,2] [--skin S]\n",
+  std::fprintf(stderr, "chute_rebuild: %s\nusage: chute_rebuild CKPT.h5 [--repeat R] [--threads 1,2] [--skin S] [--narrow]\n",
                why);
   std::exit(2);
 }
@@ -49,8 +49,13 @@ int main(int argc, char** argv) {
   int repeat = 30;
   std::vector<int> threads{1, 2};
   double skin = -1;
+  bool wide = true;
   for (int a = 2; a < argc; ++a) {
     const std::string arg = argv[a];
+    if (arg == "--narrow") {
+      wide = false;
+      continue;
+    }
     if (a + 1 >= argc) usage("an option needs a value");
     const std::string v = argv[++a];
     if (arg == "--repeat") repeat = std::max(1, std::atoi(v.c_str()));
@@ -73,6 +78,7 @@ int main(int argc, char** argv) {
     if (skin < 0) skin = cp.spec.numerics.skin;
     for (int t : threads) {
       chute::NeighbourList nl;
+      nl.set_wide_search(wide);
       nl.build(p, box, skin, t);  // the list the run would hold, springs cleared
       std::vector<double> s;
       for (int r = 0; r < repeat; ++r) {
@@ -82,8 +88,8 @@ int main(int argc, char** argv) {
       }
       std::sort(s.begin(), s.end());
       const double med = s[s.size() / 2];
-      std::printf("build threads=%d grains=%zu pairs=%zu skin=%g ms=%.3f best_ms=%.3f ns_per_grain=%.1f digest=%016llx\n",
-                  t, p.n, nl.pairs(), skin, 1e3 * med, 1e3 * s.front(), 1e9 * med / static_cast<double>(p.n),
+      std::printf("build %s threads=%d grains=%zu pairs=%zu skin=%g ms=%.3f best_ms=%.3f ns_per_grain=%.1f digest=%016llx\n",
+                  wide ? "wide" : "narrow", t, p.n, nl.pairs(), skin, 1e3 * med, 1e3 * s.front(), 1e9 * med / static_cast<double>(p.n),
                   static_cast<unsigned long long>(list_digest(nl)));
     }
   } catch (const std::exception& e) {

@@ -6,6 +6,9 @@
 
 #include <omp.h>
 
+#include "neighbour_scan.hpp"
+#include "pair_lanes.hpp"
+
 namespace chute {
 
 namespace {
@@ -25,11 +28,19 @@ int clamp_index(double coord, double lo, double size, int count) {
 // The test is branch-free: every slot is written, and kept only if it passes.
 void NeighbourList::scan_slots(const Box& box, std::uint32_t k, std::uint32_t end, double xi, double yi,
                                double zi, double ri, std::uint32_t lowest, Found& out) const {
+  std::size_t m = out.used;
+  if (out.slot.size() < m + (end - k) + 4) out.slot.resize(2 * (m + (end - k) + 4));  // only while it grows
+  std::uint32_t* o = out.slot.data() + m;
+#if CHUTE_PAIR_LANES_AVX2
+  if (wide_scan_) {
+    const detail::ScanQuery q{xi, yi, zi, ri, cut_extra_, box.lx, box.periodic_x, lowest};
+    out.used = m + detail::scan_slots_avx2(&slots_[0].x, cell_items_.data(), k, end, q, o);
+    return;
+  }
+#endif
   const bool periodic = box.periodic_x;
   const double lx = box.lx, h = 0.5 * box.lx;
-  std::size_t m = out.used;
-  if (out.slot.size() < m + (end - k)) out.slot.resize(2 * (m + (end - k)));  // only while it grows
-  std::uint32_t* o = out.slot.data();
+  std::size_t kept = 0;
   for (; k < end; ++k) {
     const Slot& s = slots_[k];
     const std::uint32_t j = cell_items_[k];
@@ -40,10 +51,10 @@ void NeighbourList::scan_slots(const Box& box, std::uint32_t k, std::uint32_t en
     const double ddz = zi - s.z;
     const double cut = ri + s.r + cut_extra_;
     const bool keep = (j >= lowest) & (ddx * ddx + ddy * ddy + ddz * ddz < cut * cut);
-    o[m] = j;
-    m += keep;
+    o[kept] = j;
+    kept += keep;
   }
-  out.used = m;
+  out.used = m + kept;
 }
 
 std::uint32_t NeighbourList::collect_partners(const Particles& p, const Box& box, std::size_t i,
@@ -203,7 +214,9 @@ void NeighbourList::sort_into_cells(const Particles& p, const Box& box, double s
     cell_items_[cell_start_[c] + count_[c]++] = static_cast<std::uint32_t>(i);
   }
 
-  slots_.resize(n);
+  // three more entries: the four-lane search reads a whole group past the end of a run
+  cell_items_.resize(n + 3, 0);
+  slots_.resize(n + 3, Slot{0, 0, 0, 0});
   for (std::size_t k = 0; k < n; ++k) {
     const std::uint32_t i = cell_items_[k];
     slots_[k] = Slot{p.x[i], p.y[i], p.z[i], p.radius[i]};
@@ -291,6 +304,15 @@ void NeighbourList::index_partitions() {
     }
     shared_begin[t + 1] = shared_rows.size();
   }
+}
+
+void NeighbourList::set_wide_search(bool on) {
+#if CHUTE_PAIR_LANES_AVX2
+  wide_scan_ = on && detail::have_avx2();
+#else
+  wide_scan_ = false;
+  (void)on;
+#endif
 }
 
 double NeighbourList::max_displacement2(const Particles& p, const Box& box) const {

@@ -31,6 +31,7 @@ Simulation::Simulation(Particles particles, EngineParams params)
 #if CHUTE_PAIR_LANES_AVX2
   wide_ = params_.wide_lanes && have_avx2();
 #endif
+  nl_.set_wide_search(params_.wide_lanes);
   kt_ = params_.material.kn * params_.material.kt_over_kn;
   const std::size_t n = p_.n;
   for (auto* a : {&wall_.lo_x, &wall_.lo_y, &wall_.lo_z, &wall_.hi_x, &wall_.hi_y, &wall_.hi_z}) {

@@ -189,3 +189,41 @@ TEST(NeighbourList, PartitionsAndGrainArraysStartOnCacheLines) {
   const WallHistory& w = sim.wall_history();
   for (const auto* a : {&w.lo_x, &w.lo_y, &w.lo_z, &w.hi_x, &w.hi_y, &w.hi_z}) EXPECT_TRUE(on_line(a->data()));
 }
+
+namespace {
+
+// Grains packed closely enough that many candidates sit on the cut-off, some beyond the
+// grid's ends in x (periodic) and a few frozen, with partner ids across the whole range.
+Particles crowd(std::uint64_t seed, std::size_t n, double lx) {
+  Rng rng(seed);
+  Particles p;
+  for (int k = 0; k < 20; ++k) p.add(rng.uniform(0, lx), rng.uniform(-2.0, 2.0), 0.5, 0.5, true);
+  for (std::size_t k = 0; k < n; ++k) {
+    p.add(rng.uniform(0, lx), rng.uniform(-2.4, 2.4), rng.uniform(0.8, 6.0), rng.uniform(0.4, 0.6), false);
+  }
+  return p;
+}
+
+}  // namespace
+
+TEST(NeighbourList, FourLaneAndOneLaneSearchesMakeTheSameList) {
+  for (const double lx : {7.0, 4.0, 3.0}) {  // 4 and 3: fewer than three columns, one column holds all
+    for (const bool periodic : {true, false}) {
+      const Particles p = crowd(periodic ? 5 : 6, 900, lx);
+      const Box box{periodic, lx, true, 3.0};
+      for (const int parts : {1, 2, 3}) {
+        NeighbourList narrow, wide;
+        narrow.set_wide_search(false);
+        wide.set_wide_search(true);
+        narrow.build(p, box, 0.3, parts);
+        wide.build(p, box, 0.3, parts);
+        SCOPED_TRACE("lx " + std::to_string(lx) + (periodic ? " periodic" : " bounded") + ", partitions " +
+                     std::to_string(parts));
+        ASSERT_EQ(narrow.offset, wide.offset);
+        ASSERT_EQ(narrow.partner, wide.partner);
+        ASSERT_EQ(narrow.part_begin, wide.part_begin);
+        EXPECT_EQ(listed(wide, p.n), brute_force(p, box, 0.3));
+      }
+    }
+  }
+}

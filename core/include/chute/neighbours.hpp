@@ -46,6 +46,10 @@ class NeighbourList {
   /// Largest squared displacement of a mobile grain since the last build.
   double max_displacement2(const Particles& p, const Box& box) const;
 
+  /// Searches four candidates at a time where the CPU has AVX2 (`on`) or one at a time;
+  /// the list is the same either way.
+  void set_wide_search(bool on);
+
   /// Number of pair slots whose spring is non-zero (contacts that carry history).
   std::size_t springs_in_use() const;
 
@@ -75,6 +79,7 @@ class NeighbourList {
   int ncx_ = 0, ncy_ = 0, ncz_ = 0;
   double lox_ = 0, loy_ = 0, loz_ = 0, csx_ = 1, csy_ = 1, csz_ = 1;
   double cut_extra_ = 0;
+  bool wide_scan_ = false;  // four-lane search (the CPU has AVX2, and the build allows it)
   std::vector<std::uint32_t> cell_of_, cell_start_, cell_items_, count_;
   std::vector<Slot> slots_;                         // slots_[k]: grain cell_items_[k]
   std::vector<Found> found_;                        // per thread: the partners of its rows
