@@ -7,7 +7,9 @@ if [ "$(id -u)" -ne 0 ]; then SUDO="sudo"; fi
 PACKAGES="cmake ninja-build g++ pkgconf libhdf5-dev hdf5-tools libeigen3-dev libcpp-httplib-dev
   nlohmann-json3-dev libgtest-dev libsqlite3-dev curl python3-h5py
   python3-numpy python3-matplotlib python3-pytest python3-jsonschema python3-hypothesis
-  chromium paraview python3-paraview xvfb"  # chromium: the dashboard test; pvbatch (+ X for its render): the ParaView test
+  chromium paraview python3-paraview xvfb slurm-wlm munge"
+# chromium: the dashboard test; pvbatch (+ X for its render): the ParaView test;
+# slurm-wlm, munge: the one-machine cluster of the slurm executor's tests (tests/slurm)
 # node and npm: the npm packages below; a node of 18 or later from elsewhere (with its npm) will do
 command -v node >/dev/null || PACKAGES="$PACKAGES nodejs"
 command -v npm >/dev/null || PACKAGES="$PACKAGES npm"
