@@ -3,10 +3,14 @@
 #include <unistd.h>
 
 #include <cerrno>
+#include <chrono>
 #include <csignal>
 #include <cstdio>
 #include <cstring>
+#include <nlohmann/json.hpp>
+#include <optional>
 
+#include "chute/io/atomic_file.hpp"
 #include "chute/spec.hpp"
 #include "exit_codes.hpp"
 #include "progress_bar.hpp"
@@ -20,8 +24,9 @@ namespace {
 std::atomic<bool> g_stop{false};
 void on_signal(int) { g_stop.store(true); }
 
-const char* kRunUsage = "usage: chute run SPEC.json [-o RESULT.json] [--quiet] [--checkpoint-dir DIR]\n";
-const char* kResumeUsage = "usage: chute resume DIR [-o RESULT.json] [--quiet]\n";
+const char* kRunUsage =
+    "usage: chute run SPEC.json [-o RESULT.json] [--quiet] [--checkpoint-dir DIR] [--progress-file FILE]\n";
+const char* kResumeUsage = "usage: chute resume DIR [-o RESULT.json] [--quiet] [--progress-file FILE]\n";
 const char* kInspectUsage = "usage: chute inspect FILE.h5\n";
 
 void report_failed_writes(Checkpointer& ck) {
@@ -30,10 +35,61 @@ void report_failed_writes(Checkpointer& ck) {
   });
 }
 
-// The arguments of run and resume: INPUT [-o RESULT.json] [--quiet] (and, for run,
-// [--checkpoint-dir DIR]); false after saying what is wrong and the usage.
+// Keeps FILE holding the run's latest progress as one JSON object, replaced atomically at
+// each phase start and at most once a second (a batch job's progress, read by chuted):
+//   phase, step, t, t_target, fraction, steps_per_s, eta_s, ke_per_grain, q_star (as in the
+//   daemon's progress events) and phases: [{phase, step, t}] for each phase begun by this
+//   process, in order
+class ProgressFile : public RunObserver {
+ public:
+  explicit ProgressFile(std::string path) : path_(std::move(path)) {}
+
+  void on_phase(Phase p, const Simulation& sim) override {
+    last_.phase = p;
+    last_.step = sim.step_count();
+    last_.t = sim.time();
+    phases_.push_back({{"phase", to_string(p)}, {"step", last_.step}, {"t", last_.t}});
+    write();
+  }
+  /// Where the run stopped, once it returns.
+  void finish(const Run& run) {
+    last_.step = run.simulation().step_count();
+    last_.t = run.simulation().time();
+    last_.steps_per_s = 0;
+    if (!run.series().empty()) last_.ke_per_grain = run.series().back().ke_per_grain;
+    write();
+  }
+  void on_progress(const Progress& p) override {
+    last_ = p;
+    const auto now = std::chrono::steady_clock::now();
+    if (now - written_ >= std::chrono::seconds(1)) write();
+  }
+
+ private:
+  void write() {
+    written_ = std::chrono::steady_clock::now();
+    const nlohmann::json j = {{"phase", to_string(last_.phase)}, {"step", last_.step},
+                              {"t", last_.t},                    {"t_target", last_.t_target},
+                              {"fraction", last_.fraction},      {"steps_per_s", last_.steps_per_s},
+                              {"eta_s", last_.eta_s},            {"ke_per_grain", last_.ke_per_grain},
+                              {"q_star", last_.q_star},          {"phases", phases_}};
+    try {
+      write_file_atomically(path_, j.dump() + "\n");
+    } catch (const std::exception& e) {
+      std::fprintf(stderr, "\nchute: progress file not written: %s\n", e.what());
+    }
+  }
+
+  std::string path_;
+  Progress last_{Phase::spinup, 0, 0, 0, 0, 0, -1, 0, 0};
+  std::chrono::steady_clock::time_point written_{};
+  nlohmann::json phases_ = nlohmann::json::array();  // the phases begun in this process
+};
+
+// The arguments of run and resume: INPUT [-o RESULT.json] [--quiet] [--progress-file FILE]
+// (and, for run, [--checkpoint-dir DIR]); false after saying what is wrong and the usage.
 struct RunArgs {
-  std::string input, out_path, checkpoint_dir;
+  std::string input, out_path, checkpoint_dir, progress_file;
   bool quiet = false;
 };
 bool parse_run_args(const char* command, const char* usage, const std::vector<std::string>& args,
@@ -41,6 +97,7 @@ bool parse_run_args(const char* command, const char* usage, const std::vector<st
   for (std::size_t i = 0; i < args.size(); ++i) {
     if (args[i] == "-o" && i + 1 < args.size()) a.out_path = args[++i];
     else if (args[i] == "--quiet") a.quiet = true;
+    else if (args[i] == "--progress-file" && i + 1 < args.size()) a.progress_file = args[++i];
     else if (checkpoint_flag && args[i] == "--checkpoint-dir" && i + 1 < args.size()) a.checkpoint_dir = args[++i];
     else if (a.input.empty() && !args[i].empty() && args[i][0] != '-') a.input = args[i];
     else {
@@ -63,6 +120,8 @@ int execute_and_write(const char* command, Run& run, RunArgs a) {
   }
   ProgressBar bar(!a.quiet && isatty(STDERR_FILENO));
   run.add_observer(&bar);
+  std::optional<ProgressFile> progress;
+  if (!a.progress_file.empty()) run.add_observer(&progress.emplace(a.progress_file));
   std::signal(SIGINT, on_signal);
   std::signal(SIGTERM, on_signal);
   Status status;
@@ -75,6 +134,7 @@ int execute_and_write(const char* command, Run& run, RunArgs a) {
     return kIo;
   }
   bar.finish();
+  if (progress) progress->finish(run);
   return write_result(command, run, status, a.out_path);
 }
 

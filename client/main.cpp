@@ -14,8 +14,8 @@
 namespace {
 
 const char* kLocalUsage =
-    "usage: chute run SPEC.json [-o RESULT.json] [--quiet] [--checkpoint-dir DIR]\n"
-    "       chute resume DIR [-o RESULT.json] [--quiet]\n"
+    "usage: chute run SPEC.json [-o RESULT.json] [--quiet] [--checkpoint-dir DIR] [--progress-file FILE]\n"
+    "       chute resume DIR [-o RESULT.json] [--quiet] [--progress-file FILE]\n"
     "       chute inspect FILE.h5\n"
     "       chute profiles RESULT.json [--csv DIR]\n"
     "       chute plot RESULT.json [-o DIR]\n"
@@ -31,6 +31,8 @@ const char* kLocalUsage =
     "  --quiet               (run, resume) no progress bar and no resume line\n"
     "  --checkpoint-dir DIR  (run) checkpoint into DIR on the spec's schedule, at each phase\n"
     "                        end and on SIGINT/SIGTERM; `chute resume DIR` continues from there\n"
+    "  --progress-file FILE  (run, resume) keep FILE holding the latest progress as JSON,\n"
+    "                        replaced atomically at each phase and at most once a second\n"
     "  --csv DIR             (profiles) write profiles.csv, transverse.csv, scalars.csv into DIR\n"
     "  -o DIR                (plot) write profiles.svg and transverse.svg into DIR (default .)\n"
     "  -o DIR                (snapshot) write the .xmf sidecars into DIR\n"

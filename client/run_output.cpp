@@ -9,6 +9,7 @@
 #include <fstream>
 #include <sstream>
 
+#include "chute/io/atomic_file.hpp"
 #include "exit_codes.hpp"
 
 namespace chute::cli {
@@ -53,11 +54,10 @@ std::string unwritable(const std::string& path) {
 }
 
 int write_result(const char* command, const Run& run, Status status, const std::string& out_path) {
-  std::ofstream out(out_path, std::ios::binary);
-  out << run.result().dump(1) << "\n";
-  out.close();
-  if (!out) {
-    std::fprintf(stderr, "%s: cannot write %s\n", command, out_path.c_str());
+  try {
+    write_file_atomically(out_path, run.result().dump(1) + "\n");
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "%s: cannot write %s: %s\n", command, out_path.c_str(), e.what());
     return kIo;
   }
   const Simulation& sim = run.simulation();

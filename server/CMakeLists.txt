@@ -18,6 +18,7 @@ add_library(chute_server STATIC
   job_json.cpp
   run_source.cpp
   job_service.cpp
+  slurm_executor.cpp
   http_api.cpp
   http_front.cpp
   http_head.cpp

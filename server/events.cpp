@@ -96,5 +96,8 @@ NewEvent failed(const std::string& reason, At at, Cause cause) {
 NewEvent cancel_requested() { return make(kCancelRequested, json::object()); }
 NewEvent suspended(const std::string& reason) { return make(kSuspended, {{"reason", reason}}); }
 NewEvent resume_requested() { return make(kResumeRequested, json::object()); }
+NewEvent slurm_submitted(const std::string& slurm_job, const std::string& partition, int threads) {
+  return make(kSlurmSubmitted, {{"slurm_job", slurm_job}, {"partition", partition}, {"threads", threads}});
+}
 
 }  // namespace chute::server::ev

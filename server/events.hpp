@@ -25,6 +25,9 @@
 //                       "infrastructure: ..." (a passing I/O fault; retried after a backoff) or
 //                       "store: ..." (the event store could not write; retried once it can)
 //   resume_requested    (none)
+//   slurm_submitted     slurm_job (the scheduler's job id, text), partition, threads: the slurm
+//                       executor submitted the job as this batch job (again after a time limit,
+//                       a preemption or a lost node); the job stays queued until Slurm starts it
 //
 // A job's life: submitted → started → (phase_changed | progress | checkpoint_*)* →
 // result_published → one final event; cancel_requested → cancelled, resume_requested →
@@ -58,6 +61,7 @@ inline constexpr const char* kCancelRequested = "cancel_requested";
 inline constexpr const char* kCancelled = "cancelled";
 inline constexpr const char* kSuspended = "suspended";
 inline constexpr const char* kResumeRequested = "resume_requested";
+inline constexpr const char* kSlurmSubmitted = "slurm_submitted";
 
 /// Where a run stands: its step and simulated time.
 struct At {
@@ -84,5 +88,6 @@ NewEvent failed(const std::string& reason, At at, Cause cause = Cause::simulatio
 NewEvent cancel_requested();
 NewEvent suspended(const std::string& reason);
 NewEvent resume_requested();
+NewEvent slurm_submitted(const std::string& slurm_job, const std::string& partition, int threads);
 
 }  // namespace chute::server::ev

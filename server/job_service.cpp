@@ -128,7 +128,8 @@ class JobService::Observer : public RunObserver {
   }
 };
 
-JobService::JobService(EventStore& store, ServiceOptions options) : store_(store), opt_(std::move(options)) {
+JobService::JobService(EventStore& store, ServiceOptions options)
+    : store_(store), opt_(std::move(options)), executor_(make_executor(opt_.executor)) {
   if (opt_.workers < 0) opt_.workers = 0;
   if (opt_.cores <= 0) opt_.cores = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
 }
@@ -270,11 +271,13 @@ void JobService::start() {
   for (const Job& job : jobs) {
     switch (job.status) {
       case JobStatus::running:
-        append_locked(job.id, {ev::suspended("crash_recovery")});
+        // a batch job of an executor outlives the daemon: a worker follows it again
+        if (!executor_) append_locked(job.id, {ev::suspended("crash_recovery")});
         queue_.insert(queue_key(job));
         break;
       case JobStatus::cancelling:
-        append_locked(job.id, {ev::finished(Status::interrupted, {job.progress.step, job.progress.t})});
+        if (executor_) queue_.insert(queue_key(job));  // the worker finishes the cancel where the job runs
+        else append_locked(job.id, {ev::finished(Status::interrupted, {job.progress.step, job.progress.t})});
         break;
       case JobStatus::queued: queue_.insert(queue_key(job)); break;
       default: break;
@@ -456,7 +459,8 @@ JobSnapshot JobService::cancel(const std::string& id) {
   auto running = running_.find(id);
   switch (j->status) {
     case JobStatus::queued:
-      if (running == running_.end()) {
+      // a job that an executor has submitted is cancelled where it runs, by the worker that takes it
+      if (running == running_.end() && (!executor_ || j->slurm_job.empty())) {
         const QueueKey key = queue_key(*j);
         const Job& after = request_append_locked(
             id, {ev::cancel_requested(), ev::finished(Status::interrupted, {j->progress.step, j->progress.t})});
@@ -552,7 +556,8 @@ void JobService::worker_main(int worker) {
       if (job.status == JobStatus::cancelling || job.cancel_requested) running->cancel = running->stop = true;
       ++busy_;
     }
-    run_job(worker, job, *running);
+    if (executor_) run_on_executor(worker, job, *running);
+    else run_job(worker, job, *running);
     --busy_;
     {
       std::lock_guard lock(live_mu_);
@@ -678,6 +683,44 @@ void JobService::run_job(int worker, const Job& job, Running& running) {
   } catch (const std::exception& e) {
     infrastructure_failure(job, running, e.what(), begun, at);
   }
+}
+
+// The executor's view of the job it runs.
+class JobService::Host : public JobHost {
+ public:
+  Host(JobService& svc, const Job& job, Running& running) : svc_(svc), job_(job), running_(running) {}
+  const Job& job() const override { return job_; }
+  Job current() const override {
+    std::shared_lock lock(svc_.table_mu_);
+    const Job* j = svc_.table_.find(job_.id);
+    return j ? *j : job_;
+  }
+  std::filesystem::path dir() const override { return svc_.job_dir(job_.id); }
+  void append(const std::vector<NewEvent>& events) override { svc_.append(job_.id, events); }
+  bool append_retrying(const std::vector<NewEvent>& events) override { return svc_.append_retrying(job_.id, events); }
+  bool stop_asked() const override { return running_.stop.load(); }
+  bool cancel_asked() const override { return svc_.cancel_asked(running_); }
+  void set_live(const Progress& p) override { svc_.set_live(job_.id, p, {}); }
+  void wait(double seconds) override {
+    // in short sleeps: the workers' condition variable wakes workers for new jobs, not this
+    using Clock = std::chrono::steady_clock;
+    const Clock::time_point end =
+        Clock::now() + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(seconds));
+    while (!running_.stop.load() && Clock::now() < end) {
+      std::this_thread::sleep_for(std::min<Clock::duration>(std::chrono::milliseconds(50), end - Clock::now()));
+    }
+  }
+  double progress_event_s() const override { return svc_.opt_.progress_event_s; }
+
+ private:
+  JobService& svc_;
+  const Job& job_;
+  Running& running_;
+};
+
+void JobService::run_on_executor(int worker, const Job& job, Running& running) {
+  Host host(*this, job, running);
+  executor_->run(worker, host);
 }
 
 void JobService::infrastructure_failure(const Job& job, Running& running, const std::string& what, bool begun,

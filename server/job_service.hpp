@@ -23,6 +23,7 @@
 #include "chute/spec.hpp"
 #include "server/event_store.hpp"
 #include "server/events.hpp"
+#include "server/executor.hpp"
 #include "server/jobs.hpp"
 
 namespace chute {
@@ -53,6 +54,7 @@ struct ServiceOptions {
   double retry_backoff_s = 1.0;          ///< the first backoff; it doubles at each retry [s]
   double retry_backoff_max_s = 15.0;     ///< the longest backoff [s]
   Limits limits;
+  ExecutorOptions executor;              ///< where jobs run: local (the workers) or slurm
 };
 
 enum class ErrorKind { invalid, not_found, conflict, not_ready, unavailable };
@@ -160,6 +162,8 @@ class JobService {
   using QueueKey = std::tuple<int, std::int64_t, std::string>;  // (-priority, queue position, id)
   class Observer;
   friend class Observer;
+  class Host;
+  friend class Host;
 
   static QueueKey queue_key(const Job& j) { return {-j.priority, j.queue_position, j.id}; }
   // under mu_: append to the job's stream and fold the stored events into the table
@@ -183,6 +187,8 @@ class JobService {
   bool cancel_asked(Running& running);
   void worker_main(int worker);
   void run_job(int worker, const Job& job, Running& running);
+  // the job on executor_ (slurm), through a Host
+  void run_on_executor(int worker, const Job& job, Running& running);
   void check_limits(const Spec& spec) const;
   std::filesystem::path job_dir(const std::string& id) const;
   JobSnapshot snapshot(const Job& job) const;
@@ -190,6 +196,7 @@ class JobService {
 
   EventStore& store_;
   ServiceOptions opt_;
+  std::unique_ptr<Executor> executor_;  // null: local, run_job on the workers
 
   std::mutex mu_;  // writes: the store's appends, the queue, the running set
   std::condition_variable cv_;

@@ -181,6 +181,10 @@ void apply(Job& job, const Event& e) {
     job.queue_position = e.position;
     job.cancel_requested = false;
     job.finished_at.clear();
+    job.slurm_job.clear();  // a resumed job is submitted anew
+  } else if (t == ev::kSlurmSubmitted) {
+    job.slurm_job = field<std::string>(d, "slurm_job", "");
+    job.threads = field<int>(d, "threads", job.threads);
   }
 }
 

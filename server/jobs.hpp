@@ -65,6 +65,7 @@ struct Job {
   int starts = 0;                   ///< started events (a job runs from scratch once)
   int resumes = 0;
   bool cancel_requested = false;
+  std::string slurm_job;            ///< the newest Slurm batch job of the job (slurm executor), else empty
   std::string submitted_at, started_at, finished_at, updated_at;
   bool operator==(const Job&) const = default;
 };

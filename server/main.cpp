@@ -76,6 +76,25 @@ int main(int argc, char** argv) {
     return kExitUsage;
   }
 
+  if (opt.service.executor.kind == ExecutorOptions::Kind::slurm) {
+    SlurmOptions& slurm = opt.service.executor.slurm;
+    std::error_code ec;
+    if (slurm.chute.empty()) {
+      // the chute beside this chuted: installed side by side, or build/server and build/client
+      const std::filesystem::path self = std::filesystem::read_symlink("/proc/self/exe", ec).parent_path();
+      for (const auto& p : {self / "chute", self.parent_path() / "client" / "chute"}) {
+        if (slurm.chute.empty() && std::filesystem::is_regular_file(p, ec)) slurm.chute = p;
+      }
+    }
+    slurm.chute = std::filesystem::absolute(slurm.chute, ec);
+    if (slurm.chute.empty() || ::access(slurm.chute.c_str(), X_OK) != 0) {
+      std::fprintf(stderr, "chuted: --executor slurm: no chute program to run in the batch jobs%s%s; give --slurm-chute PATH\n",
+                   slurm.chute.empty() ? "" : " at ", slurm.chute.c_str());
+      return kExitUsage;
+    }
+    opt.service.data_dir = std::filesystem::absolute(opt.service.data_dir, ec);  // the batch jobs' working directories
+  }
+
   // SIGTERM and SIGINT go to the signal thread only; the other threads inherit the mask
   sigset_t signals;
   sigemptyset(&signals);
@@ -99,8 +118,9 @@ int main(int argc, char** argv) {
     JobService service(store, opt.service);
     service.start();
     const Metrics m = service.metrics();
-    std::fprintf(stderr, "chuted: %s: %lld events, %zu queued jobs, %d workers\n", opt.service.data_dir.c_str(),
-                 static_cast<long long>(m.log_position), m.queued, opt.service.workers);
+    std::fprintf(stderr, "chuted: %s: %lld events, %zu queued jobs, %d workers, executor %s\n",
+                 opt.service.data_dir.c_str(), static_cast<long long>(m.log_position), m.queued, opt.service.workers,
+                 opt.service.executor.kind == ExecutorOptions::Kind::slurm ? "slurm" : "local");
 
     FrontLimits limits;
     limits.threads = opt.http_threads;

@@ -16,6 +16,9 @@ const char* const kDaemonUsage =
     "              [--max-steps N] [--max-queued N] [--cores N] [--durability full|normal]\n"
     "              [--http-threads N] [--max-connections N] [--header-timeout S]\n"
     "              [--keep-alive-idle S] [--body-timeout S]\n"
+    "              [--executor local|slurm] [--slurm-partition P] [--slurm-account A]\n"
+    "              [--slurm-time T] [--slurm-poll S] [--slurm-signal S] [--slurm-cpus N]\n"
+    "              [--slurm-chute PATH] [--slurm-cancel-grace S] [--slurm-arg ARG]...\n"
     "  --data DIR           event log and job files (default $CHUTE_DATA, else ~/.local/share/chute)\n"
     "  --listen HOST:PORT   default 127.0.0.1:8080; port 0 picks a free one; a non-loopback\n"
     "                       host needs --token-file\n"
@@ -25,6 +28,19 @@ const char* const kDaemonUsage =
     "                       but the dashboard's static files (/ and /dashboard/)\n"
     "  --progress-every S   wall seconds between stored progress events (default 5)\n"
     "  --durability         full: fsync every event (default); normal: survive crashes, not power cuts\n"
+    "where jobs run (docs/slurm.md):\n"
+    "  --executor E         local: the workers of this process (default); slurm: one Slurm batch\n"
+    "                       job per job, the data directory on a filesystem the nodes share;\n"
+    "                       --workers then counts batch jobs followed at once (default 64)\n"
+    "  --slurm-partition P  sbatch --partition (required with --executor slurm)\n"
+    "  --slurm-account A    sbatch --account (default: the user's)\n"
+    "  --slurm-time T       sbatch --time, e.g. 30, 4:00:00, 2-00:00 (default: the partition's)\n"
+    "  --slurm-poll S       seconds between looks at scontrol and the job's files (default 5)\n"
+    "  --slurm-signal S     the run checkpoints S seconds before the time limit (default 120)\n"
+    "  --slurm-cpus N       --cpus-per-task of a spec with numerics.threads 0 (default 1)\n"
+    "  --slurm-chute PATH   the chute program the batch jobs run (default: beside chuted)\n"
+    "  --slurm-cancel-grace S  a cancel signals the run, then scancels after S seconds (default 60)\n"
+    "  --slurm-arg ARG      a further sbatch argument, e.g. --slurm-arg --qos=long (repeatable)\n"
     "limits on jobs (past them a submission gets 400 limit_exceeded):\n"
     "  --max-grains N       grains of one job (geometry.N)\n"
     "  --max-time T         simulated time of one job\n"
@@ -58,6 +74,28 @@ std::string env(const char* name) {
   return v ? v : "";
 }
 
+// One --slurm-* flag and its value into `s`.
+void parse_slurm_option(const std::string& flag, const std::string& v, SlurmOptions& s) {
+  // values go to sbatch as one argument each: no white space, nothing empty
+  if (v.empty() || v.find_first_of(" \t\n") != std::string::npos) {
+    throw UsageError(flag + ": expected one word, got '" + v + "'");
+  }
+  if (flag == "--slurm-partition") s.partition = v;
+  else if (flag == "--slurm-account") s.account = v;
+  else if (flag == "--slurm-time") {
+    if (v.find_first_not_of("0123456789:-") != std::string::npos) {
+      throw UsageError("--slurm-time: expected Slurm's MM, HH:MM:SS or D-HH:MM, got '" + v + "'");
+    }
+    s.time_limit = v;
+  } else if (flag == "--slurm-poll") s.poll_s = parse_number<double>(flag, v, 0.1, 3600.0);
+  else if (flag == "--slurm-signal") s.signal_s = parse_number<int>(flag, v, 1, 65535);
+  else if (flag == "--slurm-cpus") s.cpus = parse_number<int>(flag, v, 1, 4096);
+  else if (flag == "--slurm-chute") s.chute = v;
+  else if (flag == "--slurm-cancel-grace") s.cancel_grace_s = parse_number<double>(flag, v, 0.0, 86400.0);
+  else if (flag == "--slurm-arg") s.sbatch_args.push_back(v);
+  else throw UsageError("unknown argument '" + flag + "'");
+}
+
 }  // namespace
 
 std::filesystem::path default_data_dir() {
@@ -89,6 +127,8 @@ std::string read_token(const std::filesystem::path& file) {
 DaemonOptions parse_daemon_options(const std::vector<std::string>& args) {
   DaemonOptions o;
   o.service.data_dir = default_data_dir();
+  bool workers_given = false;
+  std::string slurm_flag;  // the last --slurm-* flag given
   for (std::size_t i = 0; i < args.size(); ++i) {
     const std::string& a = args[i];
     auto value = [&]() -> const std::string& {
@@ -106,6 +146,7 @@ DaemonOptions parse_daemon_options(const std::vector<std::string>& args) {
       o.port = parse_number<int>("--listen", hp.substr(colon + 1), 0, 65535);
     } else if (a == "--workers") {
       o.service.workers = parse_number<int>(a, value(), 0, 256);
+      workers_given = true;
     } else if (a == "--cores") {
       o.service.cores = parse_number<int>(a, value(), 1, 4096);
     } else if (a == "--token-file") {
@@ -132,6 +173,14 @@ DaemonOptions parse_daemon_options(const std::vector<std::string>& args) {
       o.keep_alive_idle_s = parse_number<double>(a, value(), 0.1, 3600.0);
     } else if (a == "--body-timeout") {
       o.body_timeout_s = parse_number<double>(a, value(), 0.1, 3600.0);
+    } else if (a == "--executor") {
+      const std::string& e = value();
+      if (e == "local") o.service.executor.kind = ExecutorOptions::Kind::local;
+      else if (e == "slurm") o.service.executor.kind = ExecutorOptions::Kind::slurm;
+      else throw UsageError("--executor: expected local or slurm, got '" + e + "'");
+    } else if (a.rfind("--slurm-", 0) == 0) {
+      parse_slurm_option(a, value(), o.service.executor.slurm);
+      slurm_flag = a;
     } else if (a == "--durability") {
       const std::string& d = value();
       if (d == "full") o.durability = Durability::full;
@@ -140,6 +189,13 @@ DaemonOptions parse_daemon_options(const std::vector<std::string>& args) {
     } else {
       throw UsageError("unknown argument '" + a + "'");
     }
+  }
+  SlurmOptions& slurm = o.service.executor.slurm;
+  if (o.service.executor.kind == ExecutorOptions::Kind::slurm) {
+    if (slurm.partition.empty()) throw UsageError("--executor slurm needs --slurm-partition P");
+    if (!workers_given) o.service.workers = 64;
+  } else if (!slurm_flag.empty()) {
+    throw UsageError(slurm_flag + " needs --executor slurm");
   }
   if (!is_loopback(o.host) && o.token_file.empty()) {
     throw UsageError("--listen " + o.host + " is not a loopback address: give --token-file to require a bearer token");

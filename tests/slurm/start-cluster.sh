@@ -62,7 +62,7 @@ fi
 SOCKET="$DIR/munge/munge.socket"
 if ! alive "$DIR/munged.pid"; then
   rm -f "$SOCKET" "$SOCKET.lock"
-  munged --force --key-file="$DIR/munge/munge.key" --socket="$SOCKET" --pid-file="$DIR/munged.pid" \
+  munged 9>&- --force --key-file="$DIR/munge/munge.key" --socket="$SOCKET" --pid-file="$DIR/munged.pid" \
     --log-file="$DIR/log/munged.log" --seed-file="$DIR/munge/munged.seed" ||
     die "munged did not start: $(tail -n 5 "$DIR/log/munged.log" 2>/dev/null)"
 fi
@@ -113,11 +113,11 @@ PartitionName=debug Nodes=localhost Default=YES MaxTime=INFINITE State=UP
 EOF
 
 if ! alive "$DIR/slurmctld.pid"; then
-  slurmctld -i >>"$DIR/log/slurmctld.out" 2>&1 ||
+  slurmctld -i 9>&- >>"$DIR/log/slurmctld.out" 2>&1 ||
     die "slurmctld did not start: $(tail -n 5 "$DIR/log/slurmctld.log" "$DIR/log/slurmctld.out" 2>/dev/null)"
 fi
 if ! alive "$DIR/slurmd.pid"; then
-  slurmd -N localhost >>"$DIR/log/slurmd.out" 2>&1 ||
+  slurmd -N localhost 9>&- >>"$DIR/log/slurmd.out" 2>&1 ||
     die "slurmd did not start: $(tail -n 5 "$DIR/log/slurmd.log" "$DIR/log/slurmd.out" 2>/dev/null)"
 fi
 
