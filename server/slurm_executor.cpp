@@ -217,6 +217,8 @@ class Follow {
   // the batch job is over: publish its outcome, or submit it again; true when the job ended
   bool on_final(const std::optional<SlurmJobState>& s);
   void cancel();
+  // the job ends cancelled; `e`: how the batch job's chute ended, when it did
+  void end_cancelled(const std::optional<RunExit>& e);
   void publish(const RunExit& e, bool cancelled);
   void fail(const std::string& reason, ev::Cause cause);
   std::string describe(const std::optional<SlurmJobState>& s) const;
@@ -261,8 +263,10 @@ bool Follow::submit() {
   if (!opt_.time_limit.empty()) argv.push_back("--time=" + opt_.time_limit);
   argv.insert(argv.end(), opt_.sbatch_args.begin(), opt_.sbatch_args.end());
   argv.push_back((dir_ / kScriptFile).string());
-  const CommandResult r = run_command(argv);
-  // --parsable: "JOBID" or "JOBID;CLUSTER"
+  // a batch job of this job that chuted submitted but did not record (it died in between)
+  const CommandResult found = run_command({"squeue", "-h", "--name=chute-" + id_, "--states=PENDING,RUNNING", "-o", "%i"});
+  const CommandResult r = found.rc == 0 && !found.out.empty() ? found : run_command(argv);
+  // --parsable: "JOBID" or "JOBID;CLUSTER"; squeue: one id a line
   const std::string sid = r.out.substr(0, r.out.find_first_of(";\n"));
   if (r.rc != 0 || sid.empty() || sid.find_first_not_of("0123456789_") != std::string::npos) {
     fail("slurm: sbatch refused the job: " + (r.out.empty() ? "exit " + std::to_string(r.rc) : r.out),
@@ -430,11 +434,14 @@ void Follow::cancel() {
   }
   sync_files();
   const std::optional<RunExit> e = read_run_exit(dir_);
-  const bool this_run = e && e->slurm_job == slurm_job_ && !cancelled_pending;
-  if (this_run && (e->code == 0 || e->code == kChuteFailed)) {
+  end_cancelled(e && e->slurm_job == slurm_job_ && !cancelled_pending ? e : std::nullopt);
+}
+
+void Follow::end_cancelled(const std::optional<RunExit>& e) {
+  if (e && (e->code == 0 || e->code == kChuteFailed)) {
     publish(*e, false);  // it ended before the signal came
-  } else if (this_run && e->code == kChuteStopped) {
-    publish(*e, true);
+  } else if (e && e->code == kChuteStopped) {
+    publish(*e, true);  // the partial result of the stopped run
   } else {
     host_.append_retrying({ev::finished(Status::interrupted, at_)});
   }
@@ -451,10 +458,16 @@ bool Follow::on_final(const std::optional<SlurmJobState>& s) {
   }
   const std::string what = describe(s);
   const std::string state = s ? s->state : "";
-  // stopped before its end (time limit, preemption, a lost node, a cancel not ours, a requeue
-  // that did not run again): continue from the newest checkpoint in a new batch job
+  if (state == "CANCELLED") {  // scancel outside chuted: cancelled, as a cancel through the API
+    log_line("job " + id_ + ": " + what + ": cancelled in Slurm");
+    host_.append_retrying({ev::cancel_requested()});
+    end_cancelled(this_run ? e : std::nullopt);
+    return true;
+  }
+  // stopped before its end (time limit, preemption, a lost node, a requeue that did not run
+  // again): continue from the newest checkpoint in a new batch job
   const bool stopped = (this_run && e->code == kChuteStopped) || state == "TIMEOUT" || state == "PREEMPTED" ||
-                       state == "NODE_FAIL" || state == "CANCELLED" || state == "DEADLINE" || (!s && !this_run);
+                       state == "NODE_FAIL" || state == "DEADLINE" || (!s && !this_run);
   if (!stopped) {
     std::string reason = "slurm: " + what;
     if (this_run) reason += "; chute exited " + std::to_string(e->code);
@@ -476,7 +489,13 @@ bool Follow::on_final(const std::optional<SlurmJobState>& s) {
 }
 
 void Follow::run() {
-  if (slurm_job_.empty() && !submit()) return;
+  if (slurm_job_.empty()) {
+    if (host_.cancel_asked()) {  // cancelled before it reached Slurm
+      host_.append_retrying({ev::finished(Status::interrupted, at_)});
+      return;
+    }
+    if (!submit()) return;
+  }
   for (;;) {
     if (host_.cancel_asked()) {
       cancel();

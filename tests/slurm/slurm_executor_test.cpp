@@ -206,10 +206,11 @@ TEST_F(SlurmExecutor, RequeueMidRunResumesFromCheckpointAndEndsIdentical) {
 TEST_F(SlurmExecutor, TimeLimitSignalCheckpointsThenResumesIdentical) {
   // a minute's limit, signalled 52 s before it: each batch job gets SIGTERM some 8 s in,
   // checkpoints, and the run continues in a new batch job. The run is sized to take about
-  // 16 s on this machine (from a timed local run of 20000 steps), so it needs at least two.
+  // 30 s on this machine (from a timed local run of 20000 steps): load changes the speed by
+  // less than the 4x that would fit it in the first batch job.
   auto sized = [](int steps) {
     json j = json::parse(chute::e2e::checkpointed_spec(13, steps, 2));
-    j["protocol"]["t_sample"] = 400;  // max_steps ends it
+    j["protocol"]["t_sample"] = 40000;  // max_steps ends it
     return j.dump();
   };
   Daemon local(root_ / "local");
@@ -218,7 +219,7 @@ TEST_F(SlurmExecutor, TimeLimitSignalCheckpointsThenResumesIdentical) {
   const auto t0 = std::chrono::steady_clock::now();
   wait_final(lc, submit(lc, sized(20000)), 120);
   const double s_per_20000 = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  const int steps = static_cast<int>(std::clamp(20000 * 16 / s_per_20000, 60000.0, 2000000.0));
+  const int steps = static_cast<int>(std::clamp(20000 * 30 / s_per_20000, 100000.0, 4000000.0));
   const std::string spec = sized(steps);
   const std::string local_id = submit(lc, spec);  // the reference, meanwhile
 
@@ -290,6 +291,20 @@ TEST_F(SlurmExecutor, CancelCheckpointsThenScancels) {
   const std::vector<json> results = events(c, id, "result_published");
   ASSERT_EQ(results.size(), 1u) << d.log();
   EXPECT_TRUE(results[0]["data"]["provisional"].get<bool>());
+}
+
+TEST_F(SlurmExecutor, ScancelOutsideChutedEndsTheJobCancelledNotResubmitted) {
+  Daemon d(root_ / "slurm", slurm_args());
+  d.start();
+  auto c = d.client();
+  const std::string id = submit(c, chute::e2e::endless_spec(18));
+  ASSERT_TRUE(wait_for([&] { return get_json(c, "/v1/jobs/" + id)["status"] == "running"; }, 60)) << d.log();
+  const std::string sid = slurm_jobs(c, id).at(0);
+  ASSERT_EQ(run_program(tool("scancel"), {sid}, 30).exit_code, 0);
+  const json job = wait_final(c, id, 60);
+  ASSERT_EQ(job["status"], "cancelled") << job.dump() << d.log();
+  EXPECT_EQ(slurm_jobs(c, id).size(), 1u);
+  EXPECT_EQ(events(c, id, "cancel_requested").size(), 1u);
 }
 
 TEST_F(SlurmExecutor, JobSlurmRefusesFailsWithSlurmsReason) {

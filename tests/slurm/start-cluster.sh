@@ -60,6 +60,11 @@ if [ ! -s "$DIR/munge/munge.key" ]; then
   chmod 0400 "$DIR/munge/munge.key"
 fi
 SOCKET="$DIR/munge/munge.socket"
+if [ "${#SOCKET}" -gt 100 ]; then  # a Unix socket's path has at most 107 bytes
+  SOCKET="/tmp/chute-munge-$(printf %s "$DIR" | md5sum | cut -c1-12)/munge.socket"
+  mkdir -p "$(dirname "$SOCKET")"
+  chmod 0700 "$(dirname "$SOCKET")"
+fi
 if ! alive "$DIR/munged.pid"; then
   rm -f "$SOCKET" "$SOCKET.lock"
   munged 9>&- --force --key-file="$DIR/munge/munge.key" --socket="$SOCKET" --pid-file="$DIR/munged.pid" \
