@@ -346,6 +346,7 @@ void Follow::sync_files() {
 void Follow::on_running(const SlurmJobState& s) {
   if (running_ && restarts_ >= 0 && s.restarts > restarts_) {
     // requeued and running again between two polls
+    sync_files();  // the checkpoint written at the requeue's signal
     host_.append_retrying({ev::suspended("slurm: requeued (restart " + std::to_string(s.restarts) + ")")});
     running_ = false;
   }
@@ -354,9 +355,10 @@ void Follow::on_running(const SlurmJobState& s) {
 }
 
 void Follow::begin_run() {
+  // called before the poll's sync_files: the checkpoints known are those the run began from
   const Job j = host_.current();
   const std::optional<std::string> from = known_.empty() ? std::nullopt : std::optional(known_.back().file);
-  if (j.starts == 0 && !from) {
+  if (j.starts == 0 && j.resumes == 0) {
     host_.append_retrying({ev::started(worker_, threads_)});
   } else {
     const CheckpointRef* newest = known_.empty() ? nullptr : &known_.back();
@@ -464,20 +466,20 @@ bool Follow::on_final(const std::optional<SlurmJobState>& s) {
     end_cancelled(this_run ? e : std::nullopt);
     return true;
   }
-  // stopped before its end (time limit, preemption, a lost node, a requeue that did not run
-  // again): continue from the newest checkpoint in a new batch job
-  const bool stopped = (this_run && e->code == kChuteStopped) || state == "TIMEOUT" || state == "PREEMPTED" ||
-                       state == "NODE_FAIL" || state == "DEADLINE" || (!s && !this_run);
-  if (!stopped) {
-    std::string reason = "slurm: " + what;
-    if (this_run) reason += "; chute exited " + std::to_string(e->code);
-    const std::string tail = output_tail(dir_ / ("slurm-" + slurm_job_ + ".out"));
-    if (!tail.empty()) reason += ": " + tail;
+  std::string reason = "slurm: " + what;
+  if (this_run) reason += "; chute exited " + std::to_string(e->code);
+  const std::string tail = output_tail(dir_ / ("slurm-" + slurm_job_ + ".out"));
+  if (!tail.empty()) reason += ": " + tail;
+  // chute ended with an exit code that says why: the job ends so
+  if (this_run && e->code != kChuteStopped) {
     fail(reason, ev::Cause::simulation);
     return true;
   }
-  if (++fruitless_ > 3) {
-    fail("slurm: " + what + "; three batch jobs in a row ended without a new checkpoint", ev::Cause::infrastructure);
+  // chute was stopped before its end (time limit, preemption), or its batch job ended without
+  // chute's exit (a lost node, a launch that failed, a requeue that did not run again):
+  // continue from the newest checkpoint in a new batch job, unless that keeps making no progress
+  if (++fruitless_ >= 3) {
+    fail(reason + "; three batch jobs in a row ended without a new checkpoint", ev::Cause::infrastructure);
     return true;
   }
   log_line("job " + id_ + ": " + what + ": submitting it again to continue from its newest checkpoint");
@@ -504,10 +506,10 @@ void Follow::run() {
     if (host_.stop_asked()) return;  // chuted stops; the batch job goes on and is found again at the next start
     bool unknown = false;
     const std::optional<SlurmJobState> s = query(unknown);
-    sync_files();
     if (s && s->state == "RUNNING") {
       on_running(*s);
     } else if (s && running_ && (s->state == "PENDING" || s->state == "REQUEUED" || s->state == "REQUEUE_HOLD")) {
+      sync_files();
       host_.append_retrying({ev::suspended("slurm: requeued (" + s->state + ", reason " + s->reason + ")")});
       running_ = false;
     }
@@ -515,6 +517,7 @@ void Follow::run() {
       if (on_final(s)) return;
       continue;
     }
+    sync_files();
     host_.wait(opt_.poll_s);
   }
 }

@@ -6,7 +6,7 @@
 Runs the same tiny jobs (about 0.3 s of simulation each) one after another through chuted
 with the local executor and with the slurm executor, and prints, per job, the wall time from
 the POST to the final event and, for Slurm, the gaps between the job's events (submitted ->
-slurm_submitted -> started -> completed); then the cost of one poll: wall and CPU time of
+slurm_submitted -> started -> the final event); then the cost of one poll: wall and CPU time of
 `scontrol show job -o`, the call chuted makes per followed job every --slurm-poll seconds.
 """
 import json
@@ -53,7 +53,9 @@ def run_jobs(base, n):
                                                                       "failed", "cancelled"):
             time.sleep(0.02)
         total = time.time() - t0
-        evs = {e["type"]: stamp(e) for e in reversed(call(base + "/v1/jobs/" + job["id"] + "/events")["events"])}
+        page = call(base + "/v1/jobs/" + job["id"] + "/events")["events"]
+        evs = {e["type"]: stamp(e) for e in reversed(page)}
+        evs["final"] = stamp(page[-1])
         rows.append((total, evs))
     return rows
 
@@ -81,7 +83,7 @@ def main():
               f"(min {min(slurm):.2f}, max {max(slurm):.2f})")
         gaps = {"submitted -> slurm_submitted (sbatch)": ("submitted", "slurm_submitted"),
                 "slurm_submitted -> started (scheduling, launch, poll)": ("slurm_submitted", "started"),
-                "started -> completed (run, poll)": ("started", "completed")}
+                "started -> final event (run, poll)": ("started", "final")}
         for label, (a, b) in gaps.items():
             d = [e[b] - e[a] for _, e in results["slurm"] if a in e and b in e]
             if d:

@@ -186,7 +186,9 @@ TEST_F(SlurmExecutor, RequeueMidRunResumesFromCheckpointAndEndsIdentical) {
   const std::string sid = slurm_jobs(c, id).at(0);
   ASSERT_EQ(slurm_state(sid), "RUNNING") << "the run ended before the requeue; make longer_spec longer";
   ASSERT_EQ(run_program(tool("scontrol"), {"requeue", sid}, 30).exit_code, 0);
-  // a requeued job waits out a begin time (about two minutes): let it go now
+  // a requeued job waits out a begin time (about two minutes): let it go now, but not within
+  // the second of the requeue (slurmd refuses a launch with a credential as old as its revocation)
+  std::this_thread::sleep_for(std::chrono::seconds(2));
   ASSERT_TRUE(wait_for([&] {
     run_program(tool("scontrol"), {"update", "JobId=" + sid, "StartTime=now"}, 30);
     return slurm_state(sid) == "RUNNING";
