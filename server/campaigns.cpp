@@ -211,7 +211,7 @@ json CampaignService::estimate(const std::vector<campaign::Member>& members) con
   for (const auto& [id, job] : table.jobs()) {
     if (job.progress.steps_per_s <= 0) continue;
     try {
-      const Spec s = parse_spec(job.spec_json);
+      const Spec s = parse_stored_spec(job.spec_json);
       rates.push_back(job.progress.steps_per_s * static_cast<double>(grain_count(s)) / std::max(1, job.threads));
     } catch (const SpecError&) {
     }

@@ -568,7 +568,7 @@ void JobService::run_job(int worker, const Job& job, Running& running) {
   ev::At at{job.progress.step, job.progress.t};
   bool begun = false;  // the started or resumed event is stored: the log says running
   try {
-    Spec spec = parse_spec(job.spec_json);
+    Spec spec = parse_stored_spec(job.spec_json);
     const int threads = job.threads > 0                  ? job.threads
                         : spec.numerics.threads > 0      ? spec.numerics.threads
                                                          : std::max(1, opt_.cores / std::max(1, opt_.workers));

@@ -141,8 +141,9 @@ void validate_model(const NumericsSpec& n) {
 
 }  // namespace
 
-Spec from_json_value(const json& j) {
+Spec from_json_value(const json& j, bool stored) {
   Spec s;
+  if (stored) s.geometry.base = "lattice";
   ObjectReader top(j, "");
   top.string("name", s.name);
   top.integer("seed", s.seed, 0, UINT64_MAX);
@@ -152,6 +153,7 @@ Spec from_json_value(const json& j) {
     r.number("Lx", s.geometry.Lx);
     r.optional_integer("N", s.geometry.N, 1, INT64_MAX);
     r.number("polydispersity", s.geometry.polydispersity);
+    r.string("base", s.geometry.base);
     r.refuse_unknown();
   }
   if (const json* m = top.object("material")) {
@@ -291,15 +293,23 @@ json parse_spec_document(const std::string& text) {
   }
 }
 
-Spec parse_spec(const std::string& json_text) {
+namespace {
+
+Spec parse_text(const std::string& json_text, bool stored) {
   json j;
   try {
     j = parse_spec_document(json_text);
   } catch (const json::parse_error& e) {
     throw SpecError("spec", std::string("malformed JSON: ") + e.what());
   }
-  return from_json_value(j);
+  return from_json_value(j, stored);
 }
+
+}  // namespace
+
+Spec parse_spec(const std::string& json_text) { return parse_text(json_text, false); }
+
+Spec parse_stored_spec(const std::string& json_text) { return parse_text(json_text, true); }
 
 json to_json_value(const Spec& s) {
   json j;
@@ -309,6 +319,9 @@ json to_json_value(const Spec& s) {
                    {"Lx", s.geometry.Lx},
                    {"N", grain_count(s)},
                    {"polydispersity", s.geometry.polydispersity}};
+  // the base appears only when it is the poured one: a lattice spec keeps the text, and the
+  // identity, it had before the field existed (parse_stored_spec reads the omission back)
+  if (s.geometry.base != "lattice") j["geometry"]["base"] = s.geometry.base;
   j["material"] = {{"kn", s.material.kn},
                    {"kt_over_kn", s.material.kt_over_kn},
                    {"en", s.material.en},
@@ -440,6 +453,8 @@ void validate(const Spec& s) {
   const auto& p = s.protocol;
   const auto& n = s.numerics;
   const auto& sm = s.sampling;
+  require(g.base == "poured" || g.base == "lattice", "geometry.base",
+          "must be \"poured\" (grains rained onto the floor, the paper's) or \"lattice\", got \"" + g.base + "\"");
   require(g.polydispersity >= 0 && g.polydispersity < 1, "geometry.polydispersity",
           "must be in [0, 1), got " + fmt(g.polydispersity));
   const double d_max = 1.0 + g.polydispersity;

@@ -17,6 +17,7 @@
 #include "checkpoint_support.hpp"
 #include "core/scenes.hpp"
 #include "chute/rng.hpp"
+#include "chute/scene/chute.hpp"
 
 extern char** environ;
 
@@ -196,7 +197,7 @@ TEST(CheckpointCli, InspectSummarisesAFileAndRefusesADamagedOne) {
   ASSERT_EQ(run_cli({"inspect", file.string()}, dir / "inspect.log"), 0);
   const std::string text = slurp(dir / "inspect.log");
   const chute::Spec parsed = chute::parse_spec(kSpec);
-  const std::int64_t base = chute::base_grain_count(parsed.geometry);
+  const std::int64_t base = chute::base_grain_count(parsed);
   const std::string grains = "N = " + std::to_string(200 + base) + " (200 mobile + " + std::to_string(base) + " base)";
   for (const std::string part : {"valid checkpoint", "ckpt_kill", "step 300", "phase     spinup", grains.c_str(),
                                  "contacts"}) {

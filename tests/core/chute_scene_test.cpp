@@ -15,7 +15,7 @@ TEST(ChuteScene, InitialPackingHasNoOverlapsAndRespectsTheWalls) {
   const ChuteScene s = build_chute(spec);
   const Particles& p = s.particles;
   ASSERT_EQ(p.n - p.n_frozen, 1500u);
-  ASSERT_EQ(static_cast<std::int64_t>(p.n_frozen), base_grain_count(spec.geometry));
+  ASSERT_EQ(static_cast<std::int64_t>(p.n_frozen), base_grain_count(spec));
   for (std::size_t i = 0; i < p.n; ++i) {
     EXPECT_GE(p.radius[i], 0.4);
     EXPECT_LE(p.radius[i], 0.6);
@@ -66,30 +66,77 @@ TEST(ChuteScene, ShortRunKeepsEveryGrainInsideTheWallsAndAboveTheBase) {
 }
 
 TEST(ChuteScene, BaseHasNoHoleTheSmallestGrainCanFallThrough) {
-  // A grain of radius r can cross z = 0 at (x, y) only if no base grain of radius R at
-  // horizontal distance h has h^2 < r^2 + 2 r R (its centre would overlap it there).
-  for (const char* json : {R"({"geometry": {"W": 5, "Lx": 10, "N": 600}})",
-                           R"({"geometry": {"W": 4, "Lx": 8, "N": 600}})",
-                           R"({"geometry": {"W": 2.5, "Lx": 6, "N": 300}})",
-                           R"({"geometry": {"W": 10, "Lx": 25.3, "N": 2000}})"}) {
-    const Spec spec = parse_spec(json);
-    const ChuteScene s = build_chute(spec);
-    const Particles& p = s.particles;
-    const double r = 0.5 * (1.0 - spec.geometry.polydispersity);
-    const double hw = 0.5 * spec.geometry.W;
-    int open_points = 0;
-    for (double x = 0; x < spec.geometry.Lx; x += 0.02) {
-      for (double y = -hw + r; y <= hw - r; y += 0.02) {
-        bool blocked = false;
-        for (std::size_t i = 0; i < p.n_frozen && !blocked; ++i) {
-          const double dx = s.box.wrap_dx(x - p.x[i]), dy = y - p.y[i];
-          blocked = dx * dx + dy * dy < r * r + 2 * r * p.radius[i];
+  // A grain falling through the base has to cross the level z = 1/2 of the base grains'
+  // centres (they sit at z = R in [0.4, 0.6]); with its centre there at (x, y) it overlaps a
+  // base grain of radius R at horizontal distance h if h^2 < (r + R)^2 - (1/2 - R)^2. If every
+  // (x, y) (at least r from the walls) is blocked so for the smallest radius r, nothing falls
+  // through.
+  for (const char* base : {"lattice", "poured"}) {
+    for (const char* geometry : {R"("W": 5, "Lx": 10, "N": 600)", R"("W": 4, "Lx": 8, "N": 600)",
+                                 R"("W": 2.5, "Lx": 6, "N": 300)", R"("W": 10, "Lx": 25.3, "N": 2000)"}) {
+      const std::string json = std::string(R"({"geometry": {)") + geometry + R"(, "base": ")" + base + "\"}}";
+      const Spec spec = parse_spec(json);
+      const ChuteScene s = build_chute(spec);
+      const Particles& p = s.particles;
+      const double r = 0.5 * (1.0 - spec.geometry.polydispersity);
+      const double hw = 0.5 * spec.geometry.W;
+      int open_points = 0;
+      for (double x = 0; x < spec.geometry.Lx; x += 0.02) {
+        for (double y = -hw + r; y <= hw - r; y += 0.02) {
+          bool blocked = false;
+          for (std::size_t i = 0; i < p.n_frozen && !blocked; ++i) {
+            const double dx = s.box.wrap_dx(x - p.x[i]), dy = y - p.y[i];
+            const double reach = r + p.radius[i], lift = 0.5 - p.radius[i];
+            blocked = dx * dx + dy * dy < reach * reach - lift * lift;
+          }
+          open_points += !blocked;
         }
-        open_points += !blocked;
       }
+      EXPECT_EQ(open_points, 0) << json;
     }
-    EXPECT_EQ(open_points, 0) << json;
   }
+}
+
+TEST(ChuteScene, PouredBaseIsARandomMonolayerOnTheFloorFixedByTheSeed) {
+  const Spec spec = parse_spec(R"({"seed": 3, "geometry": {"W": 5, "Lx": 10, "N": 600}})");
+  ASSERT_EQ(spec.geometry.base, "poured");
+  const ChuteScene a = build_chute(spec), b = build_chute(spec);
+  const PouredBase fresh = pour_base(spec.geometry, spec.seed);  // not from the cache
+  const Particles& p = a.particles;
+  ASSERT_EQ(p.n_frozen, fresh.grains.size());
+  EXPECT_EQ(static_cast<std::int64_t>(p.n_frozen), fresh.rained + fresh.fillers);
+  EXPECT_GT(fresh.drops, fresh.rained) << "some grains land on others and are not glued";
+  for (std::size_t i = 0; i < p.n_frozen; ++i) {
+    EXPECT_EQ(p.x[i], fresh.grains[i].x);
+    EXPECT_EQ(p.y[i], fresh.grains[i].y);
+    EXPECT_EQ(p.x[i], b.particles.x[i]);
+    EXPECT_EQ(p.z[i], p.radius[i]) << "every base grain touches z = 0";
+    EXPECT_GE(p.radius[i], 0.4);
+    EXPECT_LE(p.radius[i], 0.6);
+    EXPECT_LE(std::fabs(p.y[i]) + p.radius[i], 2.5 + 1e-12);
+  }
+  // rained grains lie side by side on the floor without overlapping; only gap fillers may
+  std::size_t overlapping = 0;
+  for (std::size_t i = 0; i < static_cast<std::size_t>(fresh.rained); ++i)
+    for (std::size_t j = i + 1; j < static_cast<std::size_t>(fresh.rained); ++j) {
+      const double dx = a.box.wrap_dx(p.x[i] - p.x[j]), dy = p.y[i] - p.y[j], dz = p.z[i] - p.z[j];
+      const double reach = p.radius[i] + p.radius[j];
+      overlapping += dx * dx + dy * dy + dz * dz < reach * reach * (1 - 1e-9);
+    }
+  EXPECT_EQ(overlapping, 0u);
+  EXPECT_LT(fresh.fillers, fresh.rained / 5) << "the rain covers most of the floor";
+  // no lattice: the x positions are not on a grid of spacing Lx / columns
+  const double sx = spec.geometry.Lx / base_columns(spec.geometry);
+  int on_grid = 0;
+  for (std::size_t i = 0; i < p.n_frozen; ++i) {
+    const double u = p.x[i] / (0.5 * sx);
+    on_grid += std::fabs(u - std::round(u)) < 0.3 / sx;
+  }
+  EXPECT_LT(on_grid, static_cast<int>(0.8 * static_cast<double>(p.n_frozen)));
+  // another seed pours another base
+  const Spec other = parse_spec(R"({"seed": 4, "geometry": {"W": 5, "Lx": 10, "N": 600}})");
+  EXPECT_NE(build_chute(other).particles.x[0], p.x[0]);
+  EXPECT_EQ(build_chute(spec).particles.vx[p.n - 1], p.vx[p.n - 1]);
 }
 
 // Run::execute advances the engine many steps per call (one team of threads each): every

@@ -33,8 +33,9 @@ using namespace chute;
 
 namespace {
 
-// 400 grains, spin-up, transient, sampling: about 12,000 steps.
-constexpr const char* kGoldenSpec = R"({"seed": 7, "geometry": {"W": 5, "Lx": 6, "N": 400}, "material": {"kn": 2e3},
+// 400 grains, spin-up, transient, sampling: about 12,000 steps. The base is named: the
+// digest predates geometry.base, whose default (the poured base) builds another scene.
+constexpr const char* kGoldenSpec = R"({"seed": 7, "geometry": {"W": 5, "Lx": 6, "N": 400, "base": "lattice"}, "material": {"kn": 2e3},
     "protocol": {"t_start": 5, "theta": 30, "t_transient_max": 20, "t_sample": 5, "steady_window": 1,
                  "steady_tol": 0.3},
     "sampling": {"every": 20}})";

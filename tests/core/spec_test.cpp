@@ -139,6 +139,29 @@ TEST(Spec, AutoModelFillsOnlyWhatTheSpecLeavesOut) {
   EXPECT_EQ(plain.material.kn, 5.6e6);
 }
 
+TEST(Spec, BaseDefaultsToThePouredOneAndIsValidated) {
+  EXPECT_EQ(parse_spec("{}").geometry.base, "poured");
+  EXPECT_EQ(parse_spec(R"({"geometry": {"base": "lattice"}})").geometry.base, "lattice");
+  EXPECT_EQ(refused_field(R"({"geometry": {"base": "random"}})"), "geometry.base");
+  EXPECT_EQ(refused_field(R"({"geometry": {"base": 1}})"), "geometry.base");
+}
+
+TEST(Spec, LatticeBaseKeepsTheCanonicalTextOfSpecsWrittenBeforeTheField) {
+  // the canonical form leaves a lattice base out (the text, hence the hash and job id, of
+  // every spec stored before geometry.base existed) and writes a poured one
+  const Spec lattice = parse_spec(R"({"geometry": {"W": 5, "base": "lattice"}})");
+  const std::string text = spec_to_json(lattice);
+  EXPECT_EQ(text.find("\"base\""), std::string::npos) << text;
+  EXPECT_EQ(parse_stored_spec(text).geometry.base, "lattice");
+  EXPECT_EQ(spec_to_json(parse_stored_spec(text)), text) << "a stored lattice spec round-trips";
+  const Spec poured = parse_spec(R"({"geometry": {"W": 5}})");
+  const std::string ptext = spec_to_json(poured);
+  EXPECT_NE(ptext.find("\"base\":\"poured\""), std::string::npos) << ptext;
+  EXPECT_NE(ptext, text) << "the two bases are two jobs";
+  EXPECT_EQ(parse_spec(ptext).geometry.base, "poured");
+  EXPECT_EQ(parse_stored_spec(ptext).geometry.base, "poured");
+}
+
 TEST(Spec, AutoModelOptionsAreValidated) {
   EXPECT_EQ(refused_field(R"({"numerics": {"model": "fast"}})"), "numerics.model");
   EXPECT_EQ(refused_field(R"({"numerics": {"model": 3}})"), "numerics.model");

@@ -14,6 +14,10 @@ struct GeometrySpec {
   double Lx = 25.3;                 ///< periodic length [d]
   std::optional<std::int64_t> N;    ///< mobile grains; default: a bed about 40 d deep
   double polydispersity = 0.2;      ///< diameters uniform in [1 - p, 1 + p], 0 <= p < 1
+  /// The bumpy base: "poured" (the paper's: grains rained onto z = 0, those touching it
+  /// glued; a random base, deterministic from the seed) or "lattice" (a jittered triangular
+  /// lattice, the only base before this field existed). See scene/chute.hpp.
+  std::string base = "poured";
 };
 
 struct MaterialSpec {
@@ -104,6 +108,12 @@ AutoNumerics auto_numerics(double tolerance);
 
 /// Parses and validates a JSON spec; throws SpecError.
 Spec parse_spec(const std::string& json_text);
+/// Parses a canonical spec this program stored (a job's spec, a checkpoint's, a run
+/// directory's): like parse_spec, except that an omitted geometry.base is the lattice. The
+/// canonical form leaves a lattice base out, so that every spec written before the field
+/// existed keeps its text and its identity (hash, job id); a document typed by a user
+/// without the field gets the paper's poured base.
+Spec parse_stored_spec(const std::string& json_text);
 /// Checks every value; throws SpecError for the first bad field.
 void validate(const Spec& spec);
 /// The spec as canonical JSON with every default filled in.
@@ -113,6 +123,9 @@ std::string spec_to_json(const Spec& spec);
 double smallest_contact_duration(const Spec& spec);  ///< t_c of the two smallest grains
 double time_step(const Spec& spec);                  ///< dt = dt_over_tc * t_c
 std::int64_t default_grain_count(const GeometrySpec& g);
+/// Base grains of the lattice base (geometry.base "lattice"); also the bound used by
+/// validate() for either base (a poured base holds about as many). The exact count of a
+/// poured base is chute::base_grain_count(const Spec&) in scene/chute.hpp.
 std::int64_t base_grain_count(const GeometrySpec& g);
 int base_columns(const GeometrySpec& g);  ///< base grains along x
 int base_rows(const GeometrySpec& g);     ///< rows of base grains across the gap

@@ -3,6 +3,7 @@
 #include "chute/io/checkpoint.hpp"
 
 #include "chute/io/atomic_file.hpp"
+#include "chute/scene/chute.hpp"
 
 #include <fcntl.h>
 #include <hdf5.h>
@@ -709,7 +710,7 @@ void read_contents(Reader& r, hid_t file, Checkpoint& ck, std::optional<std::uin
     r.fail(C::checksum, "/spec/hash does not match /spec/json");
   }
   try {
-    ck.spec = parse_spec(ck.spec_json);
+    ck.spec = parse_stored_spec(ck.spec_json);
   } catch (const SpecError& e) {
     r.fail(C::inconsistent, std::string("the stored spec is not valid here: ") + e.what());
   }
@@ -725,7 +726,7 @@ void read_contents(Reader& r, hid_t file, Checkpoint& ck, std::optional<std::uin
   RunState& s = ck.state;
   const std::uint64_t n64 = r.scalar<std::uint64_t>("/state/n_grains");
   const std::uint64_t nf64 = r.scalar<std::uint64_t>("/state/n_frozen");
-  const std::uint64_t base = static_cast<std::uint64_t>(base_grain_count(ck.spec.geometry));
+  const std::uint64_t base = static_cast<std::uint64_t>(base_grain_count(ck.spec));
   const std::uint64_t mobile = static_cast<std::uint64_t>(grain_count(ck.spec));
   if (nf64 != base || n64 != base + mobile) {
     r.fail(C::inconsistent, "holds " + std::to_string(n64) + " grains (" + std::to_string(nf64) +

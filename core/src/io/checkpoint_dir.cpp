@@ -85,7 +85,7 @@ std::optional<Spec> read_directory_spec(const fs::path& dir) {
   if (!in) return std::nullopt;
   std::ostringstream ss;
   ss << in.rdbuf();
-  return parse_spec(ss.str());
+  return parse_stored_spec(ss.str());
 }
 
 namespace {
