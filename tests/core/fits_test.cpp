@@ -142,6 +142,155 @@ TEST(Fits, SyntheticProfilesWithNoiseRecoverTheirParametersWithinUncertainty) {
   EXPECT_EQ(f.regime, "I");  // l/W = 0.4
 }
 
+// Contacts with a kink: ln Nc = ln Nk + b (nu - nu_k), b = b_below under the kink, b_above over it.
+struct Contacts {
+  double nu_k = 0.54, Nk = 0.06, b_below = 10, b_above = 60, wall = 0.3, interior = 0.62 / 0.6;
+  double Nc(double nu) const { return Nk * std::exp((nu < nu_k ? b_below : b_above) * (nu - nu_k)); }
+};
+
+TEST(Fits, PaperEstimatorsOnSyntheticProfilesRecoverTheirKnownValuesWithinUncertainty) {
+  const Truth t;
+  const Contacts c;
+  const double W = 10;
+  Synthetic s = make(t, W, 0.002, 0.01, 7);
+  // contact numbers (1% noise), sidewall contacts, the interior cells' nu and the flux
+  std::mt19937_64 rng(8);
+  std::normal_distribution<double> g(0, 1);
+  auto fill = [&](FlowProfile& f, double noise) {
+    const std::size_t n = f.z.size();
+    f.Nc.assign(n, 0);
+    f.Nc_wall.assign(n, c.wall);
+    f.nu_interior.assign(n, 0);
+    f.phi.assign(n, 0);
+    for (std::size_t k = 0; k < n; ++k) {
+      f.Nc[k] = c.Nc(t.nu(f.z[k])) * (1 + noise * g(rng));
+      f.nu_interior[k] = c.interior * f.nu[k];
+      f.phi[k] = f.nu[k] * f.vx[k];
+    }
+  };
+  fill(s.total, 0.003);
+  for (auto& b : s.blocks) fill(b, 0.01);
+  const FlowScalars f = analyse_flow(s.total, s.blocks, s.side, s.side_blocks, W);
+
+  expect_recovered(f.V_at_minus_half_l, t.v(t.z0 + 0.5 * t.l), 0.05, "V_at_minus_half_l");
+  expect_recovered(f.nu0_interior, c.interior * t.nu0, 0.005, "nu0_interior");
+  expect_recovered(f.nu_kink, c.nu_k, 0.01, "nu_kink");
+  expect_recovered(f.Nc_kink, c.Nk, 0.01, "Nc_kink");
+  // the plateau: the mass-weighted mean below depth 2 l (nu within 0.1% of nu0 there)
+  double m = 0, mn = 0;
+  for (double z = 0.5 * 0.25; z < 40; z += 0.25) {
+    if (z >= 3.0 && z <= t.z0 - 2 * t.l) {
+      m += t.nu(z);
+      mn += t.nu(z) * c.Nc(t.nu(z));
+    }
+  }
+  const double plateau = mn / m;
+  expect_recovered(f.Nc_plateau, plateau, 0.01, "Nc_plateau");
+  expect_recovered(f.Nc_plateau_with_walls, plateau + c.wall, 0.01, "Nc_plateau_with_walls");
+  // half height: nu where Nc = plateau/2 (above the kink), then the depth of that nu
+  const double nu_half = c.nu_k + std::log(0.5 * plateau / c.Nk) / c.b_above;
+  const double depth_half = 0.5 * t.l * std::atanh(2 * nu_half / t.nu0 - 1);
+  expect_recovered(f.depth_Nc_half, depth_half, 0.05, "depth_Nc_half");
+  EXPECT_GT(f.depth_Nc_half.value, 0.5 * t.l) << "N_c rises deeper than nu";
+  // flux outside depths [-l/2, l/2], by quadrature of nu v
+  double all = 0, inside = 0;
+  for (double z = 0; z < 40; z += 0.001) {
+    const double phi = t.nu(z + 0.0005) * t.v(z + 0.0005) * 0.001;
+    all += phi;
+    if (std::fabs(z + 0.0005 - t.z0) <= 0.5 * t.l) inside += phi;
+  }
+  ASSERT_TRUE(f.flux_outside_flowing_zone.ok()) << f.flux_outside_flowing_zone.reason;
+  EXPECT_NEAR(f.flux_outside_flowing_zone.value, 1 - inside / all,
+              4 * f.flux_outside_flowing_zone.uncertainty + 0.005);
+  expect_recovered(f.lambda_equal_weights, t.lambda(), 0.05, "lambda_equal_weights");
+  ASSERT_TRUE(f.v_s_over_V_max.ok()) << f.v_s_over_V_max.reason;
+  EXPECT_NEAR(f.v_s_over_V_max.value, f.v_s.value / f.V_max.value, 1e-12);
+  EXPECT_TRUE(std::isfinite(f.v_s_over_V_max.uncertainty));
+}
+
+TEST(Fits, KinkOfTwoLinesIsFoundBetweenThePoints) {
+  std::vector<double> x, y;
+  for (int i = 0; i < 30; ++i) {
+    x.push_back(0.3 + 0.01 * i);
+    y.push_back(x.back() < 0.47 ? -3 + 2 * (x.back() - 0.47) : -3 + 40 * (x.back() - 0.47));
+  }
+  const KinkFit k = fit_kink(x, y);
+  ASSERT_TRUE(k.ok) << k.reason;
+  EXPECT_NEAR(k.x_kink, 0.47, 1e-3);
+  EXPECT_NEAR(k.y_kink, -3, 1e-3);
+  EXPECT_NEAR(k.slope_below, 2, 1e-2);
+  EXPECT_NEAR(k.slope_above, 40, 1e-1);
+  EXPECT_FALSE(fit_kink({0.1, 0.2, 0.3}, {1, 2, 3}).ok);
+}
+
+TEST(Fits, DeltaVxThatTheBlocksDoNotPinDownIsNullWithTheReason) {
+  // W = 5 with a sidewall length far beyond W/2 and noisy blocks: the cosh shape is almost a
+  // parabola, each block's Delta_vx lands anywhere
+  Truth t;
+  t.D = 6;
+  const double W = 5;
+  const Synthetic s = make(t, W, 0.002, 0.03, 11);
+  const FlowScalars f = analyse_flow(s.total, s.blocks, s.side, s.side_blocks, W);
+  ASSERT_TRUE(f.v_s.ok()) << f.v_s.reason;
+  EXPECT_FALSE(f.Delta_vx.ok());
+  EXPECT_TRUE(f.Delta_vx.reason.find("ill-conditioned") != std::string::npos ||
+              f.Delta_vx.reason.find("parabola") != std::string::npos)
+      << f.Delta_vx.reason;
+  // a well-resolved wall layer stays a measurement
+  const Truth sharp;
+  const Synthetic r = make(sharp, 10, 0.002, 0.01, 12);
+  const FlowScalars g = analyse_flow(r.total, r.blocks, r.side, r.side_blocks, 10);
+  ASSERT_TRUE(g.Delta_vx.ok()) << g.Delta_vx.reason;
+  EXPECT_LE(g.Delta_vx.uncertainty, 0.5 * g.Delta_vx.value);
+}
+
+TEST(Fits, SavitzkyGolayKeepsACubicAndSmoothsNoise) {
+  std::vector<double> cubic, noisy;
+  std::mt19937_64 rng(5);
+  std::normal_distribution<double> g(0, 0.01);
+  for (int i = 0; i < 100; ++i) {
+    const double x = 0.1 * i;
+    cubic.push_back(0.2 + 0.1 * x - 0.03 * x * x + 0.002 * x * x * x);
+    noisy.push_back(0.5 + g(rng));
+  }
+  const std::vector<double> s = savitzky_golay(cubic, 41, 3);
+  for (int i = 0; i < 100; ++i) EXPECT_NEAR(s[i], cubic[i], 1e-9) << i << " (edges included)";
+  const std::vector<double> n = savitzky_golay(noisy, 41, 3);
+  double var_in = 0, var_out = 0;
+  for (int i = 20; i < 80; ++i) {
+    var_in += (noisy[i] - 0.5) * (noisy[i] - 0.5);
+    var_out += (n[i] - 0.5) * (n[i] - 0.5);
+  }
+  EXPECT_LT(var_out, 0.15 * var_in) << "a 41-point cubic keeps about a tenth of white noise";
+}
+
+TEST(Fits, WallLayerOfTheVolumeFractionIsWhereItHasRisenNinetyPercent) {
+  // 0.1 d bins across W = 20: nu = nu_c - (nu_c - nu_w) (1 - x/L)^3 within L = 5 d of each wall
+  // (x the distance from it), then flat; the rise is 90% done near x = L (1 - 0.1^(1/3)). On top,
+  // the wall layering: an oscillation of period 0.9 d decaying over 1 d, which the smoothing
+  // (window 4 d, degree 3) has to remove.
+  const double W = 20, L = 5, nu_c = 0.6, nu_w = 0.45;
+  std::vector<double> y, nu, layered;
+  for (int j = 0; j < 200; ++j) {
+    y.push_back(-0.5 * W + 0.05 + 0.1 * j);
+    const double x = 0.5 * W - std::fabs(y.back());
+    const double rise = x < L ? std::pow(1 - x / L, 3) : 0.0;
+    nu.push_back(nu_c - (nu_c - nu_w) * rise);
+    layered.push_back(nu.back() + 0.05 * std::cos(2 * M_PI * x / 0.9) * std::exp(-x));
+  }
+  // the rise is measured from the wall-most cell, at x = 0.05
+  const double truth = L - (L - 0.05) * std::cbrt(0.1);
+  const WallLayer smooth = fit_wall_layer(y, nu, W);
+  ASSERT_TRUE(smooth.ok) << smooth.reason;
+  EXPECT_NEAR(smooth.delta, truth, 0.02);
+  EXPECT_NEAR(smooth.nu_centre, nu_c, 1e-6);
+  const WallLayer wl = fit_wall_layer(y, layered, W);
+  ASSERT_TRUE(wl.ok) << wl.reason;
+  EXPECT_NEAR(wl.delta, truth, 0.25);
+  // no depletion at the walls: no layer to report
+  EXPECT_FALSE(fit_wall_layer(y, std::vector<double>(200, 0.6), W).ok);
+}
+
 TEST(Fits, VmaxIsTheTopOfTheDenseFlow) {
   // v increases up to the dilute cut (nu = 0.05 nu0), so V_max is v there
   Truth t;

@@ -136,7 +136,16 @@ TEST(MeasureProfiles, RigidShearWithThermalNoiseGivesTemperatureEqualToNoiseVari
     EXPECT_NEAR(d.vx[k], gammadot * d.z[k], 0.02) << "slab " << k;
     for (int j = 1; j < 5; ++j) {
       EXPECT_NEAR(d.t_T[k * 6 + j], (var[0] + var[1] + var[2]) / 3, 0.1 * var[0]) << k << " " << j;
+      EXPECT_NEAR(d.t_Txx[k * 6 + j], var[0], 0.1 * var[0]) << k << " " << j;
+      EXPECT_NEAR(d.t_Tyy[k * 6 + j], var[1], 0.1 * var[1]) << k << " " << j;
     }
+    // the paper's slab temperature removes the vertical shear but keeps the transverse
+    // profile s y of the mean: T_xx gains s^2 Var(y), y uniform over a width W - 1
+    const double transverse = s * s * (W - 1) * (W - 1) / 12.0;
+    EXPECT_NEAR(d.Txx_slab[k], var[0] + transverse, 0.05 * (var[0] + transverse)) << "slab " << k;
+    EXPECT_NEAR(d.Tyy_slab[k], var[1], 0.05 * var[1]) << "slab " << k;
+    EXPECT_NEAR(d.Tzz_slab[k], var[2], 0.05 * var[2]) << "slab " << k;
+    EXPECT_NEAR(d.T_slab[k], (d.Txx_slab[k] + d.Tyy_slab[k] + d.Tzz_slab[k]) / 3, 1e-12) << "slab " << k;
   }
 }
 

@@ -58,6 +58,36 @@ ProfileSampler sampled_lattice() {
   return sampler;
 }
 
+TEST(MeasureResults, WallCellsGiveTheSlidingVelocityAndTheRollingOfTheGrainsAgainstTheWalls) {
+  // the grains of the outer columns roll on the walls: w_z = -v_x / R on the left wall,
+  // +v_x / R on the right one (R = d/2), so the contact point is at rest
+  Simulation sim = lattice_sim();
+  EngineState st = sim.export_state();
+  Particles& p = st.particles;
+  for (std::size_t i = 0; i < p.n; ++i) {
+    if (p.y[i] < -1.0) p.wz[i] = -p.vx[i] / 0.5;
+    if (p.y[i] > 1.0) p.wz[i] = p.vx[i] / 0.5;
+  }
+  sim.restore(st);
+  ProfileSampler sampler(small_config());
+  sampler.begin(sim);
+  for (int s = 0; s < 8; ++s) sampler.sample(sim);
+  sampler.finish();
+  const json j = json::parse(profiles_json(sampler, small_spec(), false));
+  const json& pr = j.at("profiles");
+  int checked = 0;
+  for (std::size_t k = 0; k < pr.at("z").size(); ++k) {
+    if (!pr.at("vx")[k].is_number() || !(pr.at("vx")[k].get<double>() > 0.01)) continue;
+    EXPECT_NEAR(pr.at("vx_wall")[k].get<double>(), pr.at("vx")[k].get<double>(), 1e-12) << "slab " << k;
+    EXPECT_NEAR(pr.at("wall_rolling")[k].get<double>(), 1.0, 1e-12) << "slab " << k;
+    EXPECT_NEAR(pr.at("wz_wall_left")[k].get<double>(), -pr.at("wz_wall_right")[k].get<double>(), 1e-12);
+    ++checked;
+  }
+  EXPECT_GT(checked, 4);
+  EXPECT_TRUE(j.at("scalars").contains("v_s_wall_cells"));
+  EXPECT_TRUE(j.at("scalars").contains("wall_rolling_creep"));
+}
+
 TEST(MeasureResults, RunWithoutSamplingPeriodGivesNullProfilesAndReasons) {
   ProfileSampler sampler(small_config());
   const json j = json::parse(profiles_json(sampler, small_spec(), false));
@@ -119,7 +149,7 @@ TEST(MeasureResults, CsvHasOneRowPerSlabAndPerCell) {
   EXPECT_EQ(header.rfind("z,depth,", 0), 0u) << header;
   EXPECT_NE(header.find(",nu,"), std::string::npos) << header;
   EXPECT_EQ(lines((dir / "transverse.csv").string(), header), nz * ny + 1);
-  EXPECT_EQ(header, "y,z,depth,nu,vx,T,wz");
+  EXPECT_EQ(header, "y,z,depth,nu,vx,T,wz,Txx,Tyy,Tzz");
   EXPECT_EQ(lines((dir / "scalars.csv").string(), header), j["scalars"].size() + 1);
   std::filesystem::remove_all(dir);
 }

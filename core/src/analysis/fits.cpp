@@ -375,11 +375,178 @@ CoshFit fit_sidewall(const std::vector<double>& y, const std::vector<double>& vx
   return fit;
 }
 
+double interpolate(const std::vector<double>& z, const std::vector<double>& v, double zq) {
+  for (std::size_t k = 0; k + 1 < z.size() && k + 1 < v.size(); ++k) {
+    if (zq >= z[k] && zq <= z[k + 1]) {
+      if (!finite(v[k]) || !finite(v[k + 1])) return kNaN;
+      const double t = (zq - z[k]) / (z[k + 1] - z[k]);
+      return (1.0 - t) * v[k] + t * v[k + 1];
+    }
+  }
+  return kNaN;
+}
+
+std::vector<double> savitzky_golay(const std::vector<double>& v, int window, int degree) {
+  const int n = static_cast<int>(v.size());
+  std::vector<double> out(v.size(), kNaN);
+  if (n == 0) return out;
+  window = std::min(window, n % 2 == 1 ? n : n - 1);
+  if (window < 1) window = 1;
+  degree = std::clamp(degree, 0, window - 1);
+  const int half = window / 2;
+  // the polynomial fitted over points [lo, lo + window), evaluated at point k
+  auto fit_at = [&](int lo, int k) {
+    const int m = degree + 1;
+    Eigen::MatrixXd A = Eigen::MatrixXd::Zero(m, m);
+    Eigen::VectorXd b = Eigen::VectorXd::Zero(m);
+    const int c = lo + half;
+    int used = 0;
+    for (int i = lo; i < lo + window && i < n; ++i) {
+      if (!finite(v[i])) continue;
+      Eigen::VectorXd p(m);
+      const double u = static_cast<double>(i - c) / std::max(1, half);
+      p[0] = 1.0;
+      for (int e = 1; e < m; ++e) p[e] = p[e - 1] * u;
+      A += p * p.transpose();
+      b += v[i] * p;
+      ++used;
+    }
+    if (used < m) return kNaN;
+    const Eigen::VectorXd coef = A.ldlt().solve(b);
+    const double u = static_cast<double>(k - c) / std::max(1, half);
+    double r = 0, pw = 1;
+    for (int e = 0; e < m; ++e, pw *= u) r += coef[e] * pw;
+    return finite(r) ? r : kNaN;
+  };
+  for (int k = 0; k < n; ++k) {
+    const int lo = std::clamp(k - half, 0, std::max(0, n - window));
+    out[k] = fit_at(lo, k);
+  }
+  return out;
+}
+
+WallLayer fit_wall_layer(const std::vector<double>& y, const std::vector<double>& nu, double W) {
+  WallLayer f;
+  const int n = static_cast<int>(std::min(y.size(), nu.size()));
+  if (n < 5) {
+    f.reason = "fewer than 5 transverse cells";
+    return f;
+  }
+  const double dy = (y[n - 1] - y[0]) / (n - 1);
+  int window = static_cast<int>(std::lround(4.0 / dy));
+  if (window % 2 == 0) ++window;
+  window = std::max(window, 5);
+  const std::vector<double> s = savitzky_golay(nu, window, 3);
+  // the centre: the one or two points nearest y = 0
+  double centre = 0;
+  int nc = 0;
+  for (int j = 0; j < n; ++j) {
+    if (std::fabs(y[j]) <= 0.5 * dy + 1e-9 && finite(s[j])) {
+      centre += s[j];
+      ++nc;
+    }
+  }
+  if (nc == 0 || !finite(s[0]) || !finite(s[n - 1])) {
+    f.reason = "no smoothed volume fraction at the centre or at a wall";
+    return f;
+  }
+  centre /= nc;
+  double total = 0, wall_sum = 0;
+  for (int side = 0; side < 2; ++side) {
+    const double wall = side == 0 ? s[0] : s[n - 1];
+    wall_sum += wall;
+    if (!(centre - wall > 1e-6 * std::fabs(centre))) {
+      f.reason = "the smoothed volume fraction is not lower at the wall than at the centre";
+      return f;
+    }
+    const double level = wall + 0.9 * (centre - wall);
+    double dist = kNaN;
+    for (int i = 0; i < n / 2 + 1; ++i) {
+      const int j = side == 0 ? i : n - 1 - i;
+      const int jp = side == 0 ? j - 1 : j + 1;
+      if (finite(s[j]) && s[j] >= level) {
+        const double wall_y = side == 0 ? -0.5 * W : 0.5 * W;
+        double yc = y[j];
+        if (i > 0 && finite(s[jp]) && s[j] > s[jp]) yc = y[jp] + (level - s[jp]) / (s[j] - s[jp]) * (y[j] - y[jp]);
+        dist = std::fabs(yc - wall_y);
+        break;
+      }
+    }
+    if (!finite(dist)) {
+      f.reason = "the smoothed volume fraction does not reach the centre's value";
+      return f;
+    }
+    total += dist;
+  }
+  f.ok = true;
+  f.delta = 0.5 * total;
+  f.nu_wall = 0.5 * wall_sum;
+  f.nu_centre = centre;
+  return f;
+}
+
+KinkFit fit_kink(const std::vector<double>& x_in, const std::vector<double>& y_in) {
+  KinkFit fit;
+  std::vector<std::pair<double, double>> pts;
+  for (std::size_t i = 0; i < x_in.size() && i < y_in.size(); ++i) {
+    if (finite(x_in[i]) && finite(y_in[i])) pts.emplace_back(x_in[i], y_in[i]);
+  }
+  std::sort(pts.begin(), pts.end());
+  const int n = static_cast<int>(pts.size());
+  if (n < 6) {
+    fit.reason = "fewer than 6 points (3 each side of the kink)";
+    return fit;
+  }
+  // for a kink at c the model y = a + b1 min(x - c, 0) + b2 max(x - c, 0) is linear
+  auto solve = [&](double c, Eigen::Vector3d& coef) {
+    Eigen::Matrix3d A = Eigen::Matrix3d::Zero();
+    Eigen::Vector3d r = Eigen::Vector3d::Zero();
+    for (const auto& [x, y] : pts) {
+      const Eigen::Vector3d b(1.0, std::min(x - c, 0.0), std::max(x - c, 0.0));
+      A += b * b.transpose();
+      r += y * b;
+    }
+    coef = A.ldlt().solve(r);
+    double cost = 0;
+    for (const auto& [x, y] : pts) {
+      const double e = coef[0] + coef[1] * std::min(x - c, 0.0) + coef[2] * std::max(x - c, 0.0) - y;
+      cost += e * e;
+    }
+    return coef.allFinite() ? cost : kNaN;
+  };
+  double best_cost = kNaN, best_c = kNaN;
+  Eigen::Vector3d coef;
+  for (int i = 2; i + 3 < n; ++i) {  // c between points i and i + 1: >= 3 each side
+    const double lo = pts[i].first, hi = pts[i + 1].first;
+    for (int s = 0; s <= 20; ++s) {
+      const double c = lo + (hi - lo) * s / 20.0;
+      const double cost = solve(c, coef);
+      if (finite(cost) && !(cost >= best_cost)) {
+        best_cost = cost;
+        best_c = c;
+      }
+    }
+  }
+  if (!finite(best_c)) {
+    fit.reason = "points all at one x";
+    return fit;
+  }
+  solve(best_c, coef);
+  fit.ok = true;
+  fit.x_kink = best_c;
+  fit.y_kink = coef[0];
+  fit.slope_below = coef[1];
+  fit.slope_above = coef[2];
+  return fit;
+}
+
 namespace {
 
 enum Index {
   iNu0, iZ0, iL, iH, iVmax, iGd, iDepthI, iVi, iLambda, iVs, iVc, iDelta, iKappa, iVmaxS,
-  iLW, iHL, iNcCreep, iWyRatio, kCount
+  iLW, iHL, iNcCreep, iWyRatio,
+  iVHalfL, iNu0Int, iNcPlat, iNcPlatW, iNcHalf, iNuKink, iNcKink, iFluxOut, iLambdaEq, iVsVmax,
+  kCount
 };
 
 struct Estimate {
@@ -448,6 +615,39 @@ Estimate estimate(const FlowProfile& P, const SidewallProfile& S, double W, cons
     if (use[k] && finite(vs[k]) && !(vs[k] <= e.v[iVmax])) e.v[iVmax] = vs[k];
   }
   if (!finite(e.v[iVmax])) e.fail(iVmax, "no slab dense enough for V_max");
+  e.v[iVHalfL] = interpolate(P.z, P.vx, tf.z0 + 0.5 * tf.l);
+  if (!finite(e.v[iVHalfL])) e.fail(iVHalfL, "depth -l/2 lies outside the slabs with grains");
+
+  // nu0 away from the wall layers
+  if (!P.nu_interior.empty()) {
+    const TanhFit ti = fit_volume_fraction(P.z, P.nu_interior, z_min);
+    if (ti.ok) {
+      e.v[iNu0Int] = ti.nu0;
+    } else {
+      e.fail(iNu0Int, "volume-fraction fit of the interior cells failed: " + ti.reason);
+    }
+  } else {
+    e.fail(iNu0Int, "no transverse cell lies more than 2 d from both walls");
+  }
+
+  // flux outside the flowing zone [-l/2, l/2]
+  if (!P.phi.empty()) {
+    double all = 0, inside = 0;
+    for (std::size_t k = 0; k < n; ++k) {
+      if (!finite(P.phi[k])) continue;
+      const double lo = std::max(P.z[k] - 0.5 * dz, tf.z0 - 0.5 * tf.l);
+      const double hi = std::min(P.z[k] + 0.5 * dz, tf.z0 + 0.5 * tf.l);
+      all += P.phi[k] * dz;
+      if (hi > lo) inside += P.phi[k] * (hi - lo);
+    }
+    if (all > 0) {
+      e.v[iFluxOut] = 1.0 - inside / all;
+    } else {
+      e.fail(iFluxOut, "no downstream flux");
+    }
+  } else {
+    e.fail(iFluxOut, "no flux-density profile");
+  }
   e.v[iVmaxS] = e.v[iVmax] / (std::sqrt(W) * tf.l);
   if (!finite(e.v[iVmaxS])) e.fail(iVmaxS, e.why[iVmax]);
 
@@ -484,6 +684,60 @@ Estimate estimate(const FlowProfile& P, const SidewallProfile& S, double W, cons
   } else {
     e.fail(iLambda, "creep fit failed: " + cf.reason);
   }
+  const CreepFit ce = fit_creep(P.z, P.vx, {}, win.creep_slabs);
+  if (ce.ok) {
+    e.v[iLambdaEq] = ce.lambda;
+  } else {
+    e.fail(iLambdaEq, "creep fit failed: " + ce.reason);
+  }
+
+  // contact numbers: the plateau below depth 2 l, its half height, the N_c(nu) kink
+  {
+    double w = 0, s1 = 0, s2 = 0;
+    for (std::size_t k = 0; k < n && !P.Nc.empty(); ++k) {
+      if (P.z[k] >= z_min && P.z[k] <= tf.z0 - 2.0 * tf.l && finite(P.Nc[k]) && P.mass[k] > 0) {
+        w += P.mass[k];
+        s1 += P.mass[k] * P.Nc[k];
+        const double nw = k < P.Nc_wall.size() && finite(P.Nc_wall[k]) ? P.Nc_wall[k] : kNaN;
+        s2 += P.mass[k] * (P.Nc[k] + nw);
+      }
+    }
+    if (w > 0) {
+      e.v[iNcPlat] = s1 / w;
+      e.v[iNcPlatW] = s2 / w;
+      if (!finite(e.v[iNcPlatW])) e.fail(iNcPlatW, "no sidewall-contact profile");
+      const double half = 0.5 * e.v[iNcPlat];
+      for (int k = static_cast<int>(n) - 2; k >= 0; --k) {
+        if (P.z[k] < z_min) break;
+        if (!(P.nu[k] >= opt.dilute_cut * tf.nu0)) continue;  // a few grains high up
+        if (finite(P.Nc[k]) && P.Nc[k] >= half) {
+          const double a = P.Nc[k], b = finite(P.Nc[k + 1]) ? P.Nc[k + 1] : 0.0;
+          const double zh = a > b ? P.z[k] + (a - half) / (a - b) * (P.z[k + 1] - P.z[k]) : P.z[k];
+          e.v[iNcHalf] = tf.z0 - zh;
+          break;
+        }
+      }
+      if (!finite(e.v[iNcHalf])) e.fail(iNcHalf, "N_c never reaches half its plateau above the base");
+    } else {
+      const std::string why = "no slab with contacts deeper than 2 l above the base";
+      for (int i : {iNcPlat, iNcPlatW, iNcHalf}) e.fail(i, why);
+    }
+    std::vector<double> kx, ky;
+    for (std::size_t k = 0; k < n && !P.Nc.empty(); ++k) {
+      if (P.z[k] >= z_min && P.nu[k] >= opt.dilute_cut * tf.nu0 && finite(P.Nc[k]) && P.Nc[k] > 0) {
+        kx.push_back(P.nu[k]);
+        ky.push_back(std::log(P.Nc[k]));
+      }
+    }
+    const KinkFit kf = fit_kink(kx, ky);
+    if (kf.ok) {
+      e.v[iNuKink] = kf.x_kink;
+      e.v[iNcKink] = std::exp(kf.y_kink);
+    } else {
+      for (int i : {iNuKink, iNcKink}) e.fail(i, "N_c(nu) kink fit failed: " + kf.reason);
+    }
+  }
+
   double nc_w = 0, nc_s = 0;
   for (std::size_t k = 0; k < n && !P.Nc.empty(); ++k) {
     if (P.z[k] >= win.creep_lo && P.z[k] <= win.creep_hi && finite(P.Nc[k]) && P.mass[k] > 0) {
@@ -537,6 +791,8 @@ Estimate estimate(const FlowProfile& P, const SidewallProfile& S, double W, cons
   } else {
     for (int i : {iVs, iVc, iDelta}) e.fail(i, "sidewall fit failed: " + cof.reason);
   }
+  e.v[iVsVmax] = e.v[iVs] / e.v[iVmax];
+  if (!finite(e.v[iVsVmax])) e.fail(iVsVmax, !e.why[iVs].empty() ? e.why[iVs] : e.why[iVmax]);
   return e;
 }
 
@@ -568,9 +824,13 @@ FlowScalars analyse_flow(const FlowProfile& total, const std::vector<FlowProfile
   Scalar* slots[kCount] = {&out.nu0, &out.z0, &out.l, &out.h, &out.V_max, &out.gammadot,
                            &out.depth_inflection, &out.v_inflection, &out.lambda, &out.v_s,
                            &out.v_centre, &out.Delta_vx, &out.kappa, &out.V_max_scaled,
-                           &out.l_over_W, &out.h_over_l, &out.Nc_creep, &out.wy_over_half_gammadot};
+                           &out.l_over_W, &out.h_over_l, &out.Nc_creep, &out.wy_over_half_gammadot,
+                           &out.V_at_minus_half_l, &out.nu0_interior, &out.Nc_plateau,
+                           &out.Nc_plateau_with_walls, &out.depth_Nc_half, &out.nu_kink, &out.Nc_kink,
+                           &out.flux_outside_flowing_zone, &out.lambda_equal_weights, &out.v_s_over_V_max};
   const char* units[kCount] = {"1", "d", "d", "d", "sqrt(gd)", "sqrt(g/d)", "d", "sqrt(gd)", "d",
-                               "sqrt(gd)", "sqrt(gd)", "d", "1", "1", "1", "1", "1", "1"};
+                               "sqrt(gd)", "sqrt(gd)", "d", "1", "1", "1", "1", "1", "1",
+                               "sqrt(gd)", "1", "1", "1", "d", "1", "1", "1", "d", "1"};
   for (int i = 0; i < kCount; ++i) {
     Scalar& s = *slots[i];
     s.unit = units[i];
@@ -593,6 +853,18 @@ FlowScalars analyse_flow(const FlowProfile& total, const std::vector<FlowProfile
     } else {
       s.uncertainty = block_standard_error(a);
     }
+  }
+
+  // a Delta_vx the blocks do not pin down is not a measurement
+  if (out.Delta_vx.ok() && !(out.Delta_vx.uncertainty <= 0.5 * out.Delta_vx.value)) {
+    char why[240];
+    std::snprintf(why, sizeof why,
+                  "ill-conditioned: the whole period gives %.3g d but the blocks scatter by %.3g d (more than "
+                  "half of it); the transverse profile does not fix the sidewall length",
+                  out.Delta_vx.value, out.Delta_vx.uncertainty);
+    out.Delta_vx.reason = finite(out.Delta_vx.uncertainty) ? why : "ill-conditioned: " + out.Delta_vx.uncertainty_reason;
+    out.Delta_vx.value = kNaN;
+    out.Delta_vx.uncertainty = kNaN;
   }
 
   if (out.l_over_W.ok()) {

@@ -73,6 +73,35 @@ void cell_residuals(const double* s, double out[3]) {
   }
 }
 
+// The paper's temperature of one slab: the weighted variance of each velocity component
+// around the slab's mean, less the part a + b zeta explained by the vertical gradient,
+// from the slab's sums over its cells (the cells of a slab share its centre height, so
+// their zeta moments add). Returns the residual sums of squares and the slab's mass.
+double slab_residuals(const double* trans, std::size_t ny, double out[3]) {
+  double w = 0, sz = 0, szz = 0, sv[3] = {0, 0, 0}, svz[3] = {0, 0, 0}, svv[3] = {0, 0, 0};
+  for (std::size_t j = 0; j < ny; ++j) {
+    const double* c = trans + j * kTransFields;
+    w += c[kTMass];
+    sz += c[kTZ];
+    szz += c[kTZZ];
+    for (int k = 0; k < 3; ++k) {
+      sv[k] += c[kTV + 4 * k];
+      svz[k] += c[kTV + 4 * k + 1];
+      svv[k] += c[kTV + 4 * k + 3];
+    }
+  }
+  out[0] = out[1] = out[2] = 0.0;
+  if (!(w > 0)) return 0.0;
+  const double zb = sz / w, czz = szz / w - zb * zb;
+  for (int k = 0; k < 3; ++k) {
+    const double vb = sv[k] / w;
+    const double cvz = svz[k] / w - vb * zb, cvv = svv[k] / w - vb * vb;
+    const double explained = czz > 1e-12 ? cvz * cvz / czz : 0.0;
+    out[k] = std::max(0.0, cvv - explained) * w;
+  }
+  return w;
+}
+
 }  // namespace
 
 SamplerConfig sampler_config(const Spec& spec) {
@@ -423,9 +452,9 @@ ProfileData ProfileSampler::profiles(int block) const {
   }
 
   // temperatures (whole period): pooled residuals of the local linear mean
-  for (auto* a : {&d.Txx, &d.Tyy, &d.Tzz, &d.T}) a->assign(nz, kNaN);
-  d.t_T.assign(nz * ny, kNaN);
-  d.t_wz.assign(nz * ny, kNaN);
+  for (auto* a : {&d.Txx, &d.Tyy, &d.Tzz, &d.T, &d.Txx_slab, &d.Tyy_slab, &d.Tzz_slab, &d.T_slab})
+    a->assign(nz, kNaN);
+  for (auto* a : {&d.t_T, &d.t_wz, &d.t_Txx, &d.t_Tyy, &d.t_Tzz}) a->assign(nz * ny, kNaN);
   for (std::size_t k = 0; k < nz; ++k) {
     double rss[3] = {0, 0, 0}, mass = 0;
     for (std::size_t j = 0; j < ny; ++j) {
@@ -436,6 +465,9 @@ ProfileData ProfileSampler::profiles(int block) const {
       for (int c = 0; c < 3; ++c) rss[c] += r[c];
       mass += s[kTMass];
       d.t_T[k * ny + j] = (r[0] + r[1] + r[2]) / (3.0 * s[kTMass]);
+      d.t_Txx[k * ny + j] = r[0] / s[kTMass];
+      d.t_Tyy[k * ny + j] = r[1] / s[kTMass];
+      d.t_Tzz[k * ny + j] = r[2] / s[kTMass];
       d.t_wz[k * ny + j] = s[kTLz] / s[kTMass];
     }
     if (mass > 0) {
@@ -443,6 +475,14 @@ ProfileData ProfileSampler::profiles(int block) const {
       d.Tyy[k] = rss[1] / mass;
       d.Tzz[k] = rss[2] / mass;
       d.T[k] = (rss[0] + rss[1] + rss[2]) / (3.0 * mass);
+    }
+    double rs[3];
+    const double ms = slab_residuals(trans_.data() + k * ny * kTransFields, ny, rs);
+    if (ms > 0) {
+      d.Txx_slab[k] = rs[0] / ms;
+      d.Tyy_slab[k] = rs[1] / ms;
+      d.Tzz_slab[k] = rs[2] / ms;
+      d.T_slab[k] = (rs[0] + rs[1] + rs[2]) / (3.0 * ms);
     }
   }
   return d;

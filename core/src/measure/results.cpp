@@ -75,8 +75,92 @@ an::Scalar from_blocks(double value, const std::vector<double>& per_block, std::
   return s;
 }
 
+// mean nu of the cells whose centres lie more than 2 d from both walls, per slab
+std::vector<double> interior_nu(const ProfileData& d, double W) {
+  const std::size_t nz = d.z.size(), ny = d.y.size();
+  std::vector<double> out;
+  if (d.t_nu.size() != nz * ny) return out;
+  std::vector<std::size_t> cells;
+  for (std::size_t j = 0; j < ny; ++j) {
+    if (std::fabs(d.y[j]) < 0.5 * W - 2.0) cells.push_back(j);
+  }
+  if (cells.empty()) return out;
+  out.assign(nz, 0.0);
+  for (std::size_t k = 0; k < nz; ++k) {
+    for (std::size_t j : cells) out[k] += d.t_nu[k * ny + j];
+    out[k] /= static_cast<double>(cells.size());
+  }
+  return out;
+}
+
+// The outermost transverse cells (width dy, against each wall): mass-weighted v_x of the two,
+// per slab (every period), and w_z of each (whole period only, empty otherwise).
+struct WallCells {
+  std::vector<double> vx, mass, wz_left, wz_right;
+};
+WallCells wall_cells(const ProfileData& d) {
+  const std::size_t nz = d.z.size(), ny = d.y.size();
+  WallCells w;
+  if (ny < 2 || d.t_vx.size() != nz * ny) return w;
+  w.vx.assign(nz, kNaN);
+  w.mass.assign(nz, 0.0);
+  for (std::size_t k = 0; k < nz; ++k) {
+    double m = 0, p = 0;
+    for (std::size_t j : {std::size_t{0}, ny - 1}) {
+      const std::size_t c = k * ny + j;
+      if (d.t_mass[c] > 0 && finite(d.t_vx[c])) {
+        m += d.t_mass[c];
+        p += d.t_mass[c] * d.t_vx[c];
+      }
+    }
+    w.mass[k] = m;
+    if (m > 0) w.vx[k] = p / m;
+  }
+  if (d.t_wz.size() == nz * ny) {
+    w.wz_left.resize(nz);
+    w.wz_right.resize(nz);
+    for (std::size_t k = 0; k < nz; ++k) {
+      w.wz_left[k] = d.t_wz[k * ny];
+      w.wz_right[k] = d.t_wz[k * ny + ny - 1];
+    }
+  }
+  return w;
+}
+
+// mass-weighted mean of v over the slabs with centres in [z_lo, z_hi]
+double band_mean(const std::vector<double>& z, const std::vector<double>& v, const std::vector<double>& m,
+                 double z_lo, double z_hi) {
+  double sm = 0, sv = 0;
+  for (std::size_t k = 0; k < z.size() && k < v.size() && k < m.size(); ++k) {
+    if (z[k] >= z_lo && z[k] <= z_hi && finite(v[k]) && m[k] > 0) {
+      sm += m[k];
+      sv += m[k] * v[k];
+    }
+  }
+  return sm > 0 ? sv / sm : kNaN;
+}
+
+// transverse nu averaged over the slabs whose centres lie in [z_lo, z_hi] (empty if none)
+std::vector<double> band_nu(const ProfileData& d, double z_lo, double z_hi) {
+  const std::size_t nz = d.z.size(), ny = d.y.size();
+  std::vector<double> out;
+  if (d.t_nu.size() != nz * ny) return out;
+  int slabs = 0;
+  out.assign(ny, 0.0);
+  for (std::size_t k = 0; k < nz; ++k) {
+    if (!(d.z[k] >= z_lo && d.z[k] <= z_hi)) continue;
+    for (std::size_t j = 0; j < ny; ++j) out[j] += d.t_nu[k * ny + j];
+    ++slabs;
+  }
+  if (slabs == 0) return {};
+  for (double& v : out) v /= slabs;
+  return out;
+}
+
 // the fits' inputs, in the order of their fields
-an::FlowProfile flow_of(const ProfileData& d) { return {d.z, d.nu, d.vx, d.wy, d.Nc, d.mass}; }
+an::FlowProfile flow_of(const ProfileData& d, double W) {
+  return {d.z, d.nu, d.vx, d.wy, d.Nc, d.mass, d.Nc_wall, interior_nu(d, W), d.phi};
+}
 an::SidewallProfile side_of(const ProfileData& d) { return {d.y, d.z, d.t_mass, d.t_vx}; }
 
 // standard error per slab of one field over the blocks
@@ -122,11 +206,11 @@ json profiles_json_value(const ProfileSampler& sampler, const Spec& spec, bool p
   std::vector<an::FlowProfile> fb;
   std::vector<an::SidewallProfile> sb;
   for (const auto& b : blocks) {
-    fb.push_back(flow_of(b));
+    fb.push_back(flow_of(b, W));
     sb.push_back(side_of(b));
   }
   const bool have = d.samples > 0;
-  const an::FlowScalars fs = have ? an::analyse_flow(flow_of(d), fb, side_of(d), sb, W)
+  const an::FlowScalars fs = have ? an::analyse_flow(flow_of(d, W), fb, side_of(d), sb, W)
                                   : an::analyse_flow({}, {}, {}, {}, W);
   const std::string none = sampler.begun() ? "no samples yet" : "the run did not reach its sampling period";
 
@@ -140,6 +224,80 @@ json profiles_json_value(const ProfileSampler& sampler, const Spec& spec, bool p
   const std::string q_missing = have ? "sampling period of zero duration" : none;
   sc["Q_star"] = scalar_json(from_blocks(d.q_star, q_b, "1", q_missing));
   sc["Q_star_integral"] = scalar_json(from_blocks(have ? d.q_star_integral : kNaN, qi_b, "1", none));
+  const WallCells wc = have ? wall_cells(d) : WallCells{};
+  {
+    const std::string why = !have ? none : !fs.tanh.ok ? "volume-fraction fit failed: " + fs.tanh.reason
+                                                        : "no grains in the wall cells of the band";
+    const double v = fs.tanh.ok ? band_mean(d.z, wc.vx, wc.mass, fs.band_z_lo, fs.band_z_hi) : kNaN;
+    std::vector<double> vb, rb;
+    for (const auto& b : blocks) {
+      const WallCells w = wall_cells(b);
+      vb.push_back(fs.tanh.ok ? band_mean(b.z, w.vx, w.mass, fs.band_z_lo, fs.band_z_hi) : kNaN);
+    }
+    sc["v_s_wall_cells"] = scalar_json(from_blocks(v, vb, "sqrt(gd)", why));
+    for (std::size_t i = 0; i < vb.size(); ++i) {
+      rb.push_back(fs.V_max.ok() ? vb[i] / fs.V_max.value : kNaN);
+    }
+    sc["v_s_wall_cells_over_V_max"] =
+        scalar_json(from_blocks(fs.V_max.ok() ? v / fs.V_max.value : kNaN, rb, "1",
+                                fs.V_max.ok() ? why : (have ? fs.V_max.reason : none)));
+  }
+  // the sidewall layer of the volume fraction, in the flowing zone and in the creeping zone
+  struct Zone {
+    const char* name;
+    double z_lo, z_hi;
+  };
+  const double grid_bottom = have && !d.z.empty() ? d.z.front() - 0.5 * sampler.dz() : kNaN;
+  const Zone zones[] = {{"flow", fs.tanh.z0 - 0.5 * fs.tanh.l, fs.tanh.z0 + 0.5 * fs.tanh.l},
+                        {"creep", grid_bottom + 3.0, fs.tanh.z0 - fs.tanh.l}};
+  json nu_bands = json::object();
+  for (const Zone& z : zones) {
+    an::Scalar r;
+    r.unit = "d";
+    if (have && fs.tanh.ok) {
+      const std::vector<double> nu = band_nu(d, z.z_lo, z.z_hi);
+      const an::WallLayer wl = an::fit_wall_layer(d.y, nu, W);
+      std::vector<double> per;
+      for (const auto& b : blocks) {
+        const an::WallLayer w = an::fit_wall_layer(b.y, band_nu(b, z.z_lo, z.z_hi), W);
+        per.push_back(w.delta);
+      }
+      r = from_blocks(wl.delta, per, "d", nu.empty() ? "no slab in the zone" : wl.reason);
+      json band;
+      band["z_lo"] = z.z_lo;
+      band["z_hi"] = z.z_hi;
+      band["nu"] = array_of(nu);
+      int window = static_cast<int>(std::lround(4.0 / sampler.dy()));
+      if (window % 2 == 0) ++window;
+      band["nu_smooth"] = array_of(an::savitzky_golay(nu, std::max(window, 5), 3));
+      nu_bands[z.name] = band;
+    } else {
+      r.reason = !have ? none : "volume-fraction fit failed: " + fs.tanh.reason;
+    }
+    sc[std::string("Delta_nu_") + z.name] = scalar_json(r);
+  }
+  {
+    // rolling on the walls: (w_z,right - w_z,left)/2 x d/2 over v_x; 1 = rolling without sliding
+    an::Scalar r;
+    r.unit = "1";
+    if (have && fs.tanh.ok && !wc.wz_left.empty()) {
+      std::vector<double> roll(wc.vx.size(), kNaN);
+      for (std::size_t k = 0; k < roll.size(); ++k) roll[k] = 0.25 * (wc.wz_right[k] - wc.wz_left[k]);
+      const double base_top = d.z.front() - 0.5 * sampler.dz() + 3.0;
+      const double u = band_mean(d.z, roll, wc.mass, base_top, fs.tanh.z0 - fs.tanh.l);
+      const double v = band_mean(d.z, wc.vx, wc.mass, base_top, fs.tanh.z0 - fs.tanh.l);
+      r.value = u / v;
+      if (finite(r.value)) {
+        r.uncertainty_reason = "angular velocities across the gap are accumulated over the whole period only";
+      } else {
+        r.value = kNaN;
+        r.reason = "no moving grains in the wall cells of the creeping zone";
+      }
+    } else {
+      r.reason = !have ? none : "volume-fraction fit failed: " + fs.tanh.reason;
+    }
+    sc["wall_rolling_creep"] = scalar_json(r);
+  }
   const std::pair<const char*, const an::Scalar*> named[] = {
       {"nu0", &fs.nu0},
       {"z0", &fs.z0},
@@ -159,34 +317,52 @@ json profiles_json_value(const ProfileSampler& sampler, const Spec& spec, bool p
       {"h_over_l", &fs.h_over_l},
       {"Nc_creep", &fs.Nc_creep},
       {"wy_over_half_gammadot", &fs.wy_over_half_gammadot},
+      {"V_at_minus_half_l", &fs.V_at_minus_half_l},
+      {"nu0_interior", &fs.nu0_interior},
+      {"Nc_plateau", &fs.Nc_plateau},
+      {"Nc_plateau_with_walls", &fs.Nc_plateau_with_walls},
+      {"depth_Nc_half", &fs.depth_Nc_half},
+      {"nu_kink", &fs.nu_kink},
+      {"Nc_kink", &fs.Nc_kink},
+      {"flux_outside_flowing_zone", &fs.flux_outside_flowing_zone},
+      {"lambda_equal_weights", &fs.lambda_equal_weights},
+      {"v_s_over_V_max", &fs.v_s_over_V_max},
   };
   for (const auto& [name, s] : named) {
     an::Scalar copy = *s;
     if (!have) copy.reason = none;
     sc[name] = scalar_json(copy);
   }
-  // T_xx / T_yy in the flowing zone (temperatures have no block estimate)
-  {
+  // T_xx / T_yy over a depth band (temperatures have no block estimate)
+  auto t_ratio = [&](const std::vector<double>& txx, const std::vector<double>& tyy, double z_lo, double z_hi,
+                     const char* zone) {
     an::Scalar r;
     r.unit = "1";
     if (fs.tanh.ok && have) {
       double sx = 0, sy = 0;
       for (std::size_t k = 0; k < d.z.size(); ++k) {
-        if (d.z[k] >= fs.band_z_lo && d.z[k] <= fs.band_z_hi && finite(d.Txx[k]) && finite(d.Tyy[k])) {
-          sx += d.mass[k] * d.Txx[k];
-          sy += d.mass[k] * d.Tyy[k];
+        if (d.z[k] >= z_lo && d.z[k] <= z_hi && k < txx.size() && finite(txx[k]) && finite(tyy[k])) {
+          sx += d.mass[k] * txx[k];
+          sy += d.mass[k] * tyy[k];
         }
       }
       if (sy > 0) {
         r.value = sx / sy;
         r.uncertainty_reason = "temperatures are accumulated over the whole sampling period only";
       } else {
-        r.reason = "no temperature in the flowing zone";
+        r.reason = std::string("no temperature in the ") + zone;
       }
     } else {
       r.reason = have ? "volume-fraction fit failed: " + fs.tanh.reason : none;
     }
-    sc["Txx_over_Tyy_flow"] = scalar_json(r);
+    return scalar_json(r);
+  };
+  {
+    const double z0 = fs.tanh.z0, l = fs.tanh.l, base_top = d.z.empty() ? kNaN : d.z.front() - 0.5 * sampler.dz() + 3.0;
+    sc["Txx_over_Tyy_flow"] = t_ratio(d.Txx, d.Tyy, fs.band_z_lo, fs.band_z_hi, "flowing zone");
+    sc["Txx_over_Tyy_flow_slab"] = t_ratio(d.Txx_slab, d.Tyy_slab, z0 - 0.5 * l, z0 + 0.5 * l, "flowing zone");
+    sc["Txx_over_Tyy_creep_slab"] = t_ratio(d.Txx_slab, d.Tyy_slab, base_top, z0 - l, "creeping zone");
+    sc["Txx_over_Tyy_surface_slab"] = t_ratio(d.Txx_slab, d.Tyy_slab, z0 + 0.5 * l, z0 + l, "dilute zone");
   }
   {
     json rg;
@@ -238,9 +414,32 @@ json profiles_json_value(const ProfileSampler& sampler, const Spec& spec, bool p
   pr["Tyy"] = array_of(d.Tyy);
   pr["Tzz"] = array_of(d.Tzz);
   pr["T"] = array_of(d.T);
+  pr["Txx_slab"] = array_of(d.Txx_slab);
+  pr["Tyy_slab"] = array_of(d.Tyy_slab);
+  pr["Tzz_slab"] = array_of(d.Tzz_slab);
+  pr["T_slab"] = array_of(d.T_slab);
   std::vector<double> shear(nz, kNaN);
   for (std::size_t k = 1; k + 1 < nz; ++k) shear[k] = (d.vx[k + 1] - d.vx[k - 1]) / (2.0 * sampler.dz());
   pr["shear_rate"] = array_of(shear);
+  // the grains against the walls: the outermost transverse cells
+  {
+    std::vector<double> err(nz, kNaN), a;
+    std::vector<WallCells> wb;
+    for (const auto& b : blocks) wb.push_back(wall_cells(b));
+    for (std::size_t k = 0; k < nz; ++k) {
+      a.clear();
+      for (const auto& w : wb) a.push_back(k < w.vx.size() ? w.vx[k] : kNaN);
+      err[k] = an::block_standard_error(a);
+    }
+    pr["vx_wall"] = array_of(wc.vx);
+    pr["vx_wall_err"] = array_of(err);
+    pr["wz_wall_left"] = array_of(wc.wz_left);
+    pr["wz_wall_right"] = array_of(wc.wz_right);
+    std::vector<double> roll(nz, kNaN);
+    for (std::size_t k = 0; k < nz && !wc.wz_left.empty(); ++k)
+      roll[k] = 0.25 * (wc.wz_right[k] - wc.wz_left[k]) / wc.vx[k];
+    pr["wall_rolling"] = array_of(roll);
+  }
   // fit curves
   if (fs.tanh.ok) {
     std::vector<double> c(nz);
@@ -283,6 +482,10 @@ json profiles_json_value(const ProfileSampler& sampler, const Spec& spec, bool p
   tr["vx"] = rows_of(d.t_vx, nz, ny);
   tr["T"] = rows_of(d.t_T, nz, ny);
   tr["wz"] = rows_of(d.t_wz, nz, ny);
+  tr["nu_bands"] = nu_bands;
+  tr["Txx"] = rows_of(d.t_Txx, nz, ny);
+  tr["Tyy"] = rows_of(d.t_Tyy, nz, ny);
+  tr["Tzz"] = rows_of(d.t_Tzz, nz, ny);
   if (fs.tanh.ok) {
     json band;
     band["z_lo"] = fs.band_z_lo;
@@ -420,7 +623,7 @@ std::vector<std::string> write_profiles_csv(const std::string& result_json_text,
   if (j.contains("transverse") && j["transverse"].is_object()) {
     const json& tr = j["transverse"];
     const std::size_t ny = tr["y"].size();
-    const char* fields[] = {"nu", "vx", "T", "wz"};
+    const char* fields[] = {"nu", "vx", "T", "wz", "Txx", "Tyy", "Tzz"};
     std::ostringstream s;
     s << "y,z,depth";
     for (const char* f : fields) s << "," << f;

@@ -22,6 +22,25 @@
 //    (variable projection: linear in v_c, v_s, a bounded 1-D search in W/2D). A profile no
 //    more curved than a parabola gives v_s but no Delta_vx (it is then >> W/2);
 //  - regime: II when l/W >= 1 (the paper's theta_c is where l/W ~ 1), else I;
+//
+// The paper's own estimators, beside chute's (docs/results.md says which is which):
+//  - V_at_minus_half_l: v_x at depth -l/2 (linear between slab centres), which the paper
+//    gives as V_max's approximate location; V_max itself is its "strict maximum or plateau";
+//  - nu0_interior: nu0 of the same tanh fit on the volume fraction of the cells whose centres
+//    lie more than 2 d from both walls (nu_interior), free of the wall layers;
+//  - Nc_plateau (Nc_plateau_with_walls): mass-weighted mean Nc (Nc + Nc_wall) of the slabs
+//    deeper than 2 l, where N_c has stopped rising; depth_Nc_half: the depth where Nc, coming
+//    down from the surface, first reaches Nc_plateau / 2 (linear between slabs);
+//  - nu_kink, Nc_kink: ln Nc against nu fitted by two straight lines meeting at nu_kink
+//    (least squares, every slab with Nc > 0 and nu >= dilute_cut nu0 weighted alike, at least
+//    3 slabs each side), Nc_kink = Nc on the fit there;
+//  - flux_outside_flowing_zone: 1 - (sum of phi dz over depths [-l/2, l/2], partial slabs by
+//    their overlap) / (sum of phi dz);
+//  - lambda_equal_weights: like lambda (same slabs: depth >= l, contiguous, v_x > 2 sigma) but
+//    every slab weighted alike, so that the deep decades count as much as the slabs next to
+//    the buffer zone;
+//  - v_s_over_V_max: v_s / V_max;
+//  - Delta_vx is null when ill-conditioned: its block standard error above half its value.
 //  - kappa = gamma-dot d / sqrt(gW), V_max / (sqrt(gW) l/d).
 //
 // Uncertainties: the same pipeline is run on each block (its own tanh fit, inflection, ...;
@@ -56,6 +75,9 @@ struct FlowProfile {
   std::vector<double> wy;    ///< mean angular velocity about y [sqrt(g/d)], NaN where no mass
   std::vector<double> Nc;    ///< contacts per mobile grain, NaN where none
   std::vector<double> mass;  ///< mass per slab (any constant factor), the fits' weights
+  std::vector<double> Nc_wall;      ///< sidewall contacts per mobile grain (may be empty)
+  std::vector<double> nu_interior;  ///< nu of the cells > 2 d from the walls (may be empty)
+  std::vector<double> phi;          ///< flux density nu v_x [sqrt(gd)] (may be empty)
 };
 
 /// Transverse v_x of one averaging period, cells [k * ny + j].
@@ -127,6 +149,8 @@ struct FlowScalars {
   Scalar nu0, z0, l, h, V_max, gammadot, depth_inflection, v_inflection, lambda;
   Scalar v_s, v_centre, Delta_vx, kappa, V_max_scaled, l_over_W, h_over_l;
   Scalar Nc_creep, wy_over_half_gammadot;
+  Scalar V_at_minus_half_l, nu0_interior, Nc_plateau, Nc_plateau_with_walls, depth_Nc_half;
+  Scalar nu_kink, Nc_kink, flux_outside_flowing_zone, lambda_equal_weights, v_s_over_V_max;
   std::string regime;         ///< "I", "II", or empty with regime_reason
   std::string regime_reason;
 
@@ -144,6 +168,38 @@ FlowScalars analyse_flow(const FlowProfile& total, const std::vector<FlowProfile
                          const SidewallProfile& side_total,
                          const std::vector<SidewallProfile>& side_blocks, double W,
                          const AnalysisOptions& options = {});
+
+struct KinkFit {
+  bool ok = false;
+  double x_kink = kNaN, y_kink = kNaN;  ///< where the two lines meet
+  double slope_below = kNaN, slope_above = kNaN;
+  std::string reason;
+};
+/// y against x fitted by two straight lines meeting at x_kink (continuous, unweighted least
+/// squares, x_kink searched between the points so that each side has >= 3 of them).
+KinkFit fit_kink(const std::vector<double>& x, const std::vector<double>& y);
+
+/// Savitzky–Golay smoothing: each point replaced by the least-squares polynomial of `degree`
+/// over the `window` points centred on it (window odd, > degree); within half a window of
+/// either end, the polynomial of the first (last) full window evaluated there. Non-finite
+/// entries are left out of the fits. A series shorter than the window is fitted whole.
+std::vector<double> savitzky_golay(const std::vector<double>& v, int window, int degree);
+
+struct WallLayer {
+  bool ok = false;
+  double delta = kNaN;                  ///< mean of the two walls' thicknesses [d]
+  double nu_wall = kNaN, nu_centre = kNaN;
+  std::string reason;
+};
+/// The sidewall layer of a transverse volume-fraction profile (cell centres y ascending,
+/// walls at +-W/2): nu smoothed by Savitzky–Golay (window 4 d, degree 3, as the paper); from
+/// each wall, the distance to the first point where the smoothed nu has risen 90% of the way
+/// from its value at the wall-most point to its value at the centre (mean of the one or two
+/// points nearest y = 0), measured from the wall plane; the mean over the two walls.
+WallLayer fit_wall_layer(const std::vector<double>& y, const std::vector<double>& nu, double W);
+
+/// v at height zq by linear interpolation between the finite entries around it (NaN outside).
+double interpolate(const std::vector<double>& z, const std::vector<double>& v, double zq);
 
 /// Standard error of the mean of the finite entries of a (NaN if fewer than 2).
 double block_standard_error(const std::vector<double>& a);

@@ -22,6 +22,10 @@
 // whatever the cell size. The vertical T_cc(z) pools the residuals of all the cells of the
 // slab (so the transverse variation of the mean velocity near the sidewalls is removed too).
 // With n grain-samples in a cell the estimate is low by a factor (1 - 3/n).
+// The paper's definition, T_ij = <v_i v_j> - <v_i><v_j> over the d x W x L_X slab with the
+// local gradient subtracted, is T_cc_slab: the weighted variance of v_c over the whole slab
+// around a + b (z - z_slab), one linear mean for the slab (the vertical gradient removed, the
+// transverse profile of the mean velocity kept in T). Both are whole-period values.
 //
 // Contacts. N_c is the number of grain–grain contacts (distance < R_i + R_j; base
 // grains count as partners) per mobile grain, averaged over the mobile grains of the slab
@@ -92,9 +96,11 @@ struct ProfileData {
   std::vector<double> nu, vx, vy, vz, wx, wy, wz, Nc, Nc_wall, phi;
   std::vector<double> mass;  ///< mean mass per slab and sample [m]
   std::vector<double> Txx, Tyy, Tzz, T;  ///< [gd]; whole period only (empty for a block)
+  std::vector<double> Txx_slab, Tyy_slab, Tzz_slab, T_slab;  ///< the paper's [gd]; whole period only
   // transverse
   std::vector<double> t_nu, t_vx, t_mass;  ///< every period
   std::vector<double> t_T, t_wz;           ///< whole period only
+  std::vector<double> t_Txx, t_Tyy, t_Tzz; ///< [gd] per cell around its linear mean; whole period only
   double q_star = std::numeric_limits<double>::quiet_NaN();  ///< from the boundary crossings
   double q_star_integral = std::numeric_limits<double>::quiet_NaN();  ///< sum_k phi_k dz
   double outside_fraction = 0;  ///< share of the grain volume that fell outside the grid
