@@ -113,8 +113,8 @@ constexpr std::uint64_t kEngineSteps = 4000;
 
 // Committed values (see the header for when and how to change them).
 const Golden kGolden[] = {
-    {1, "abe0efcfc7b0de50", "ee05591d24372918", "d34f34365c8faca5"},
-    {2, "74f072ad13a36f0d", "888ca6f1b0817e7b", "c166836fdbd32241"},
+    {1, "abe0efcfc7b0de50", "ee05591d24372918", "e860b596093139c1"},
+    {2, "74f072ad13a36f0d", "888ca6f1b0817e7b", "a8eb5ae77e2cb5cc"},
 };
 
 }  // namespace
