@@ -33,8 +33,9 @@ using namespace chute;
 
 namespace {
 
-// 400 grains, spin-up, transient, sampling: about 12,000 steps.
-constexpr const char* kGoldenSpec = R"({"seed": 7, "geometry": {"W": 5, "Lx": 6, "N": 400}, "material": {"kn": 2e3},
+// 400 grains, spin-up, transient, sampling: about 12,000 steps. The base is named: the
+// digest predates geometry.base, whose default (the poured base) builds another scene.
+constexpr const char* kGoldenSpec = R"({"seed": 7, "geometry": {"W": 5, "Lx": 6, "N": 400, "base": "lattice"}, "material": {"kn": 2e3},
     "protocol": {"t_start": 5, "theta": 30, "t_transient_max": 20, "t_sample": 5, "steady_window": 1,
                  "steady_tol": 0.3},
     "sampling": {"every": 20}})";
@@ -112,8 +113,8 @@ constexpr std::uint64_t kEngineSteps = 4000;
 
 // Committed values (see the header for when and how to change them).
 const Golden kGolden[] = {
-    {1, "abe0efcfc7b0de50", "ee05591d24372918", "d34f34365c8faca5"},
-    {2, "74f072ad13a36f0d", "888ca6f1b0817e7b", "c166836fdbd32241"},
+    {1, "abe0efcfc7b0de50", "ee05591d24372918", "e860b596093139c1"},
+    {2, "74f072ad13a36f0d", "888ca6f1b0817e7b", "a8eb5ae77e2cb5cc"},
 };
 
 }  // namespace
