@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <atomic>
 #include <cstdint>
 #include <cstring>
@@ -166,5 +167,19 @@ class Probe : public RunObserver, public Checkpointable {
   std::vector<double> ke_;
   std::int64_t samples_ = 0;
 };
+
+/// The step of the newest checkpoint file in `dir` (ckpt-<step>.h5), -1 when there is none:
+/// how far a run in another process has come.
+inline std::int64_t newest_checkpoint_step(const std::filesystem::path& dir) {
+  std::int64_t newest = -1;
+  std::error_code ec;
+  for (const auto& e : std::filesystem::directory_iterator(dir, ec)) {
+    const std::string name = e.path().filename().string();
+    if (name.rfind("ckpt-", 0) == 0 && name.size() == 5 + 20 + 3 && name.compare(25, 3, ".h5") == 0) {
+      newest = std::max<std::int64_t>(newest, std::stoll(name.substr(5, 20)));
+    }
+  }
+  return newest;
+}
 
 }  // namespace chute::testing

@@ -217,6 +217,202 @@ TEST(Trajectory, ResumedRunHasTheTrajectoryOfAnUninterruptedOne) {
   EXPECT_EQ(doc, slurp(dir / "whole.xmf")) << "the same sidecar but for the file's name";
 }
 
+// copies the trajectory file as it is on disk (flushed, still open) at given steps
+class CopyFileAt : public RunObserver {
+ public:
+  CopyFileAt(fs::path file, std::vector<std::pair<std::uint64_t, fs::path>> at) : file_(std::move(file)), at_(std::move(at)) {}
+  void on_boundary(const Simulation& sim) override {
+    for (const auto& [step, to] : at_) {
+      if (sim.step_count() == step) fs::copy_file(file_, to, fs::copy_options::overwrite_existing);
+    }
+  }
+
+ private:
+  fs::path file_;
+  std::vector<std::pair<std::uint64_t, fs::path>> at_;
+};
+
+std::vector<unsigned char> file_bytes(const fs::path& p) {
+  std::ifstream f(p, std::ios::binary);
+  return {std::istreambuf_iterator<char>(f), std::istreambuf_iterator<char>()};
+}
+
+void put_bytes(const fs::path& p, const std::vector<unsigned char>& b) {
+  std::ofstream(p, std::ios::binary | std::ios::trunc).write(reinterpret_cast<const char*>(b.data()),
+                                                             static_cast<std::streamsize>(b.size()));
+}
+
+// A trajectory torn as a kill in the middle of a frame's flush leaves it: the file of frame
+// 1200 (flushed) with some of the writes of the next frame's flush (1300) on it — every
+// prefix of those writes in file order, and every single one alone — or cut short at a
+// range of lengths. The run resumed from its checkpoint at step 700 must not crash (each
+// case runs in a child process so that a crash is a failure, not the end of the test); it
+// keeps frames 0..700 as they were, or, when the file cannot be read, sets it aside as
+// .rejected, says so and begins a new trajectory at 700.
+TEST(Trajectory, ResumeFromATornFileNeverCrashesAndKeepsTheFramesUpToTheCheckpoint) {
+  const fs::path dir = scratch_dir();
+  {  // the uninterrupted trajectory, to step 800
+    chute::Run whole(short_chute());
+    TrajectoryWriter wa(whole, dir / "whole.h5", 100);
+    std::atomic<bool> stop{false};
+    StopAfter at800(800, stop);
+    whole.add_observer(&at800);
+    whole.execute(&stop);
+  }
+
+  const fs::path file = dir / "live.h5";
+  const fs::path ck = dir / "ckpt.h5";
+  {
+    chute::Run first(short_chute());
+    first.set_progress_interval(0);
+    TrajectoryWriter wb(first, file, 100);
+    CopyFileAt copies(file, {{1200, dir / "a.h5"}, {1300, dir / "b.h5"}});
+    CopyFileAt journal(TrajectoryWriter::journal_path(file), {{1300, dir / "b.journal"}});
+    first.add_observer(&copies);
+    first.add_observer(&journal);
+    std::atomic<bool> stop1{false}, stop2{false};
+    StopAfter at700(700, stop1);
+    first.add_observer(&at700);
+    ASSERT_EQ(first.execute(&stop1), Status::interrupted);
+    write_checkpoint(first, ck);
+    StopAfter at1300(1300, stop2);
+    first.add_observer(&at1300);
+    ASSERT_EQ(first.execute(&stop2), Status::interrupted);
+  }
+  const auto a = file_bytes(dir / "a.h5");
+  const auto b = file_bytes(dir / "b.h5");
+  ASSERT_FALSE(a.empty());
+  ASSERT_GT(b.size(), a.size()) << "frame 1300 adds to the file";
+  // the writes of frame 1300's flush: the byte ranges where b differs from a (close ones merged)
+  std::vector<std::pair<std::size_t, std::size_t>> writes;
+  for (std::size_t i = 0; i < b.size(); ++i) {
+    if (i < a.size() && a[i] == b[i]) continue;
+    if (!writes.empty() && i - writes.back().second < 16) writes.back().second = i + 1;
+    else writes.emplace_back(i, i + 1);
+  }
+  ASSERT_FALSE(writes.empty());
+  auto torn = [&](std::size_t from, std::size_t to) {  // a with writes [from, to) of b
+    std::vector<unsigned char> t = a;
+    for (std::size_t w = from; w < to; ++w) {
+      if (t.size() < writes[w].second) t.resize(writes[w].second, 0);
+      std::copy(b.begin() + static_cast<std::ptrdiff_t>(writes[w].first),
+                b.begin() + static_cast<std::ptrdiff_t>(writes[w].second),
+                t.begin() + static_cast<std::ptrdiff_t>(writes[w].first));
+    }
+    return t;
+  };
+  std::vector<std::pair<std::string, std::vector<unsigned char>>> cases;
+  for (std::size_t j = 0; j <= writes.size(); ++j) {
+    cases.emplace_back("the first " + std::to_string(j) + " writes", torn(0, j));
+  }
+  for (std::size_t w = 0; w < writes.size(); ++w) cases.emplace_back("write " + std::to_string(w) + " alone", torn(w, w + 1));
+  for (int eighth = 0; eighth < 8; ++eighth) {
+    const std::size_t len = b.size() * static_cast<std::size_t>(eighth) / 8;
+    cases.emplace_back("cut to " + std::to_string(len) + " bytes", std::vector<unsigned char>(b.begin(), b.begin() + static_cast<std::ptrdiff_t>(len)));
+  }
+
+  const auto expected_steps = steps_of(dir / "whole.h5");  // 0, 100, ..., 800
+  ASSERT_EQ(expected_steps.size(), 9u);
+  const std::size_t frame_bytes = dataset_bytes(dir / "whole.h5", "/particles/grains/position/value").size() / 9;
+  const std::size_t grains = frame_bytes / (3 * sizeof(double));
+  // resumes from the checkpoint with `bytes` as the trajectory (and `journal` as its journal
+  // when not empty); 0: all frames up to the checkpoint kept, 1: set aside, -1: failed
+  auto resume_on = [&](const std::vector<unsigned char>& bytes, const std::vector<unsigned char>& journal) {
+    const fs::path t = dir / "t.h5";
+    std::error_code ec;
+    for (const auto& e : fs::directory_iterator(dir)) {
+      if (e.path().filename().string().rfind("t.h5", 0) == 0) fs::remove(e.path(), ec);
+    }
+    put_bytes(t, bytes);
+    if (!journal.empty()) put_bytes(TrajectoryWriter::journal_path(t), journal);
+    std::fflush(nullptr);
+    const pid_t pid = fork();
+    EXPECT_GE(pid, 0);
+    if (pid == 0) {  // the resume, to step 800 (one frame more)
+      int rc = 0;
+      try {
+        const Checkpoint c = read_checkpoint(ck);
+        const auto resumed = c.make_run();
+        TrajectoryWriter w(*resumed, t, 100);
+        std::atomic<bool> stop{false};
+        StopAfter at(800, stop);
+        resumed->add_observer(&at);
+        resumed->execute(&stop);
+        std::ofstream(dir / "t.h5.recovery") << w.recovery();
+        rc = w.error().empty() ? 0 : 3;
+      } catch (const std::exception& e) {
+        std::ofstream(dir / "t.h5.recovery") << e.what();
+        rc = 4;
+      }
+      H5close();  // what the library does at exit: close whatever is still open
+      std::_Exit(rc);
+    }
+    int st = 0;
+    waitpid(pid, &st, 0);
+    if (!WIFEXITED(st) || WEXITSTATUS(st) != 0) {
+      ADD_FAILURE() << (WIFSIGNALED(st) ? "the resume died of signal " + std::to_string(WTERMSIG(st))
+                        : WEXITSTATUS(st) == 3 ? "no frame could be written after the resume"
+                                               : "the resume failed: " + slurp(dir / "t.h5.recovery"));
+      return -1;
+    }
+    const std::string recovery = slurp(dir / "t.h5.recovery");
+    const auto steps = steps_of(t);
+    // the frames kept before the checkpoint, then 700 and 800 written by the resumed run
+    std::size_t kept = expected_steps.size();
+    if (fs::exists(dir / "t.h5.rejected")) {
+      EXPECT_NE(recovery.find("set aside"), std::string::npos) << recovery;
+      EXPECT_GE(steps.size(), 2u);
+      kept = steps.size() >= 2 ? steps.size() - 2 : 0;
+      EXPECT_EQ(std::vector<std::int64_t>(steps.end() - std::min<std::ptrdiff_t>(2, steps.size()), steps.end()),
+                (std::vector<std::int64_t>{700, 800}));
+    } else {
+      EXPECT_TRUE(recovery.empty()) << recovery;
+      EXPECT_EQ(steps, expected_steps);
+    }
+    for (std::size_t k = 0; k < kept && k < steps.size(); ++k) EXPECT_EQ(steps[k], expected_steps[k]);
+    for (const char* path : {"/particles/grains/position/value", "/particles/grains/velocity/value",
+                             "/particles/grains/angular_velocity/value"}) {
+      const auto want = dataset_bytes(dir / "whole.h5", path);
+      const auto got = dataset_bytes(t, path);
+      // rows 0..kept-1 as in the uninterrupted file, then its rows of steps 700 and 800
+      std::vector<unsigned char> expect(want.begin(), want.begin() + static_cast<std::ptrdiff_t>(frame_bytes * std::min<std::size_t>(kept, 9)));
+      if (kept < 9) expect.insert(expect.end(), want.end() - static_cast<std::ptrdiff_t>(2 * frame_bytes), want.end());
+      EXPECT_TRUE(got == expect) << path;
+    }
+    return fs::exists(dir / "t.h5.rejected") ? 1 : 0;
+  };
+
+  int recovered = 0, set_aside = 0, failed = 0;
+  for (const auto& [what, bytes] : cases) {
+    SCOPED_TRACE(what + " of " + std::to_string(writes.size()) + " (" + std::to_string(bytes.size()) + " bytes)");
+    const int r = resume_on(bytes, {});
+    (r == 0 ? recovered : r == 1 ? set_aside : failed) += 1;
+  }
+  std::printf("torn trajectories without their journal: %zu cases over %zu writes: %d recovered, %d set aside, %d failed\n",
+              cases.size(), writes.size(), recovered, set_aside, failed);
+  EXPECT_GT(recovered, 0);
+  EXPECT_EQ(failed, 0);
+
+  // with the journal (as the kill left it, or cut short anywhere past the checkpoint's
+  // frame) every frame up to the checkpoint comes back, whatever state the file is in
+  const auto journal = file_bytes(dir / "b.journal");
+  const std::size_t record = 8 * (2 + 9 * grains + 1);
+  ASSERT_EQ(journal.size(), 32 + 14 * record) << "a header and frames 0..1300";
+  for (std::size_t c = 0; c < cases.size(); c += 7) {
+    SCOPED_TRACE(cases[c].first + ", with its journal");
+    EXPECT_EQ(resume_on(cases[c].second, journal), 0);
+  }
+  for (std::size_t cut : {32 + 8 * record, 32 + 8 * record + 17, 32 + 12 * record + record / 2, journal.size() - 1}) {
+    SCOPED_TRACE("the file cut to half, its journal to " + std::to_string(cut) + " bytes");
+    EXPECT_EQ(resume_on(std::vector<unsigned char>(b.begin(), b.begin() + static_cast<std::ptrdiff_t>(b.size() / 2)),
+                        std::vector<unsigned char>(journal.begin(), journal.begin() + static_cast<std::ptrdiff_t>(cut))),
+              0);
+  }
+  // a journal cut before the checkpoint's frames: the file, if readable, still serves
+  SCOPED_TRACE("a journal cut to frame 3, the file as it was at frame 1200");
+  EXPECT_EQ(resume_on(a, std::vector<unsigned char>(journal.begin(), journal.begin() + static_cast<std::ptrdiff_t>(32 + 3 * record))), 0);
+}
+
 TEST(Trajectory, FileOfAnotherSpecIsSetAsideOnResume) {
   const fs::path dir = scratch_dir();
   Spec other = short_chute();
@@ -354,9 +550,12 @@ TEST(Trajectory, KilledAndResumedCliRunHasTheUninterruptedTrajectory) {
                     dir / "whole.log"),
             0)
       << slurp(dir / "whole.log");
-  int killed = 0;
-  for (int delay_ms : {150, 300, 450}) {
-    const fs::path ck = dir / ("killed" + std::to_string(delay_ms));
+  // each run is killed once its newest checkpoint is at or past a step (of 2500), with
+  // frames in the file and a checkpoint to resume from: a kill lands between checkpoints,
+  // often in the middle of a frame (a frame every 50 steps, a checkpoint every 10 ms)
+  int killed = 0, resumes = 0;
+  for (int at_step : {150, 900, 1800}) {
+    const fs::path ck = dir / ("killed" + std::to_string(at_step));
     const std::string cmd = "exec " + std::string(CHUTE_CLI) + " run " + spec.string() + " --quiet --checkpoint-dir " +
                             ck.string() + " -o " + (dir / "k.json").string() + " > /dev/null 2>&1";
     const pid_t pid = fork();
@@ -365,9 +564,15 @@ TEST(Trajectory, KilledAndResumedCliRunHasTheUninterruptedTrajectory) {
       execl("/bin/sh", "sh", "-c", cmd.c_str(), static_cast<char*>(nullptr));
       _exit(127);
     }
-    usleep(static_cast<useconds_t>(delay_ms) * 1000);
-    kill(pid, SIGKILL);
     int st = 0;
+    bool ended = false;
+    const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(300);
+    while (testing::newest_checkpoint_step(ck) < at_step && !(ended = waitpid(pid, &st, WNOHANG) == pid) &&
+           std::chrono::steady_clock::now() < deadline) {
+      usleep(200);
+    }
+    ASSERT_FALSE(ended) << "the run ended before its checkpoint at step " << at_step;
+    kill(pid, SIGKILL);
     waitpid(pid, &st, 0);
     if (WIFSIGNALED(st)) ++killed;
     // killed before its first checkpoint: there is nothing to resume from (resume exits 11)
@@ -379,23 +584,24 @@ TEST(Trajectory, KilledAndResumedCliRunHasTheUninterruptedTrajectory) {
     }
     if (!fs::exists(ck / "trajectory.h5") || !checkpointed) continue;
     const int resumed = run_cli("resume " + ck.string() + " --quiet -o " + (dir / "k.json").string(), dir / "resume.log");
-    if (resumed == 139 && slurp(dir / "resume.log").find("cannot flush") != std::string::npos) {
-      // KNOWN BUG, open: a trajectory file torn by SIGKILL in mid-flush fails its flush on
-      // resume and the process then crashes (SIGSEGV) inside HDF5; about 1 run in 6 here
-      GTEST_SKIP() << "KNOWN BUG: resume crashed on a trajectory torn in mid-flush (kill at " << delay_ms
-                   << " ms): " << slurp(dir / "resume.log");
-    }
     ASSERT_EQ(resumed, 0) << slurp(dir / "resume.log");
+    ++resumes;
+    // a kill in the middle of a frame's flush may tear the HDF5 file; the journal still
+    // holds every frame up to the checkpoint, so nothing is set aside and nothing is lost
     EXPECT_FALSE(fs::exists(ck / "trajectory.h5.rejected")) << slurp(dir / "resume.log");
+    EXPECT_EQ(slurp(dir / "resume.log").find("trajectory"), std::string::npos) << slurp(dir / "resume.log");
     for (const char* path : {"/particles/grains/position/step", "/particles/grains/position/value",
                              "/particles/grains/velocity/value", "/particles/grains/angular_velocity/value"}) {
       const auto a = dataset_bytes(dir / "whole" / "trajectory.h5", path);
       EXPECT_FALSE(a.empty());
-      EXPECT_TRUE(a == dataset_bytes(ck / "trajectory.h5", path)) << path << " after a kill at " << delay_ms << " ms";
+      EXPECT_TRUE(a == dataset_bytes(ck / "trajectory.h5", path)) << path << " after a kill past step " << at_step;
     }
     EXPECT_EQ(steps_of(ck / "trajectory.h5").size(), 51u);  // steps 0, 50, ..., 2500
+    EXPECT_FALSE(fs::exists(TrajectoryWriter::journal_path(ck / "trajectory.h5"))) << "a finished run drops its journal";
   }
-  EXPECT_GE(killed, 1) << "no run was killed while it ran";
+  std::printf("%d of 3 runs killed while they ran, %d resumed from a checkpoint\n", killed, resumes);
+  EXPECT_GE(killed, 2) << "too few runs were killed while they ran";
+  EXPECT_GE(resumes, 2) << "too few killed runs were resumed";
 }
 
 }  // namespace

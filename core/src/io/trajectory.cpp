@@ -1,9 +1,19 @@
 // The trajectory writer (chute/io/trajectory.hpp): H5MD time series appended frame by frame.
 #include "chute/io/trajectory.hpp"
 
+#include <fcntl.h>
 #include <hdf5.h>
+#include <poll.h>
+#include <sys/wait.h>
+#include <unistd.h>
 
+#include <cerrno>
+#include <chrono>
+#include <csignal>
 #include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <functional>
 #include <stdexcept>
 #include <system_error>
 #include <type_traits>
@@ -90,15 +100,6 @@ hid_t series(hid_t file, const std::string& path, hid_t type, std::vector<hsize_
   return H5Dcreate2(file, path.c_str(), type, space.id, lcpl, dcpl.id, H5P_DEFAULT);
 }
 
-// the first dimension of a dataset
-hsize_t length_of(hid_t ds) {
-  H5Handle space{H5Dget_space(ds), H5Sclose};
-  hsize_t d[3] = {0, 0, 0};
-  if (H5Sget_simple_extent_ndims(space.id) < 1) return 0;
-  H5Sget_simple_extent_dims(space.id, d, nullptr);
-  return d[0];
-}
-
 // writes `data` as row `row` of an extendible dataset of shape (F, rest...)
 herr_t write_row(hid_t ds, hsize_t row, hid_t type, const void* data, const std::vector<hsize_t>& rest) {
   std::vector<hsize_t> dims{row + 1}, start{row}, count{1};
@@ -114,10 +115,55 @@ herr_t write_row(hid_t ds, hsize_t row, hid_t type, const void* data, const std:
   return H5Dwrite(ds, type, mspace.id, fspace.id, H5P_DEFAULT, data);
 }
 
+// ---- the journal ----------------------------------------------------------------------
+//
+//   header   4 words: "CHUTEFJ1", N, the spec's hash, 0
+//   record   2 + 9N + 1 words: step (int64), time, position xyz of every grain, velocity
+//            xyz, angular velocity xyz (float64, interleaved), fnv1a64 of the words before
+//
+// Little-endian words of 8 bytes, written by this machine for itself. Records are only
+// appended (one write each), never rewritten: a kill can leave at worst a torn last
+// record, which its checksum or its length gives away.
+constexpr std::size_t kRecordHead = 2;
+constexpr char kJournalMagic[9] = "CHUTEFJ1";
+
+void write_all(int fd, const void* data, std::size_t bytes, const fs::path& file) {
+  const auto* p = static_cast<const char*>(data);
+  for (std::size_t done = 0; done < bytes;) {
+    const ssize_t n = ::write(fd, p + done, bytes - done);
+    if (n < 0 && errno == EINTR) continue;
+    if (n <= 0) throw std::runtime_error("trajectory journal " + file.string() + ": " + std::strerror(n < 0 ? errno : EIO));
+    done += static_cast<std::size_t>(n);
+  }
+}
+
+// false at the end of the file or on a short read
+bool read_all(int fd, void* data, std::size_t bytes) {
+  auto* p = static_cast<char*>(data);
+  for (std::size_t done = 0; done < bytes;) {
+    const ssize_t n = ::read(fd, p + done, bytes - done);
+    if (n < 0 && errno == EINTR) continue;
+    if (n <= 0) return false;
+    done += static_cast<std::size_t>(n);
+  }
+  return true;
+}
+
+struct JournalHeader {
+  char magic[8];
+  std::uint64_t n, spec, reserved;
+};
+
 }  // namespace
 
 std::string trajectory_frame_path(std::size_t k, const std::string& element) {
   return "/xdmf/" + std::to_string(k) + "/" + element;
+}
+
+fs::path TrajectoryWriter::journal_path(const fs::path& file) {
+  fs::path j = file;
+  j += ".journal";
+  return j;
 }
 
 TrajectoryWriter::TrajectoryWriter(Run& run, fs::path file, std::uint64_t every)
@@ -125,54 +171,60 @@ TrajectoryWriter::TrajectoryWriter(Run& run, fs::path file, std::uint64_t every)
   if (every_ == 0) throw std::invalid_argument("trajectory: every must be >= 1 step");
   const Particles& p = run.simulation().particles();
   n_ = p.n;
-  buf_.resize(3 * n_);
-  spec_hash_ = hex64(spec_hash(run.spec()));
+  rec_.resize(kRecordHead + 9 * n_ + 1);
+  spec_id_ = spec_hash(run.spec());
+  spec_hash_ = hex64(spec_id_);
   QuietHdf5 quiet;
   const std::uint64_t step = run.simulation().step_count();
   std::error_code ec;
-  if (step > 0 && fs::exists(file_, ec)) {
-    if (!reopen(run)) {
-      close();
-      fs::rename(file_, fs::path(file_.string() + ".rejected"), ec);
-      create(run);
-    }
+  if (step > 0 && (fs::exists(file_, ec) || fs::exists(journal_path(file_), ec))) {
+    recover(run);
   } else {
     if (step > 0) {
       recovery_ = file_.string() + " not found: the trajectory begins at step " + std::to_string(step);
     }
-    create(run);
+    create(run, file_);
   }
+  rewrite_journal();
   steps_.reserve(frames_ + 1024);
   times_.reserve(frames_ + 1024);
   run.add_observer(this);
 }
 
-TrajectoryWriter::~TrajectoryWriter() { close(); }
-
-void TrajectoryWriter::close() {
-  for (auto& v : value_) {
-    if (v >= 0) H5Dclose(v);
-    v = -1;
-  }
-  if (step_ >= 0) H5Dclose(step_);
-  if (time_ >= 0) H5Dclose(time_);
-  step_ = time_ = -1;
-  if (file_id_ >= 0) H5Fclose(file_id_);
-  file_id_ = -1;
+TrajectoryWriter::~TrajectoryWriter() {
+  const bool clean = close() && error_.empty();
+  if (journal_ >= 0) ::close(journal_);
+  // the file is whole: the journal has served its purpose
+  std::error_code ec;
+  if (clean) fs::remove(journal_path(file_), ec);
 }
 
-void TrajectoryWriter::create(const Run& run) {
-  const std::string name = file_.string();
+bool TrajectoryWriter::close() {
+  bool ok = true;
+  for (auto& v : value_) {
+    if (v >= 0) ok = H5Dclose(v) >= 0 && ok;
+    v = -1;
+  }
+  if (step_ >= 0) ok = H5Dclose(step_) >= 0 && ok;
+  if (time_ >= 0) ok = H5Dclose(time_) >= 0 && ok;
+  step_ = time_ = -1;
+  if (file_id_ >= 0) ok = H5Fclose(file_id_) >= 0 && ok;
+  file_id_ = -1;
+  return ok;
+}
+
+void TrajectoryWriter::create(const Run& run, const fs::path& path) {
+  const std::string name = path.string();
   std::error_code ec;
-  if (file_.has_parent_path()) fs::create_directories(file_.parent_path(), ec);
-  file_id_ = check_id(H5Fcreate(name.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, H5P_DEFAULT), file_, "cannot create it");
+  if (path.has_parent_path()) fs::create_directories(path.parent_path(), ec);
+  file_id_ = check_id(H5Fcreate(name.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, H5P_DEFAULT), path, "cannot create it");
   H5Handle lcpl{H5Pcreate(H5P_LINK_CREATE), H5Pclose};
   H5Pset_create_intermediate_group(lcpl.id, 1);
   const int layout = kTrajectoryLayout;
   {
     H5Handle space{H5Screate(H5S_SCALAR), H5Sclose};
     H5Handle a{H5Acreate2(file_id_, kTrajectoryAttr, H5T_STD_I32LE, space.id, H5P_DEFAULT, H5P_DEFAULT), H5Aclose};
-    check(H5Awrite(a.id, H5T_NATIVE_INT32, &layout), file_, "cannot write its attributes");
+    check(H5Awrite(a.id, H5T_NATIVE_INT32, &layout), path, "cannot write its attributes");
   }
   string_attr(file_id_, "spec_hash", spec_hash_);
   {
@@ -194,13 +246,13 @@ void TrajectoryWriter::create(const Run& run) {
     H5Handle ds{H5Dcreate2(file_id_, (kGrains + "radius").c_str(), H5T_IEEE_F64LE, nspace.id, lcpl.id, H5P_DEFAULT,
                            H5P_DEFAULT),
                 H5Dclose};
-    check(H5Dwrite(ds.id, H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, p.radius.data()), file_, "cannot write radius");
+    check(H5Dwrite(ds.id, H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, p.radius.data()), path, "cannot write radius");
     std::vector<std::int64_t> id(n_);
     for (std::size_t i = 0; i < n_; ++i) id[i] = static_cast<std::int64_t>(i);
     H5Handle ids{H5Dcreate2(file_id_, (kGrains + "id").c_str(), H5T_STD_I64LE, nspace.id, lcpl.id, H5P_DEFAULT,
                             H5P_DEFAULT),
                  H5Dclose};
-    check(H5Dwrite(ids.id, H5T_NATIVE_INT64, H5S_ALL, H5S_ALL, H5P_DEFAULT, id.data()), file_, "cannot write id");
+    check(H5Dwrite(ids.id, H5T_NATIVE_INT64, H5S_ALL, H5S_ALL, H5P_DEFAULT, id.data()), path, "cannot write id");
     const double edges[3] = {run.simulation().params().box.lx, run.spec().geometry.W, 0.0};
     const hsize_t three = 3;
     H5Handle espace{H5Screate_simple(1, &three, nullptr), H5Sclose};
@@ -212,19 +264,19 @@ void TrajectoryWriter::create(const Run& run) {
   for (int e = 0; e < 3; ++e) {
     const std::string g = kGrains + kElements[e];
     H5Handle v{series(file_id_, g + "/value", H5T_IEEE_F64LE, {n, 3}, lcpl.id), H5Dclose};
-    check_id(v.id, file_, "cannot create " + g + "/value");
+    check_id(v.id, path, "cannot create " + g + "/value");
     if (e == 0) {
       H5Handle s{series(file_id_, g + "/step", H5T_STD_I64LE, {}, lcpl.id), H5Dclose};
       H5Handle t{series(file_id_, g + "/time", H5T_IEEE_F64LE, {}, lcpl.id), H5Dclose};
-      check(s.id < 0 || t.id < 0 ? -1 : 0, file_, "cannot create " + g + "/step and time");
+      check(s.id < 0 || t.id < 0 ? -1 : 0, path, "cannot create " + g + "/step and time");
     } else {
       // H5MD: elements sampled together share one step and one time dataset
       check(H5Lcreate_hard(file_id_, (kGrains + "position/step").c_str(), file_id_, (g + "/step").c_str(), H5P_DEFAULT,
                            H5P_DEFAULT),
-            file_, "cannot link " + g + "/step");
+            path, "cannot link " + g + "/step");
       check(H5Lcreate_hard(file_id_, (kGrains + "position/time").c_str(), file_id_, (g + "/time").c_str(), H5P_DEFAULT,
                            H5P_DEFAULT),
-            file_, "cannot link " + g + "/time");
+            path, "cannot link " + g + "/time");
     }
   }
   open_datasets();
@@ -232,7 +284,7 @@ void TrajectoryWriter::create(const Run& run) {
   last_step_ = UINT64_MAX;
   steps_.clear();
   times_.clear();
-  check(H5Fflush(file_id_, H5F_SCOPE_GLOBAL), file_, "cannot flush");
+  check(H5Fflush(file_id_, H5F_SCOPE_GLOBAL), path, "cannot flush");
 }
 
 void TrajectoryWriter::open_datasets() {
@@ -244,64 +296,329 @@ void TrajectoryWriter::open_datasets() {
   time_ = check_id(H5Dopen2(file_id_, (kGrains + "position/time").c_str(), H5P_DEFAULT), file_, "cannot open time");
 }
 
-bool TrajectoryWriter::reopen(const Run& run) {
-  const std::string name = file_.string();
-  auto reject = [&](const std::string& why) {
-    recovery_ = file_.string() + " " + why + "; set aside as .rejected, a new trajectory begins at step " +
-                std::to_string(run.simulation().step_count());
-    return false;
-  };
-  if (H5Fis_hdf5(name.c_str()) <= 0) return reject("is not a readable HDF5 file");
-  file_id_ = H5Fopen(name.c_str(), H5F_ACC_RDWR, H5P_DEFAULT);
-  if (file_id_ < 0) return reject("does not open");
-  if (H5Aexists(file_id_, kTrajectoryAttr) <= 0) return reject("is not a trajectory");
-  if (read_string_attr(file_id_, "spec_hash") != spec_hash_) return reject("belongs to another spec");
-  try {
-    open_datasets();
-  } catch (const std::runtime_error&) {
-    return reject("lacks its time series");
+namespace {
+
+constexpr int kChildThrew = 86;  // the child's exit code when `work` threw
+
+struct ChildOutcome {
+  enum { done, threw, died } how;
+  std::string message;  // what `work` returned, what it threw, or how the child died
+};
+
+// Runs `work` in a child process and passes back what it returned or threw through a pipe.
+// A child that crashes, or has not finished within `limit_s` (then it is killed), "died".
+ChildOutcome in_child(const std::function<std::string()>& work, int limit_s) {
+  int fds[2];
+  if (::pipe2(fds, O_CLOEXEC) != 0) return {ChildOutcome::threw, std::string("pipe: ") + std::strerror(errno)};
+  std::fflush(nullptr);
+  const pid_t pid = ::fork();
+  if (pid < 0) {
+    const int err = errno;
+    ::close(fds[0]);
+    ::close(fds[1]);
+    return {ChildOutcome::threw, std::string("fork: ") + std::strerror(err)};
   }
-  // a frame counts when its step, its time and its three rows are all there
-  hsize_t f = std::min(length_of(step_), length_of(time_));
-  for (hid_t v : value_) f = std::min(f, length_of(v));
-  std::vector<std::int64_t> steps(length_of(step_));  // read whole: it may be longer than f
-  if (!steps.empty() && H5Dread(step_, H5T_NATIVE_INT64, H5S_ALL, H5S_ALL, H5P_DEFAULT, steps.data()) < 0) {
-    return reject("has an unreadable step series");
+  if (pid == 0) {
+    ::close(fds[0]);
+    std::string msg;
+    int rc = 0;
+    try {
+      msg = work();
+    } catch (const std::exception& e) {
+      msg = e.what();
+      rc = kChildThrew;
+    }
+    for (std::size_t done = 0; done < msg.size();) {
+      const ssize_t n = ::write(fds[1], msg.data() + done, msg.size() - done);
+      if (n < 0 && errno == EINTR) continue;
+      if (n <= 0) break;
+      done += static_cast<std::size_t>(n);
+    }
+    // no exit handlers: the parent's HDF5 state (and its open files) must not be touched
+    std::_Exit(rc);
   }
-  std::vector<double> times(length_of(time_));
-  if (!times.empty() && H5Dread(time_, H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, times.data()) < 0) {
-    return reject("has an unreadable time series");
+  ::close(fds[1]);
+  std::string msg;
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(limit_s);
+  bool timed_out = false;
+  for (char chunk[512];;) {
+    const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(deadline - std::chrono::steady_clock::now());
+    if (left.count() <= 0) {
+      timed_out = true;
+      break;
+    }
+    pollfd pfd{fds[0], POLLIN, 0};
+    const int r = ::poll(&pfd, 1, static_cast<int>(left.count()));
+    if (r < 0 && errno == EINTR) continue;
+    if (r <= 0) continue;
+    const ssize_t n = ::read(fds[0], chunk, sizeof chunk);
+    if (n < 0 && errno == EINTR) continue;
+    if (n <= 0) break;
+    msg.append(chunk, static_cast<std::size_t>(n));
   }
-  frames_ = 0;
-  last_step_ = UINT64_MAX;
-  steps_.clear();
-  times_.clear();
-  const auto now = static_cast<std::int64_t>(run.simulation().step_count());
-  for (hsize_t k = 0; k < f && steps[k] <= now; ++k) {
-    if (k > 0 && steps[k] <= steps[k - 1]) return reject("has steps out of order");
-    frames_ = k + 1;
-    last_step_ = static_cast<std::uint64_t>(steps[k]);
-    steps_.push_back(last_step_);
-    times_.push_back(times[k]);
+  ::close(fds[0]);
+  if (timed_out) ::kill(pid, SIGKILL);
+  int st = 0;
+  while (::waitpid(pid, &st, 0) < 0 && errno == EINTR) {
   }
-  truncate_after(frames_);
-  return true;
+  if (timed_out) return {ChildOutcome::died, "took longer than " + std::to_string(limit_s) + " s"};
+  if (WIFSIGNALED(st)) return {ChildOutcome::died, "crashed (signal " + std::to_string(WTERMSIG(st)) + ")"};
+  if (WIFEXITED(st) && WEXITSTATUS(st) == kChildThrew) return {ChildOutcome::threw, msg};
+  // another exit code: the C library or a sanitizer found memory corrupted, and ended it
+  if (!WIFEXITED(st) || WEXITSTATUS(st) != 0) return {ChildOutcome::died, "failed (exit " + std::to_string(WEXITSTATUS(st)) + ")"};
+  return {ChildOutcome::done, msg};
 }
 
-// keeps frames [0, frames): shrinks the series, removes the later views
-void TrajectoryWriter::truncate_after(std::uint64_t frames) {
-  const hsize_t f = frames;
-  const hsize_t dims[3] = {f, n_, 3};
-  for (hid_t v : value_) check(H5Dset_extent(v, dims), file_, "cannot truncate its frames");
-  check(H5Dset_extent(step_, dims), file_, "cannot truncate its steps");
-  check(H5Dset_extent(time_, dims), file_, "cannot truncate its times");
-  for (std::size_t k = frames;; ++k) {
-    const std::string g = "/xdmf/" + std::to_string(k);
-    if (H5Lexists(file_id_, "/xdmf", H5P_DEFAULT) <= 0 || H5Lexists(file_id_, g.c_str(), H5P_DEFAULT) <= 0) break;
-    H5Ldelete(file_id_, g.c_str(), H5P_DEFAULT);
+// reads row `row` of an (F, rest...) dataset into `data`
+herr_t read_row(hid_t ds, hsize_t row, hid_t type, void* data, const std::vector<hsize_t>& rest) {
+  std::vector<hsize_t> start{row}, count{1};
+  for (hsize_t r : rest) {
+    start.push_back(0);
+    count.push_back(r);
   }
-  check(H5Fflush(file_id_, H5F_SCOPE_GLOBAL), file_, "cannot flush");
+  H5Handle fspace{H5Dget_space(ds), H5Sclose};
+  if (fspace.id < 0 || H5Sselect_hyperslab(fspace.id, H5S_SELECT_SET, start.data(), nullptr, count.data(), nullptr) < 0) {
+    return -1;
+  }
+  H5Handle mspace{H5Screate_simple(static_cast<int>(count.size()), count.data(), nullptr), H5Sclose};
+  return H5Dread(ds, type, mspace.id, fspace.id, H5P_DEFAULT, data);
+}
+
+// the dimensions of a dataset, empty when it has none or they cannot be read
+std::vector<hsize_t> dims_of(hid_t ds) {
+  H5Handle space{H5Dget_space(ds), H5Sclose};
+  const int nd = space.id < 0 ? -1 : H5Sget_simple_extent_ndims(space.id);
+  if (nd < 1 || nd > 3) return {};
+  std::vector<hsize_t> d(static_cast<std::size_t>(nd));
+  if (H5Sget_simple_extent_dims(space.id, d.data(), nullptr) < 0) return {};
+  return d;
+}
+
+constexpr int kRecoveryLimitS = 600;
+
+}  // namespace
+
+// A resumed run at step S: the frames at steps <= S go into a new file that then replaces
+// the one found there. They come from the journal when it holds them all (it is only ever
+// appended to, and every frame due before the checkpoint was appended before it); else
+// from the old file, read by a child process: HDF5 may crash on a file torn by a kill,
+// or fail to flush it and crash when it closes it, so this process never opens it.
+void TrajectoryWriter::recover(const Run& run) {
+  const std::uint64_t now = run.simulation().step_count();
+  const fs::path tmp = temporary_path(file_);
+  std::error_code ec;
+  fs::remove(tmp, ec);
+  if (rebuild_from_journal(run, tmp, now).empty()) {
+    commit_file(tmp, file_);
+    open_written();
+    return;
+  }
+  fs::remove(tmp, ec);
+  std::size_t kept = 0;
+  std::string lost = "is missing";
+  if (fs::exists(file_, ec)) {
+    const ChildOutcome c = in_child(
+        [&] {
+          std::size_t k = 0;
+          const std::string why = copy_frames(run, tmp, now, k);
+          return std::to_string(k) + "\n" + why;  // how many frames it kept, why it lost others
+        },
+        kRecoveryLimitS);
+    // a failure to write the new file (a full disk...) is the run's error; the old file stays
+    if (c.how == ChildOutcome::threw) fail(file_, "cannot copy its frames: " + c.message);
+    lost = "cannot be read: reading it " + c.message;
+    if (c.how == ChildOutcome::done) {
+      const std::size_t nl = c.message.find('\n');
+      kept = std::stoul(c.message.substr(0, nl));
+      lost = c.message.substr(nl + 1);
+    }
+    if (c.how == ChildOutcome::done && lost.empty()) {  // every frame up to `now` is in the new file
+      commit_file(tmp, file_);
+      open_written();
+      return;
+    }
+  }
+  // the old file is set aside unopened; what could be read of it goes on
+  const fs::path aside = fs::exists(file_, ec) ? set_aside_rejected(file_) : fs::path();
+  recovery_ = file_.string() + " " + lost + "; " +
+              (aside.empty() ? std::string() : "set aside as " + aside.filename().string() + ", ");
+  if (kept > 0) {
+    commit_file(tmp, file_);
+    open_written();
+    recovery_ += std::to_string(kept) + " frames up to step " + std::to_string(last_step_) +
+                 " kept, the trajectory goes on at step " + std::to_string(now);
+    return;
+  }
+  fs::remove(tmp, ec);
+  recovery_ += "a new trajectory begins at step " + std::to_string(now);
+  create(run, file_);
+}
+
+// empty when `kept` frames, the last at step `last_kept`, are all the frames due before
+// step `upto` (the frame at `upto` itself the resumed run writes)
+std::string TrajectoryWriter::frames_missing(std::size_t kept, std::int64_t last_kept, std::uint64_t upto) const {
+  const auto every = static_cast<std::int64_t>(every_);
+  const std::int64_t due = kept > 0 ? (last_kept / every + 1) * every : 0;
+  if (due >= static_cast<std::int64_t>(upto)) return {};
+  return "has no frames from step " + std::to_string(due) + " on (the checkpoint is at step " + std::to_string(upto) + ")";
+}
+
+std::string TrajectoryWriter::rebuild_from_journal(const Run& run, const fs::path& into, std::uint64_t upto) {
+  const fs::path jp = journal_path(file_);
+  const int fd = ::open(jp.c_str(), O_RDONLY | O_CLOEXEC);
+  if (fd < 0) return "has no journal";
+  struct Closer {
+    int fd;
+    ~Closer() { ::close(fd); }
+  } closer{fd};
+  JournalHeader h{};
+  if (!read_all(fd, &h, sizeof h) || std::memcmp(h.magic, kJournalMagic, 8) != 0 || h.n != n_ || h.spec != spec_id_) {
+    return "has a journal of another run";
+  }
+  create(run, into);
+  const std::size_t words = rec_.size();
+  std::size_t k = 0;
+  std::int64_t last = -1;
+  while (read_all(fd, rec_.data(), words * sizeof(double))) {
+    std::int64_t step;
+    std::uint64_t sum;
+    std::memcpy(&step, &rec_[0], sizeof step);
+    std::memcpy(&sum, &rec_[words - 1], sizeof sum);
+    if (sum != fnv1a64(rec_.data(), (words - 1) * sizeof(double))) break;  // torn: the end
+    if (step > static_cast<std::int64_t>(upto)) break;
+    if (step <= last) {
+      close();
+      return "has a journal with its steps out of order";
+    }
+    for (int e = 0; e < 3; ++e) write_element(k, e, &rec_[kRecordHead + 3 * n_ * static_cast<std::size_t>(e)]);
+    write_clock(k, step, rec_[1]);
+    last = step;
+    ++k;
+  }
+  const std::string missing = frames_missing(k, last, upto);
+  check(H5Fflush(file_id_, H5F_SCOPE_GLOBAL), into, "cannot flush");
+  if (!close()) fail(into, "cannot close");
+  return missing.empty() ? missing : "has a journal that " + missing.substr(4);
+}
+
+std::string TrajectoryWriter::copy_frames(const Run& run, const fs::path& into, std::uint64_t upto, std::size_t& kept) {
+  QuietHdf5 quiet;
+  kept = 0;
+  const std::string name = file_.string();
+  if (H5Fis_hdf5(name.c_str()) <= 0) return "is not a readable HDF5 file";
+  const hid_t src = H5Fopen(name.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT);
+  if (src < 0) return "does not open";
+  // the source's handles are left to the child's exit: it is read only, nothing to flush
+  if (H5Aexists(src, kTrajectoryAttr) <= 0) return "is not a trajectory";
+  if (read_string_attr(src, "spec_hash") != spec_hash_) return "belongs to another spec";
+  hid_t value[3], step, time;
+  for (int e = 0; e < 3; ++e) {
+    value[e] = H5Dopen2(src, (kGrains + kElements[e] + "/value").c_str(), H5P_DEFAULT);
+    if (value[e] < 0) return "lacks its time series";
+  }
+  step = H5Dopen2(src, (kGrains + "position/step").c_str(), H5P_DEFAULT);
+  time = H5Dopen2(src, (kGrains + "position/time").c_str(), H5P_DEFAULT);
+  if (step < 0 || time < 0) return "lacks its time series";
+  // a frame counts when its step, its time and its three rows are all there
+  std::vector<hsize_t> d = dims_of(step);
+  if (d.size() != 1) return "has an unreadable step series";
+  hsize_t f = d[0];
+  d = dims_of(time);
+  if (d.size() != 1) return "has an unreadable time series";
+  f = std::min(f, d[0]);
+  for (hid_t v : value) {
+    d = dims_of(v);
+    if (d.size() != 3 || d[1] != n_ || d[2] != 3) return "has frames of another shape";
+    f = std::min(f, d[0]);
+  }
+  std::vector<std::int64_t> steps(f);
+  std::vector<double> times(f);
+  for (hsize_t k = 0; k < f; ++k) {  // row by row: the series may be longer than f
+    if (read_row(step, k, H5T_NATIVE_INT64, &steps[k], {}) < 0) return "has an unreadable step series";
+    if (read_row(time, k, H5T_NATIVE_DOUBLE, &times[k], {}) < 0) return "has an unreadable time series";
+  }
+  create(run, into);
+  const auto last = static_cast<std::int64_t>(upto);
+  std::string lost;
+  hsize_t k = 0;
+  for (; k < f && steps[k] <= last; ++k) {
+    if ((k > 0 && steps[k] <= steps[k - 1]) || steps[k] < 0) {
+      lost = "has steps out of order at frame " + std::to_string(k);
+      break;
+    }
+    bool readable = true;
+    for (int e = 0; e < 3 && readable; ++e) {
+      double* rows = &rec_[kRecordHead];
+      readable = read_row(value[e], k, H5T_NATIVE_DOUBLE, rows, {n_, 3}) >= 0;
+      if (readable) write_element(k, e, rows);
+    }
+    if (!readable) {
+      lost = "has an unreadable frame " + std::to_string(k) + " (step " + std::to_string(steps[k]) + ")";
+      break;
+    }
+    write_clock(k, steps[k], times[k]);
+  }
+  kept = k;
+  if (lost.empty()) lost = frames_missing(k, k > 0 ? steps[k - 1] : -1, upto);
+  check(H5Fflush(file_id_, H5F_SCOPE_GLOBAL), into, "cannot flush");
+  if (!close()) fail(into, "cannot close");
+  return lost;
+}
+
+// opens a trajectory this process or its child wrote whole and closed, at its end
+void TrajectoryWriter::open_written() {
+  file_id_ = check_id(H5Fopen(file_.c_str(), H5F_ACC_RDWR, H5P_DEFAULT), file_, "does not open");
+  open_datasets();
+  const auto ds = dims_of(step_), dt = dims_of(time_);
+  if (ds.size() != 1 || dt != ds) fail(file_, "has step and time series of different lengths");
+  const hsize_t f = ds[0];
+  steps_.clear();
+  times_.clear();
+  std::vector<std::int64_t> steps(f);
+  times_.resize(f);
+  if (f > 0) {
+    check(H5Dread(step_, H5T_NATIVE_INT64, H5S_ALL, H5S_ALL, H5P_DEFAULT, steps.data()), file_, "cannot read its steps");
+    check(H5Dread(time_, H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, times_.data()), file_, "cannot read its times");
+  }
+  for (std::int64_t s : steps) steps_.push_back(static_cast<std::uint64_t>(s));
+  frames_ = f;
+  last_step_ = f > 0 ? steps_.back() : UINT64_MAX;
   write_sidecar();
+}
+
+// the journal anew (beside, then renamed over the old one): the header and the frames in
+// the open file; then it stays open for appending
+void TrajectoryWriter::rewrite_journal() {
+  const fs::path jp = journal_path(file_);
+  const fs::path tmp = temporary_path(jp);
+  const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
+  if (fd < 0) fail(file_, "cannot create its journal: " + std::string(std::strerror(errno)));
+  try {
+    JournalHeader h{};
+    std::memcpy(h.magic, kJournalMagic, 8);
+    h.n = n_;
+    h.spec = spec_id_;
+    write_all(fd, &h, sizeof h, tmp);
+    for (std::size_t k = 0; k < frames_; ++k) {
+      for (int e = 0; e < 3; ++e) {
+        check(read_row(value_[e], k, H5T_NATIVE_DOUBLE, &rec_[kRecordHead + 3 * n_ * static_cast<std::size_t>(e)], {n_, 3}),
+              file_, "cannot read back frame " + std::to_string(k));
+      }
+      const auto step = static_cast<std::int64_t>(steps_[k]);
+      std::memcpy(&rec_[0], &step, sizeof step);
+      rec_[1] = times_[k];
+      const std::uint64_t sum = fnv1a64(rec_.data(), (rec_.size() - 1) * sizeof(double));
+      std::memcpy(&rec_.back(), &sum, sizeof sum);
+      write_all(fd, rec_.data(), rec_.size() * sizeof(double), tmp);
+    }
+  } catch (...) {
+    ::close(fd);
+    throw;
+  }
+  ::close(fd);
+  commit_file(tmp, jp);
+  journal_ = ::open(jp.c_str(), O_WRONLY | O_APPEND | O_CLOEXEC);
+  if (journal_ < 0) fail(file_, "cannot open its journal: " + std::string(std::strerror(errno)));
 }
 
 std::uint64_t TrajectoryWriter::next_boundary(std::uint64_t step) const { return (step / every_ + 1) * every_; }
@@ -323,46 +640,61 @@ void TrajectoryWriter::write_frame(const Simulation& sim) {
   QuietHdf5 quiet;
   const Particles& p = sim.particles();
   const GrainVector<double>* xyz[3][3] = {{&p.x, &p.y, &p.z}, {&p.vx, &p.vy, &p.vz}, {&p.wx, &p.wy, &p.wz}};
-  const hsize_t k = frames_;
-  const std::vector<hsize_t> rest{n_, 3};
-  H5Handle lcpl{H5Pcreate(H5P_LINK_CREATE), H5Pclose};
-  H5Pset_create_intermediate_group(lcpl.id, 1);
+  const std::size_t k = frames_;
+  const auto step = static_cast<std::int64_t>(sim.step_count());
+  const double time = sim.time();
+  std::memcpy(&rec_[0], &step, sizeof step);
+  rec_[1] = time;
   for (int e = 0; e < 3; ++e) {
     const auto& a = *xyz[e][0];
     const auto& b = *xyz[e][1];
     const auto& c = *xyz[e][2];
+    double* rows = &rec_[kRecordHead + 3 * n_ * static_cast<std::size_t>(e)];
     for (std::size_t i = 0; i < n_; ++i) {
-      buf_[3 * i] = a[i];
-      buf_[3 * i + 1] = b[i];
-      buf_[3 * i + 2] = c[i];
+      rows[3 * i] = a[i];
+      rows[3 * i + 1] = b[i];
+      rows[3 * i + 2] = c[i];
     }
-    check(write_row(value_[e], k, H5T_NATIVE_DOUBLE, buf_.data(), rest), file_,
-          std::string("cannot write frame ") + std::to_string(k) + " of " + kElements[e]);
-    // frame k of the element as a flat N x 3 dataset (a view, no copy) for XDMF readers
-    const hsize_t vdims[2] = {n_, 3};
-    H5Handle vspace{H5Screate_simple(2, vdims, nullptr), H5Sclose};
-    const hsize_t sdims[3] = {k + 1, n_, 3}, smax[3] = {H5S_UNLIMITED, n_, 3};
-    H5Handle sspace{H5Screate_simple(3, sdims, smax), H5Sclose};
-    const hsize_t start[3] = {k, 0, 0}, count[3] = {1, n_, 3};
-    H5Sselect_hyperslab(sspace.id, H5S_SELECT_SET, start, nullptr, count, nullptr);
-    H5Handle dcpl{H5Pcreate(H5P_DATASET_CREATE), H5Pclose};
-    const std::string source = kGrains + kElements[e] + "/value";
-    check(H5Pset_virtual(dcpl.id, vspace.id, ".", source.c_str(), sspace.id), file_, "cannot map a frame view");
-    const std::string view = trajectory_frame_path(k, kElements[e]);
-    H5Handle ds{H5Dcreate2(file_id_, view.c_str(), H5T_IEEE_F64LE, vspace.id, lcpl.id, dcpl.id, H5P_DEFAULT), H5Dclose};
-    check_id(ds.id, file_, "cannot create " + view);
   }
-  // the step and time last: a frame counts once they are there
-  const auto step = static_cast<std::int64_t>(sim.step_count());
-  const double time = sim.time();
-  check(write_row(time_, k, H5T_NATIVE_DOUBLE, &time, {}), file_, "cannot write a frame's time");
-  check(write_row(step_, k, H5T_NATIVE_INT64, &step, {}), file_, "cannot write a frame's step");
+  const std::uint64_t sum = fnv1a64(rec_.data(), (rec_.size() - 1) * sizeof(double));
+  std::memcpy(&rec_.back(), &sum, sizeof sum);
+  // the journal first: once its record is there, the frame survives whatever happens next
+  write_all(journal_, rec_.data(), rec_.size() * sizeof(double), journal_path(file_));
+  for (int e = 0; e < 3; ++e) write_element(k, e, &rec_[kRecordHead + 3 * n_ * static_cast<std::size_t>(e)]);
+  write_clock(k, step, time);
   check(H5Fflush(file_id_, H5F_SCOPE_GLOBAL), file_, "cannot flush");
   frames_ = k + 1;
   last_step_ = sim.step_count();
   steps_.push_back(last_step_);
   times_.push_back(time);
   write_sidecar();
+}
+
+void TrajectoryWriter::write_element(std::size_t k, int e, const double* rows) {
+  const std::vector<hsize_t> rest{n_, 3};
+  check(write_row(value_[e], k, H5T_NATIVE_DOUBLE, rows, rest), file_,
+        std::string("cannot write frame ") + std::to_string(k) + " of " + kElements[e]);
+  // frame k of the element as a flat N x 3 dataset (a view, no copy) for XDMF readers
+  H5Handle lcpl{H5Pcreate(H5P_LINK_CREATE), H5Pclose};
+  H5Pset_create_intermediate_group(lcpl.id, 1);
+  const hsize_t vdims[2] = {n_, 3};
+  H5Handle vspace{H5Screate_simple(2, vdims, nullptr), H5Sclose};
+  const hsize_t sdims[3] = {k + 1, n_, 3}, smax[3] = {H5S_UNLIMITED, n_, 3};
+  H5Handle sspace{H5Screate_simple(3, sdims, smax), H5Sclose};
+  const hsize_t start[3] = {k, 0, 0}, count[3] = {1, n_, 3};
+  H5Sselect_hyperslab(sspace.id, H5S_SELECT_SET, start, nullptr, count, nullptr);
+  H5Handle dcpl{H5Pcreate(H5P_DATASET_CREATE), H5Pclose};
+  const std::string source = kGrains + kElements[e] + "/value";
+  check(H5Pset_virtual(dcpl.id, vspace.id, ".", source.c_str(), sspace.id), file_, "cannot map a frame view");
+  const std::string view = trajectory_frame_path(k, kElements[e]);
+  H5Handle ds{H5Dcreate2(file_id_, view.c_str(), H5T_IEEE_F64LE, vspace.id, lcpl.id, dcpl.id, H5P_DEFAULT), H5Dclose};
+  check_id(ds.id, file_, "cannot create " + view);
+}
+
+// the step and time last: a frame counts once they are there
+void TrajectoryWriter::write_clock(std::size_t k, std::int64_t step, double time) {
+  check(write_row(time_, k, H5T_NATIVE_DOUBLE, &time, {}), file_, "cannot write a frame's time");
+  check(write_row(step_, k, H5T_NATIVE_INT64, &step, {}), file_, "cannot write a frame's step");
 }
 
 void TrajectoryWriter::write_sidecar() {

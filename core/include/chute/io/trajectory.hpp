@@ -28,11 +28,15 @@ std::string trajectory_frame_path(std::size_t k, const std::string& element);
 
 /// An observer that appends a frame at every step that is a multiple of `every` (step 0
 /// included; also the final state when it falls on one), flushing the file after each, and
-/// rewrites the sidecar `<file>.xmf`. A run at step 0 starts the file afresh; a run at a
-/// later step (resumed from a checkpoint) keeps the frames up to its step and drops later
-/// ones, so that its trajectory is the one of a run never interrupted. A file that does
-/// not open, belongs to another spec or is inconsistent is set aside as `<file>.rejected`
-/// (see recovery()) and a new one is begun.
+/// rewrites the sidecar `<file>.xmf`; each frame goes first to the journal (journal_path).
+/// A run at step 0 starts the file afresh. A run at a later step S (resumed from a
+/// checkpoint) writes the frames at steps <= S into a new file that replaces the one it
+/// finds (atomically), so that its trajectory is the one of a run never interrupted: from
+/// the journal when it holds them, else from the old file, which is then read only by a
+/// child process (a file torn by a kill that makes HDF5 crash never takes the run down).
+/// A file that does not open, belongs to another spec, is inconsistent or lacks frames at
+/// steps <= S is set aside as `<file>.rejected[.N]`, never opened again, and the frames
+/// that could be read (none, at worst) are kept; see recovery().
 class TrajectoryWriter : public RunObserver {
  public:
   /// Registers itself as an observer of `run`; throws std::runtime_error when the file
@@ -50,21 +54,34 @@ class TrajectoryWriter : public RunObserver {
 
   const std::filesystem::path& file() const { return file_; }
   std::size_t frames() const { return frames_; }
-  /// Empty, or what was wrong with a file found at the path (it was set aside).
+  /// Empty, or what was wrong with a file found at the path (it was set aside) and which
+  /// frames were lost with it.
   const std::string& recovery() const { return recovery_; }
+  /// The journal beside `file` (FILE.journal): every frame also goes there, appended as one
+  /// checksummed record, so that a resume can rebuild the frames up to its checkpoint
+  /// whatever a kill did to the HDF5 file. Removed when the file is closed cleanly.
+  static std::filesystem::path journal_path(const std::filesystem::path& file);
 
   std::uint64_t next_boundary(std::uint64_t step) const override;
   void on_boundary(const Simulation& sim) override;
   void on_end(Status status, const Simulation& sim) override;
 
  private:
-  void create(const Run& run);
-  bool reopen(const Run& run);  // false: the file is not one this run can continue
+  void create(const Run& run, const std::filesystem::path& path);
+  void recover(const Run& run);
+  // frames at steps <= `upto` into a new file `into`, from the journal or (in a child
+  // process) from file_; empty, or why frames were lost (`kept`: how many were copied)
+  std::string rebuild_from_journal(const Run& run, const std::filesystem::path& into, std::uint64_t upto);
+  std::string copy_frames(const Run& run, const std::filesystem::path& into, std::uint64_t upto, std::size_t& kept);
+  std::string frames_missing(std::size_t kept, std::int64_t last_kept, std::uint64_t upto) const;
+  void open_written();     // a file this process or its child wrote whole and closed
+  void rewrite_journal();  // the journal of the frames in the open file
   void open_datasets();
-  void truncate_after(std::uint64_t step);
   void write_frame(const Simulation& sim);
+  void write_element(std::size_t k, int e, const double* rows);  // row k of element e
+  void write_clock(std::size_t k, std::int64_t step, double time);  // then frame k counts
   void write_sidecar();
-  void close();
+  bool close();  // false: HDF5 could not close the file cleanly
 
   std::filesystem::path file_;
   std::uint64_t every_;
@@ -77,7 +94,9 @@ class TrajectoryWriter : public RunObserver {
   std::string spec_hash_;
   std::vector<std::uint64_t> steps_;     // of the frames in the file, for the sidecar
   std::vector<double> times_;
-  std::vector<double> buf_;               // one frame of one element, interleaved xyz
+  std::uint64_t spec_id_ = 0;
+  std::vector<double> rec_;               // a journal record: step, time, the three elements' xyz, checksum
+  int journal_ = -1;                      // the journal, open for appending
   std::int64_t file_id_ = -1;
   std::int64_t value_[3] = {-1, -1, -1};
   std::int64_t step_ = -1, time_ = -1;
