@@ -243,9 +243,9 @@ void put_bytes(const fs::path& p, const std::vector<unsigned char>& b) {
 }
 
 // A trajectory torn as a kill in the middle of a frame's flush leaves it: the file of frame
-// 1200 (flushed) with some of the writes of the next frame's flush (1300) on it — every
-// prefix of those writes in file order, and every single one alone — or cut short at a
-// range of lengths. The run resumed from its checkpoint at step 700 must not crash (each
+// 1200 (flushed) with some of the writes of the next frame's flush (1300) on it — the
+// first j of those writes in file order for even j, the last j for odd j, every single
+// one alone — or cut short at a range of lengths. The run resumed from its checkpoint at step 700 must not crash (each
 // case runs in a child process so that a crash is a failure, not the end of the test); it
 // keeps frames 0..700 as they were, or, when the file cannot be read, sets it aside as
 // .rejected, says so and begins a new trajectory at 700.
@@ -303,7 +303,8 @@ TEST(Trajectory, ResumeFromATornFileNeverCrashesAndKeepsTheFramesUpToTheCheckpoi
   };
   std::vector<std::pair<std::string, std::vector<unsigned char>>> cases;
   for (std::size_t j = 0; j <= writes.size(); ++j) {
-    cases.emplace_back("the first " + std::to_string(j) + " writes", torn(0, j));
+    if (j % 2 == 0) cases.emplace_back("the first " + std::to_string(j) + " writes", torn(0, j));
+    if (j % 2 == 1 && j < writes.size()) cases.emplace_back("the last " + std::to_string(j) + " writes", torn(writes.size() - j, writes.size()));
   }
   for (std::size_t w = 0; w < writes.size(); ++w) cases.emplace_back("write " + std::to_string(w) + " alone", torn(w, w + 1));
   for (int eighth = 0; eighth < 8; ++eighth) {
