@@ -83,7 +83,13 @@ bool holds(const fs::path& dir, const std::string& suffix) {
   return false;
 }
 
-bool exited(pid_t pid, int& status) { return waitpid(pid, &status, WNOHANG) == pid; }
+// whether the process has ended; then `code` is its exit code, or minus its signal
+bool exited(pid_t pid, int& code) {
+  int st = 0;
+  if (waitpid(pid, &st, WNOHANG) != pid) return false;
+  code = WIFEXITED(st) ? WEXITSTATUS(st) : -WTERMSIG(st);
+  return true;
+}
 
 }  // namespace
 
@@ -92,12 +98,17 @@ TEST(CheckpointCli, KilledRunsResumeToTheUninterruptedResult) {
   const fs::path spec = dir / "spec.json";
   std::ofstream(spec) << kSpec;
   const fs::path ref = dir / "ref.json";
-  const auto t0 = Clock::now();
   ASSERT_EQ(run_cli({"run", spec.string(), "-o", ref.string(), "--quiet"}, dir / "ref.log"), 0) << slurp(dir / "ref.log");
-  const double ref_s = std::chrono::duration<double>(Clock::now() - t0).count();
   const nlohmann::json expected = result_without_timing(ref);
   ASSERT_EQ(expected["status"], "steady");
+  const auto total_steps = expected["steps"].get<std::uint64_t>();
+  ASSERT_GT(total_steps, 1000u);
 
+  // Each kill lands on observed progress, not after a wall-clock delay (which on a loaded
+  // machine can outlast the run): once a checkpoint at or past a random step of the first
+  // 80% of the run is on disk, or, on odd rounds, at the next checkpoint write after it.
+  // The run still has a fifth of its steps to go then; should it still end before the
+  // signal (exit 0), its result must be the uninterrupted one, and it does not count as a kill.
   chute::Rng rng(20261214);
   int killed_running = 0, killed_in_write = 0;
   for (int k = 0; k < 6; ++k) {
@@ -106,36 +117,35 @@ TEST(CheckpointCli, KilledRunsResumeToTheUninterruptedResult) {
     const pid_t pid = spawn_cli({"run", spec.string(), "--checkpoint-dir", ck.string(), "-o", out.string(), "--quiet"},
                                 dir / ("run" + std::to_string(k) + ".log"));
     ASSERT_GT(pid, 0);
-    // the first checkpoint (the initial state) is written before the first step
-    int status = 0;
+    const auto target = static_cast<std::uint64_t>(rng.uniform(0.0, 0.8) * static_cast<double>(total_steps));
+    int status = 0;  // the exit code when it ended by itself
     bool gone = false;
-    const auto deadline = Clock::now() + std::chrono::seconds(120);
-    while (!holds(ck, ".h5") && !(gone = exited(pid, status)) && Clock::now() < deadline) {
+    const auto deadline = Clock::now() + std::chrono::seconds(300);
+    while (newest_checkpoint_step(ck) < static_cast<std::int64_t>(target) && !(gone = exited(pid, status)) &&
+           Clock::now() < deadline) {
       std::this_thread::sleep_for(std::chrono::microseconds(200));
     }
-    ASSERT_FALSE(gone) << "the run ended before its first checkpoint";
-    ASSERT_TRUE(holds(ck, ".h5")) << "no checkpoint after 120 s";
-    if (k % 2 == 0) {
-      // a random moment of the run
-      std::this_thread::sleep_for(std::chrono::duration<double>(rng.uniform(0.0, ref_s)));
-      gone = exited(pid, status);
-      if (!gone) {
-        kill(pid, SIGKILL);
-        ++killed_running;
-      }
-    } else {
-      // a random moment, then the moment the next checkpoint write is under way
-      std::this_thread::sleep_for(std::chrono::duration<double>(rng.uniform(0.0, 0.7 * ref_s)));
+    ASSERT_FALSE(gone) << "the run ended before its checkpoint at step " << target;
+    ASSERT_GE(newest_checkpoint_step(ck), static_cast<std::int64_t>(target)) << "no progress after 300 s";
+    const bool in_write = k % 2 == 1;
+    if (in_write) {
       while (!(gone = exited(pid, status)) && !holds(ck, ".h5.tmp")) {
-      }
-      if (!gone) {
-        kill(pid, SIGKILL);
-        ++killed_running;
-        ++killed_in_write;
       }
     }
     if (!gone) {
-      EXPECT_EQ(wait_for(pid), -SIGKILL);
+      kill(pid, SIGKILL);
+      const int end = wait_for(pid);
+      gone = end != -SIGKILL;
+      if (!gone) {
+        ++killed_running;
+        killed_in_write += in_write;
+      } else {
+        status = end;
+      }
+    }
+    if (gone) {  // the run ended by itself: whatever ended it, its result is the uninterrupted one
+      ASSERT_EQ(status, 0) << "the run ended with " << status << " before the kill: " << slurp(dir / ("run" + std::to_string(k) + ".log"));
+      EXPECT_EQ(result_without_timing(out), expected) << "run " << k << " that ended before its kill";
     }
 
     const fs::path res = dir / ("res" + std::to_string(k) + ".json");
@@ -144,6 +154,7 @@ TEST(CheckpointCli, KilledRunsResumeToTheUninterruptedResult) {
     EXPECT_EQ(result_without_timing(res), expected) << "kill " << k;
     EXPECT_FALSE(holds(ck, ".h5.tmp")) << "resume leaves no torn write behind";
   }
+  std::printf("%d of 6 kills landed while the run went on, %d in a checkpoint write\n", killed_running, killed_in_write);
   EXPECT_GE(killed_running, 3) << "too few kills landed while the run was going";
   EXPECT_GE(killed_in_write, 1) << "no kill landed in a checkpoint write";
 }
