@@ -33,8 +33,12 @@ if [ "$mode" = asan ] || [ "$mode" = all ]; then
 fi
 if [ "$mode" = tsan ] || [ "$mode" = all ]; then
   configure build-tsan "-fsanitize=thread"
-  # libgomp is not instrumented: its barriers look like races to TSan, so reports whose
-  # stack passes through it are suppressed (the engine's own team uses std::thread)
+  # libgomp is not instrumented: reports whose interceptor call comes from it are
+  # suppressed (scripts/tsan.supp). The engine's two-thread step loop is one OpenMP
+  # parallel region per Simulation::run, synchronised inside by its own SpinBarrier
+  # (atomics TSan sees); the fork and join of that region happen inside libgomp, which TSan
+  # does not see, so a report at a region's start or end can be a false positive. Clang's
+  # libomp with Archer (OMP_TOOL_LIBRARIES=libarcher.so) would make them visible.
   TSAN_OPTIONS="halt_on_error=1:second_deadlock_stack=1:suppressions=$PWD/scripts/tsan.supp" \
   OMP_WAIT_POLICY=PASSIVE \
     ctest --test-dir build-tsan --output-on-failure -j "$jobs" \

@@ -519,6 +519,16 @@ std::string TrajectoryWriter::copy_frames(const Run& run, const fs::path& into, 
   step = H5Dopen2(src, (kGrains + "position/step").c_str(), H5P_DEFAULT);
   time = H5Dopen2(src, (kGrains + "position/time").c_str(), H5P_DEFAULT);
   if (step < 0 || time < 0) return "lacks its time series";
+  // HDF5 believes what a torn file says (under ASan it was seen to write past the one
+  // element asked for: that is why this runs in a child); at least the types are checked
+  auto of_type = [](hid_t ds, H5T_class_t cls) {
+    H5Handle t{H5Dget_type(ds), H5Tclose};
+    return t.id >= 0 && H5Tget_class(t.id) == cls && H5Tget_size(t.id) == 8;
+  };
+  if (!of_type(step, H5T_INTEGER) || !of_type(time, H5T_FLOAT)) return "has a damaged step or time series";
+  for (hid_t v : value) {
+    if (!of_type(v, H5T_FLOAT)) return "has a damaged series of grains";
+  }
   // a frame counts when its step, its time and its three rows are all there
   std::vector<hsize_t> d = dims_of(step);
   if (d.size() != 1) return "has an unreadable step series";
