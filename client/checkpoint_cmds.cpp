@@ -25,8 +25,10 @@ std::atomic<bool> g_stop{false};
 void on_signal(int) { g_stop.store(true); }
 
 const char* kRunUsage =
-    "usage: chute run SPEC.json [-o RESULT.json] [--quiet] [--checkpoint-dir DIR] [--progress-file FILE]\n";
-const char* kResumeUsage = "usage: chute resume DIR [-o RESULT.json] [--quiet] [--progress-file FILE]\n";
+    "usage: chute run SPEC.json [-o RESULT.json] [--quiet] [--checkpoint-dir DIR] [--progress-file FILE]\n"
+    "                 [--provisional-file FILE]\n";
+const char* kResumeUsage =
+    "usage: chute resume DIR [-o RESULT.json] [--quiet] [--progress-file FILE] [--provisional-file FILE]\n";
 const char* kInspectUsage = "usage: chute inspect FILE.h5\n";
 
 void report_failed_writes(Checkpointer& ck) {
@@ -42,7 +44,10 @@ void report_failed_writes(Checkpointer& ck) {
 //   process, in order
 class ProgressFile : public RunObserver {
  public:
-  explicit ProgressFile(std::string path) : path_(std::move(path)) {}
+  /// With `provisional`, also keeps that file holding the run's provisional result
+  /// document, rewritten at most every kProvisionalEvery seconds while it runs.
+  ProgressFile(std::string path, const Run& run, std::string provisional)
+      : path_(std::move(path)), run_(run), provisional_(std::move(provisional)) {}
 
   void on_phase(Phase p, const Simulation& sim) override {
     last_.phase = p;
@@ -62,10 +67,25 @@ class ProgressFile : public RunObserver {
   void on_progress(const Progress& p) override {
     last_ = p;
     const auto now = std::chrono::steady_clock::now();
+    // the result first, so that a progress file never announces more than it holds
+    if (!provisional_.empty() && now - result_written_ >= kProvisionalEvery) write_provisional(now);
     if (now - written_ >= std::chrono::seconds(1)) write();
   }
 
  private:
+  static constexpr std::chrono::seconds kProvisionalEvery{5};
+
+  void write_provisional(std::chrono::steady_clock::time_point now) {
+    result_written_ = now;
+    try {
+      nlohmann::json doc = run_.result();
+      doc["provisional"] = true;  // the run is still going
+      write_file_atomically(provisional_, doc.dump(1));
+    } catch (const std::exception& e) {
+      std::fprintf(stderr, "\nchute: provisional result not written: %s\n", e.what());
+    }
+  }
+
   void write() {
     written_ = std::chrono::steady_clock::now();
     const nlohmann::json j = {{"phase", to_string(last_.phase)}, {"step", last_.step},
@@ -81,15 +101,18 @@ class ProgressFile : public RunObserver {
   }
 
   std::string path_;
+  const Run& run_;
+  std::string provisional_;
   Progress last_{Phase::spinup, 0, 0, 0, 0, 0, -1, 0, 0};
-  std::chrono::steady_clock::time_point written_{};
+  std::chrono::steady_clock::time_point written_{}, result_written_{};
   nlohmann::json phases_ = nlohmann::json::array();  // the phases begun in this process
 };
 
 // The arguments of run and resume: INPUT [-o RESULT.json] [--quiet] [--progress-file FILE]
-// (and, for run, [--checkpoint-dir DIR]); false after saying what is wrong and the usage.
+// [--provisional-file FILE] (and, for run, [--checkpoint-dir DIR]); false after saying what
+// is wrong and the usage.
 struct RunArgs {
-  std::string input, out_path, checkpoint_dir, progress_file;
+  std::string input, out_path, checkpoint_dir, progress_file, provisional_file;
   bool quiet = false;
 };
 bool parse_run_args(const char* command, const char* usage, const std::vector<std::string>& args,
@@ -98,6 +121,7 @@ bool parse_run_args(const char* command, const char* usage, const std::vector<st
     if (args[i] == "-o" && i + 1 < args.size()) a.out_path = args[++i];
     else if (args[i] == "--quiet") a.quiet = true;
     else if (args[i] == "--progress-file" && i + 1 < args.size()) a.progress_file = args[++i];
+    else if (args[i] == "--provisional-file" && i + 1 < args.size()) a.provisional_file = args[++i];
     else if (checkpoint_flag && args[i] == "--checkpoint-dir" && i + 1 < args.size()) a.checkpoint_dir = args[++i];
     else if (a.input.empty() && !args[i].empty() && args[i][0] != '-') a.input = args[i];
     else {
@@ -106,6 +130,10 @@ bool parse_run_args(const char* command, const char* usage, const std::vector<st
     }
   }
   if (a.input.empty()) std::fprintf(stderr, "%s", usage);
+  if (!a.provisional_file.empty() && a.progress_file.empty()) {
+    std::fprintf(stderr, "%s: --provisional-file needs --progress-file\n%s", command, usage);
+    return false;
+  }
   return !a.input.empty();
 }
 
@@ -121,7 +149,7 @@ int execute_and_write(const char* command, Run& run, RunArgs a) {
   ProgressBar bar(!a.quiet && isatty(STDERR_FILENO));
   run.add_observer(&bar);
   std::optional<ProgressFile> progress;
-  if (!a.progress_file.empty()) run.add_observer(&progress.emplace(a.progress_file));
+  if (!a.progress_file.empty()) run.add_observer(&progress.emplace(a.progress_file, run, a.provisional_file));
   std::signal(SIGINT, on_signal);
   std::signal(SIGTERM, on_signal);
   Status status;

@@ -15,7 +15,8 @@ namespace {
 
 const char* kLocalUsage =
     "usage: chute run SPEC.json [-o RESULT.json] [--quiet] [--checkpoint-dir DIR] [--progress-file FILE]\n"
-    "       chute resume DIR [-o RESULT.json] [--quiet] [--progress-file FILE]\n"
+    "                 [--provisional-file FILE]\n"
+    "       chute resume DIR [-o RESULT.json] [--quiet] [--progress-file FILE] [--provisional-file FILE]\n"
     "       chute inspect FILE.h5\n"
     "       chute profiles RESULT.json [--csv DIR]\n"
     "       chute plot RESULT.json [-o DIR]\n"
@@ -33,6 +34,8 @@ const char* kLocalUsage =
     "                        end and on SIGINT/SIGTERM; `chute resume DIR` continues from there\n"
     "  --progress-file FILE  (run, resume) keep FILE holding the latest progress as JSON,\n"
     "                        replaced atomically at each phase and at most once a second\n"
+    "  --provisional-file FILE  (run, resume; with --progress-file) keep FILE holding the\n"
+    "                        provisional result while the run goes on, at most every 5 s\n"
     "  --csv DIR             (profiles) write profiles.csv, transverse.csv, scalars.csv into DIR\n"
     "  -o DIR                (plot) write profiles.svg and transverse.svg into DIR (default .)\n"
     "  -o DIR                (snapshot) write the .xmf sidecars into DIR\n"

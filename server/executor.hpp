@@ -54,7 +54,7 @@ class JobHost {
   virtual bool stop_asked() const = 0;
   virtual bool cancel_asked() const = 0;
   /// Live progress for GET /v1/jobs/{id}, between stored progress events.
-  virtual void set_live(const Progress& p) = 0;
+  virtual void set_live(const Progress& p, std::string provisional = {}) = 0;
   /// Sleeps `seconds`, or less when a stop is asked.
   virtual void wait(double seconds) = 0;
   /// Seconds between stored progress events (--progress-every).

@@ -691,7 +691,9 @@ class JobService::Host : public JobHost {
   bool append_retrying(const std::vector<NewEvent>& events) override { return svc_.append_retrying(job_.id, events); }
   bool stop_asked() const override { return running_.stop.load(); }
   bool cancel_asked() const override { return svc_.cancel_asked(running_); }
-  void set_live(const Progress& p) override { svc_.set_live(job_.id, p, {}); }
+  void set_live(const Progress& p, std::string provisional) override {
+    svc_.set_live(job_.id, p, std::move(provisional));
+  }
   void wait(double seconds) override {
     // in short sleeps: the workers' condition variable wakes workers for new jobs, not this
     using Clock = std::chrono::steady_clock;

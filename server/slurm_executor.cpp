@@ -34,6 +34,7 @@ namespace {
 constexpr const char* kResultFile = "result.json";       // published, as the local executor does
 constexpr const char* kRunResult = "run-result.json";    // written by chute in the batch job
 constexpr const char* kProgressFile = "progress.json";
+constexpr const char* kProvisionalFile = "provisional.json";  // written by --provisional-file
 constexpr const char* kExitFile = "run.exit";
 constexpr const char* kSpecFile = "slurm-spec.json";
 constexpr const char* kScriptFile = "slurm-job.sh";
@@ -222,6 +223,9 @@ class Follow {
   void publish(const RunExit& e, bool cancelled);
   void fail(const std::string& reason, ev::Cause cause);
   std::string describe(const std::optional<SlurmJobState>& s) const;
+  // the run's provisional result (provisional.json) with the job id, when it has written a
+  // new one since the last poll; empty otherwise (the service keeps the one it has)
+  std::string provisional_result();
 
   const SlurmOptions& opt_;
   int worker_;
@@ -238,7 +242,24 @@ class Follow {
   int threads_ = 0;
   int fruitless_ = 0;     // submissions in a row that ended without a new checkpoint
   std::uint64_t newest_step_ = 0;
+  fs::file_time_type provisional_seen_{};
 };
+
+std::string Follow::provisional_result() {
+  std::error_code ec;
+  const fs::path file = dir_ / kProvisionalFile;
+  const fs::file_time_type t = fs::last_write_time(file, ec);
+  if (ec || t == provisional_seen_) return {};
+  try {
+    json doc = json::parse(slurp(file));
+    doc["job"] = id_;
+    doc["provisional"] = true;
+    provisional_seen_ = t;
+    return doc.dump(1);
+  } catch (const std::exception&) {
+    return {};  // written atomically, so this is a file being replaced: try at the next poll
+  }
+}
 
 bool Follow::submit() {
   Spec spec = parse_spec(host_.job().spec_json);
@@ -333,7 +354,7 @@ void Follow::sync_files() {
       phase_index_ = static_cast<int>(phase);
     }
     at_ = {rp->p.step, rp->p.t};
-    host_.set_live(rp->p);
+    host_.set_live(rp->p, provisional_result());
     const auto now = std::chrono::steady_clock::now();
     if (std::chrono::duration<double>(now - last_event_).count() >= host_.progress_event_s()) {
       evs.push_back(ev::progress(rp->p));
@@ -584,7 +605,8 @@ std::string slurm_batch_script(const fs::path& dir, const fs::path& chute, const
        "pid=\n"
        "trap '[ -n \"$pid\" ] && kill -TERM \"$pid\" 2>/dev/null' TERM USR1\n"
        "launch() {\n"
-       "  \"$CHUTE\" \"$@\" -o run-result.json --quiet --progress-file progress.json &\n"
+       "  \"$CHUTE\" \"$@\" -o run-result.json --quiet --progress-file progress.json \\\n"
+       "    --provisional-file provisional.json &\n"
        "  pid=$!\n"
        "  wait \"$pid\"; rc=$?\n"
        "  # a trapped signal ends wait early (128+N) while chute writes its checkpoint: wait again,\n"

@@ -230,6 +230,20 @@ TEST_F(SlurmExecutor, TimeLimitSignalCheckpointsThenResumesIdentical) {
   auto c = d.client();
   const std::string id = submit(c, spec);
   ASSERT_EQ(id, local_id);
+  // while its first batch job runs, the job serves provisional profiles, as a local job does
+  // (later, the partial result a signalled batch job leaves would be published anyway)
+  json live;
+  ASSERT_TRUE(wait_for([&] {
+    if (!events(c, id, "suspended").empty()) return true;  // too late to tell
+    const auto r = c.Get("/v1/jobs/" + id + "/profiles");
+    if (!r || r->status != 200 || r->get_header_value("X-Chute-Provisional") != "true") return false;
+    live = json::parse(r->body);
+    return true;
+  }, 60)) << d.log();
+  ASSERT_FALSE(live.is_null()) << "no provisional profiles while the first batch job ran\n" << d.log();
+  EXPECT_EQ(live["job"], id);
+  EXPECT_EQ(live["provisional"], true);
+  EXPECT_TRUE(live.contains("profiles")) << live.dump().substr(0, 400);
   const json job = wait_final(c, id, 240);
   ASSERT_EQ(job["status"], "capped") << job.dump() << d.log();
   const std::vector<std::string> sids = slurm_jobs(c, id);
