@@ -25,7 +25,7 @@ int clamp_index(double coord, double lo, double size, int count) {
 }  // namespace
 
 // Slots [k, end) hold grains of up to three neighbouring cells of one row of the grid.
-// The test is branch-free: every slot is written, and kept only if it passes.
+// Every slot is written, and kept (counted) only if it passes.
 void NeighbourList::scan_slots(const Box& box, std::uint32_t k, std::uint32_t end, double xi, double yi,
                                double zi, double ri, std::uint32_t lowest, Found& out) const {
   std::size_t m = out.used;
@@ -38,15 +38,11 @@ void NeighbourList::scan_slots(const Box& box, std::uint32_t k, std::uint32_t en
     return;
   }
 #endif
-  const bool periodic = box.periodic_x;
-  const double lx = box.lx, h = 0.5 * box.lx;
   std::size_t kept = 0;
   for (; k < end; ++k) {
     const Slot& s = slots_[k];
     const std::uint32_t j = cell_items_[k];
-    // the same arithmetic as Box::wrap_dx, without its branches
-    double ddx = xi - s.x;
-    if (periodic) ddx = (ddx > h) ? ddx - lx : ((ddx < -h) ? ddx + lx : ddx);
+    const double ddx = box.wrap_dx(xi - s.x);
     const double ddy = yi - s.y;
     const double ddz = zi - s.z;
     const double cut = ri + s.r + cut_extra_;
