@@ -117,4 +117,11 @@ std::string metrics_text(const Metrics& m) {
   return o.str();
 }
 
+ResultText result_text(nlohmann::json doc, const std::string& id, bool unfinished) {
+  doc["job"] = id;
+  const bool provisional = unfinished || doc.value("provisional", true);
+  doc["provisional"] = provisional;
+  return {doc.dump(1), provisional};
+}
+
 }  // namespace chute::server

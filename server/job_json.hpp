@@ -25,6 +25,15 @@ nlohmann::json error_json(const std::string& code, const std::string& message, c
 /// A document as it goes on the wire: compact, invalid UTF-8 (from a client's text quoted in
 /// a message) replaced.
 std::string wire(const nlohmann::json& doc);
+
+/// A run's result document as the API serves it: with the job id, and provisional when the
+/// run marks it so (its sampling period did not run to its end) or when the job has not
+/// ended (`unfinished`).
+struct ResultText {
+  std::string text;
+  bool provisional;
+};
+ResultText result_text(nlohmann::json doc, const std::string& id, bool unfinished);
 /// Prometheus text exposition format 0.0.4.
 std::string metrics_text(const Metrics& m);
 

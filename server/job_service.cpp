@@ -14,6 +14,7 @@
 
 #include "chute/io/atomic_file.hpp"
 #include "server/events.hpp"
+#include "server/job_json.hpp"
 #include "server/run_source.hpp"
 #include "server/sha256.hpp"
 
@@ -40,19 +41,8 @@ ProgressState progress_state(const Progress& p) {
                        p.steps_per_s,      p.eta_s,        p.ke_per_grain,       p.q_star};
 }
 
-// The run's result document with the job id added. It is provisional when the run marks
-// it so (the sampling period did not run to its end) or when the job has not ended.
-struct ResultText {
-  std::string text;
-  bool provisional;
-};
-
 ResultText result_document(const Run& run, const std::string& id, bool unfinished) {
-  json j = run.result();
-  j["job"] = id;
-  const bool provisional = unfinished || j.value("provisional", true);
-  j["provisional"] = provisional;
-  return {j.dump(1), provisional};
+  return result_text(run.result(), id, unfinished);
 }
 
 void log_line(const std::string& line) {

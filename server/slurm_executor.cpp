@@ -19,6 +19,7 @@
 #include "chute/io/atomic_file.hpp"
 #include "chute/spec.hpp"
 #include "server/events.hpp"
+#include "server/job_json.hpp"
 #include "server/run_source.hpp"
 #include "server/sha256.hpp"
 
@@ -251,11 +252,9 @@ std::string Follow::provisional_result() {
   const fs::file_time_type t = fs::last_write_time(file, ec);
   if (ec || t == provisional_seen_) return {};
   try {
-    json doc = json::parse(slurp(file));
-    doc["job"] = id_;
-    doc["provisional"] = true;
+    std::string text = result_text(json::parse(slurp(file)), id_, true).text;
     provisional_seen_ = t;
-    return doc.dump(1);
+    return text;
   } catch (const std::exception&) {
     return {};  // written atomically, so this is a file being replaced: try at the next poll
   }
@@ -410,10 +409,9 @@ void Follow::publish(const RunExit& e, bool cancelled) {
   }
   const Status status = status_from(doc.value("status", std::string())).value_or(Status::failed);
   const bool unfinished = status == Status::interrupted || status == Status::running;
-  doc["job"] = id_;
-  const bool provisional = unfinished || doc.value("provisional", true);
-  doc["provisional"] = provisional;
-  const std::string published = doc.dump(1);
+  const ResultText result = result_text(doc, id_, unfinished);
+  const std::string& published = result.text;
+  const bool provisional = result.provisional;
   write_file_atomically(dir_ / kResultFile, published);
   std::vector<NewEvent> end;
   if (const std::optional<RunProgress> rp = read_progress(dir_ / kProgressFile)) {
