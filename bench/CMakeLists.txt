@@ -1,7 +1,7 @@
 # Benchmarks. chute_throughput: particle-steps per second on two fixed chute
 # states, for comparison with LAMMPS (bench/run_throughput.sh runs both).
 add_executable(chute_throughput throughput.cpp)
-target_link_libraries(chute_throughput PRIVATE chute::core)
+target_link_libraries(chute_throughput PRIVATE chute_bench_lammps)
 target_compile_definitions(chute_throughput PRIVATE
   CHUTE_BENCH_CACHE="${CMAKE_CURRENT_BINARY_DIR}/throughput-cache")
 
@@ -27,3 +27,7 @@ add_dependencies(chute_soak chuted chute)
 # chute_rebuild: the cost of one neighbour-list build on a checkpoint's grains.
 add_executable(chute_rebuild rebuild.cpp)
 target_link_libraries(chute_rebuild PRIVATE chute::core)
+
+# LAMMPS data, parameter and dump files, shared by the tools that run LAMMPS on our grains.
+add_library(chute_bench_lammps STATIC lammps_io.cpp)
+target_link_libraries(chute_bench_lammps PUBLIC chute::core)

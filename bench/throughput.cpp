@@ -6,7 +6,7 @@
 //   dense   a bed settled under vertical gravity, then tilted to 50 degrees
 //
 //   flowing a steadily flowing chute from a real run's checkpoint (--checkpoint FILE,
-//           named flowing-<spec name>), at that run's own geometry, angle and numerics
+//           named flowing-<spec name>[-kn<K>]), at that run's own geometry, angle and numerics
 //           unless --flow-kn / --flow-dt-over-tc / --flow-skin say otherwise; the
 //           grains' positions, velocities and spins are taken, the contact history is
 //           not (LAMMPS cannot read it either), so both engines start alike
@@ -41,11 +41,17 @@
 #include "chute/scene/chute.hpp"
 #include "chute/simulation.hpp"
 #include "chute/spec.hpp"
+#include "lammps_io.hpp"
 
 namespace fs = std::filesystem;
 using chute::Particles;
 
 namespace {
+
+using chute::bench::bench_box;
+using chute::bench::read_data;
+using chute::bench::write_data;
+using chute::bench::write_lammps_params;
 
 // cache format version: bump it when the preparation changes
 constexpr int kCacheVersion = 2;
@@ -70,11 +76,6 @@ constexpr double kQuenchMax = 2.0;       // longest quench
 constexpr double kRelaxFree = 0.02;      // last, at the benchmark dt, engine physics only
 constexpr double kDenseTheta = 50.0;     // tilt of the dense bed [deg]
 constexpr double kDiluteTheta = 70.0;    // spin-up angle of the lattice [deg]
-// LAMMPS damping is m_eff * gamma_n * v_n with one gamma_n per pair style: it is
-// set for e_n exactly for the reference pair (two grains of diameter 1) and for a
-// diameter-1 grain on a wall
-constexpr double kRefPairMeff = 0.5;
-constexpr double kRefWallMeff = 1.0;
 
 struct Options {
   std::uint64_t steps = 2000;
@@ -178,9 +179,6 @@ chute::Spec bench_spec(const Options& o) {
   return s;
 }
 
-chute::Box bench_box(const chute::Spec& s) {
-  return chute::Box{true, s.geometry.Lx, true, 0.5 * s.geometry.W};
-}
 
 // FNV-1a over the initial scene, so that a change of the scene builder
 // (lattice, base, size draws, velocities) or of the floating-point code the
@@ -213,124 +211,6 @@ std::string cache_key(const std::string& state, const chute::Spec& s, const std:
     << " p=" << s.geometry.polydispersity << " kn=" << s.material.kn << " en=" << s.material.en
     << " mu=" << s.material.mu_gg << "/" << s.material.mu_gw << " scene=" << scene;
   return k.str();
-}
-
-// ---- LAMMPS data files (atom_style sphere) ----
-
-// Writes frozen grains as type 2 and mobile ones as type 1, ids in store order.
-void write_data(const fs::path& path, const std::string& title, const Particles& p,
-                const chute::Box& box) {
-  double ztop = 1.0;
-  for (std::size_t i = 0; i < p.n; ++i) ztop = std::max(ztop, p.z[i] + p.radius[i]);
-  const fs::path tmp = path.string() + ".tmp";
-  std::FILE* f = std::fopen(tmp.c_str(), "w");
-  if (!f) throw std::runtime_error("cannot write " + tmp.string());
-  std::fprintf(f, "%s\n\n%zu atoms\n2 atom types\n\n", title.c_str(), p.n);
-  std::fprintf(f, "%.17g %.17g xlo xhi\n", 0.0, box.lx);
-  std::fprintf(f, "%.17g %.17g ylo yhi\n", -box.half_w, box.half_w);
-  std::fprintf(f, "%.17g %.17g zlo zhi\n", 0.0, std::ceil(ztop + 1.0));
-  std::fprintf(f, "\nAtoms # sphere\n\n");
-  for (std::size_t i = 0; i < p.n; ++i) {
-    std::fprintf(f, "%zu %d %.17g %.17g %.17g %.17g %.17g\n", i + 1, i < p.n_frozen ? 2 : 1,
-                 2.0 * p.radius[i], chute::kGrainDensity, p.x[i], p.y[i], p.z[i]);
-  }
-  std::fprintf(f, "\nVelocities\n\n");
-  for (std::size_t i = 0; i < p.n; ++i) {
-    std::fprintf(f, "%zu %.17g %.17g %.17g %.17g %.17g %.17g\n", i + 1, p.vx[i], p.vy[i], p.vz[i],
-                 p.wx[i], p.wy[i], p.wz[i]);
-  }
-  const bool ok = std::fflush(f) == 0 && !std::ferror(f);
-  std::fclose(f);
-  if (!ok) throw std::runtime_error("cannot write " + tmp.string());
-  fs::rename(tmp, path);
-}
-
-// Reads a file written by write_data; nullopt if absent or of another key.
-std::optional<Particles> read_data(const fs::path& path, const std::string& key) {
-  std::ifstream in(path);
-  if (!in) return std::nullopt;
-  std::string line;
-  if (!std::getline(in, line) || line != key) return std::nullopt;
-
-  struct Grain { long id; int type; double d, x, y, z, v[6]; };
-  std::vector<Grain> grains;
-  std::size_t count = 0;
-  enum class Section { header, atoms, velocities } section = Section::header;
-  std::vector<long> slot_of;
-  while (std::getline(in, line)) {
-    const auto hash = line.find('#');
-    const std::string body = hash == std::string::npos ? line : line.substr(0, hash);
-    if (body.find_first_not_of(" \t\r") == std::string::npos) continue;
-    std::istringstream ls(body);
-    std::string first;
-    ls >> first;
-    if (first == "Atoms") { section = Section::atoms; continue; }
-    if (first == "Velocities") { section = Section::velocities; continue; }
-    ls.clear();
-    ls.seekg(0);
-    if (section == Section::header) {
-      std::size_t c = 0;
-      std::string word;
-      if ((ls >> c >> word) && word == "atoms") count = c;
-    } else if (section == Section::atoms) {
-      Grain g{};
-      double rho = 0;
-      if (!(ls >> g.id >> g.type >> g.d >> rho >> g.x >> g.y >> g.z)) return std::nullopt;
-      grains.push_back(g);
-    } else {
-      long id = 0;
-      double v[6];
-      if (!(ls >> id >> v[0] >> v[1] >> v[2] >> v[3] >> v[4] >> v[5])) return std::nullopt;
-      if (slot_of.empty()) {
-        long max_id = 0;
-        for (const auto& g : grains) max_id = std::max(max_id, g.id);
-        slot_of.assign(static_cast<std::size_t>(max_id) + 1, -1);
-        for (std::size_t k = 0; k < grains.size(); ++k) slot_of[static_cast<std::size_t>(grains[k].id)] = static_cast<long>(k);
-      }
-      if (id < 0 || static_cast<std::size_t>(id) >= slot_of.size() || slot_of[static_cast<std::size_t>(id)] < 0) return std::nullopt;
-      std::copy(v, v + 6, grains[static_cast<std::size_t>(slot_of[static_cast<std::size_t>(id)])].v);
-    }
-  }
-  if (count == 0 || grains.size() != count) return std::nullopt;
-
-  // frozen grains (type 2) first, each group in id order
-  std::stable_sort(grains.begin(), grains.end(), [](const Grain& a, const Grain& b) {
-    if ((a.type == 2) != (b.type == 2)) return a.type == 2;
-    return a.id < b.id;
-  });
-  Particles p;
-  for (const auto& g : grains) {
-    const std::size_t i = p.n;
-    p.add(g.x, g.y, g.z, 0.5 * g.d, g.type == 2);
-    p.vx[i] = g.v[0]; p.vy[i] = g.v[1]; p.vz[i] = g.v[2];
-    p.wx[i] = g.v[3]; p.wy[i] = g.v[4]; p.wz[i] = g.v[5];
-  }
-  return p;
-}
-
-// LAMMPS variables for bench/lammps/in.chute: the same state, material and step.
-void write_lammps_params(const fs::path& path, const fs::path& data, const chute::Spec& s,
-                         double theta) {
-  const auto& m = s.material;
-  const double zeta = chute::damping_ratio(m.en);
-  const chute::Vec3 g = chute::gravity_for(theta);
-  std::FILE* f = std::fopen(path.c_str(), "w");
-  if (!f) throw std::runtime_error("cannot write " + path.string());
-  std::fprintf(f, "# written by chute_throughput: parameters of %s\n", data.filename().c_str());
-  std::fprintf(f, "variable data string %s\n", fs::absolute(data).c_str());
-  std::fprintf(f, "variable dt string %.17g\n", chute::time_step(s));
-  std::fprintf(f, "variable kn string %.17g\n", m.kn);
-  std::fprintf(f, "variable kt string %.17g\n", m.kn * m.kt_over_kn);
-  std::fprintf(f, "variable gamman string %.17g\n", 2.0 * zeta * std::sqrt(m.kn / kRefPairMeff));
-  std::fprintf(f, "variable gamman_wall string %.17g\n", 2.0 * zeta * std::sqrt(m.kn / kRefWallMeff));
-  std::fprintf(f, "variable mu string %.17g\n", m.mu_gg);
-  std::fprintf(f, "variable mu_wall string %.17g\n", m.mu_gw);
-  std::fprintf(f, "variable ylo string %.17g\n", -0.5 * s.geometry.W);
-  std::fprintf(f, "variable yhi string %.17g\n", 0.5 * s.geometry.W);
-  std::fprintf(f, "variable skin string %.17g\n", s.numerics.skin);
-  std::fprintf(f, "variable gx string %.17g\n", g.x);
-  std::fprintf(f, "variable gz string %.17g\n", g.z);
-  std::fclose(f);
 }
 
 // ---- state preparation ----
@@ -489,6 +369,11 @@ State load_flowing(const fs::path& file, const Options& o) {
   if (o.flow_skin) st.spec.numerics.skin = *o.flow_skin;
   chute::validate(st.spec);
   st.name = "flowing-" + cp.spec.name;
+  if (o.flow_kn) {  // the same grains at another stiffness are another state
+    char tag[32];
+    std::snprintf(tag, sizeof tag, "-kn%g", *o.flow_kn);
+    st.name += tag;
+  }
   st.theta = cp.spec.protocol.theta;
   st.particles = cp.state.particles;
   st.data = o.cache / (st.name + "-" + std::to_string(cp.state.step) + ".data");

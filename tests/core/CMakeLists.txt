@@ -53,3 +53,9 @@ target_compile_definitions(campaign_tests PRIVATE CHUTE_SOURCE_DIR="${PROJECT_SO
 chute_add_test(snapshot_tests snapshot_test.cpp)
 target_compile_definitions(snapshot_tests PRIVATE CHUTE_CLI="$<TARGET_FILE:chute>")
 add_dependencies(snapshot_tests chute)
+
+# the LAMMPS files of the benchmarks (built with them)
+if(TARGET chute_bench_lammps)
+  chute_add_test(lammps_io_tests lammps_io_test.cpp)
+  target_link_libraries(lammps_io_tests PRIVATE chute_bench_lammps)
+endif()

@@ -1,0 +1,214 @@
+// LAMMPS data, parameter and dump files of the benchmarks (see lammps_io.hpp).
+#include "lammps_io.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+#include <sstream>
+#include <stdexcept>
+#include <vector>
+
+#include "chute/material.hpp"
+#include "chute/scene/chute.hpp"
+#include "chute/vec3.hpp"
+
+namespace chute::bench {
+
+namespace fs = std::filesystem;
+
+namespace {
+
+// LAMMPS damping is m_eff * gamma_n * v_n with one gamma_n per pair style: it is
+// set for e_n exactly for the reference pair (two grains of diameter 1) and for a
+// diameter-1 grain on a wall
+constexpr double kRefPairMeff = 0.5;
+constexpr double kRefWallMeff = 1.0;
+
+}  // namespace
+
+Box bench_box(const Spec& s) {
+  return Box{true, s.geometry.Lx, true, 0.5 * s.geometry.W};
+}
+
+void write_data(const fs::path& path, const std::string& title, const Particles& p,
+                const Box& box) {
+  double ztop = 1.0;
+  for (std::size_t i = 0; i < p.n; ++i) ztop = std::max(ztop, p.z[i] + p.radius[i]);
+  const fs::path tmp = path.string() + ".tmp";
+  std::FILE* f = std::fopen(tmp.c_str(), "w");
+  if (!f) throw std::runtime_error("cannot write " + tmp.string());
+  std::fprintf(f, "%s\n\n%zu atoms\n2 atom types\n\n", title.c_str(), p.n);
+  std::fprintf(f, "%.17g %.17g xlo xhi\n", 0.0, box.lx);
+  std::fprintf(f, "%.17g %.17g ylo yhi\n", -box.half_w, box.half_w);
+  std::fprintf(f, "%.17g %.17g zlo zhi\n", 0.0, std::ceil(ztop + 1.0));
+  std::fprintf(f, "\nAtoms # sphere\n\n");
+  for (std::size_t i = 0; i < p.n; ++i) {
+    std::fprintf(f, "%zu %d %.17g %.17g %.17g %.17g %.17g\n", i + 1, i < p.n_frozen ? 2 : 1,
+                 2.0 * p.radius[i], kGrainDensity, p.x[i], p.y[i], p.z[i]);
+  }
+  std::fprintf(f, "\nVelocities\n\n");
+  for (std::size_t i = 0; i < p.n; ++i) {
+    std::fprintf(f, "%zu %.17g %.17g %.17g %.17g %.17g %.17g\n", i + 1, p.vx[i], p.vy[i], p.vz[i],
+                 p.wx[i], p.wy[i], p.wz[i]);
+  }
+  const bool ok = std::fflush(f) == 0 && !std::ferror(f);
+  std::fclose(f);
+  if (!ok) throw std::runtime_error("cannot write " + tmp.string());
+  fs::rename(tmp, path);
+}
+
+std::optional<Particles> read_data(const fs::path& path, const std::string& key) {
+  std::ifstream in(path);
+  if (!in) return std::nullopt;
+  std::string line;
+  if (!std::getline(in, line) || line != key) return std::nullopt;
+
+  struct Grain { long id; int type; double d, x, y, z, v[6]; };
+  std::vector<Grain> grains;
+  std::size_t count = 0;
+  enum class Section { header, atoms, velocities } section = Section::header;
+  std::vector<long> slot_of;
+  while (std::getline(in, line)) {
+    const auto hash = line.find('#');
+    const std::string body = hash == std::string::npos ? line : line.substr(0, hash);
+    if (body.find_first_not_of(" \t\r") == std::string::npos) continue;
+    std::istringstream ls(body);
+    std::string first;
+    ls >> first;
+    if (first == "Atoms") { section = Section::atoms; continue; }
+    if (first == "Velocities") { section = Section::velocities; continue; }
+    ls.clear();
+    ls.seekg(0);
+    if (section == Section::header) {
+      std::size_t c = 0;
+      std::string word;
+      if ((ls >> c >> word) && word == "atoms") count = c;
+    } else if (section == Section::atoms) {
+      Grain g{};
+      double rho = 0;
+      if (!(ls >> g.id >> g.type >> g.d >> rho >> g.x >> g.y >> g.z)) return std::nullopt;
+      grains.push_back(g);
+    } else {
+      long id = 0;
+      double v[6];
+      if (!(ls >> id >> v[0] >> v[1] >> v[2] >> v[3] >> v[4] >> v[5])) return std::nullopt;
+      if (slot_of.empty()) {
+        long max_id = 0;
+        for (const auto& g : grains) max_id = std::max(max_id, g.id);
+        slot_of.assign(static_cast<std::size_t>(max_id) + 1, -1);
+        for (std::size_t k = 0; k < grains.size(); ++k) slot_of[static_cast<std::size_t>(grains[k].id)] = static_cast<long>(k);
+      }
+      if (id < 0 || static_cast<std::size_t>(id) >= slot_of.size() || slot_of[static_cast<std::size_t>(id)] < 0) return std::nullopt;
+      std::copy(v, v + 6, grains[static_cast<std::size_t>(slot_of[static_cast<std::size_t>(id)])].v);
+    }
+  }
+  if (count == 0 || grains.size() != count) return std::nullopt;
+
+  // frozen grains (type 2) first, each group in id order
+  std::stable_sort(grains.begin(), grains.end(), [](const Grain& a, const Grain& b) {
+    if ((a.type == 2) != (b.type == 2)) return a.type == 2;
+    return a.id < b.id;
+  });
+  Particles p;
+  for (const auto& g : grains) {
+    const std::size_t i = p.n;
+    p.add(g.x, g.y, g.z, 0.5 * g.d, g.type == 2);
+    p.vx[i] = g.v[0]; p.vy[i] = g.v[1]; p.vz[i] = g.v[2];
+    p.wx[i] = g.v[3]; p.wy[i] = g.v[4]; p.wz[i] = g.v[5];
+  }
+  return p;
+}
+
+void write_lammps_params(const fs::path& path, const fs::path& data, const Spec& s,
+                         double theta) {
+  const auto& m = s.material;
+  const double zeta = damping_ratio(m.en);
+  const Vec3 g = gravity_for(theta);
+  std::FILE* f = std::fopen(path.c_str(), "w");
+  if (!f) throw std::runtime_error("cannot write " + path.string());
+  std::fprintf(f, "# written by chute_throughput: parameters of %s\n", data.filename().c_str());
+  std::fprintf(f, "variable data string %s\n", fs::absolute(data).c_str());
+  std::fprintf(f, "variable dt string %.17g\n", time_step(s));
+  std::fprintf(f, "variable kn string %.17g\n", m.kn);
+  std::fprintf(f, "variable kt string %.17g\n", m.kn * m.kt_over_kn);
+  std::fprintf(f, "variable gamman string %.17g\n", 2.0 * zeta * std::sqrt(m.kn / kRefPairMeff));
+  std::fprintf(f, "variable gamman_wall string %.17g\n", 2.0 * zeta * std::sqrt(m.kn / kRefWallMeff));
+  std::fprintf(f, "variable mu string %.17g\n", m.mu_gg);
+  std::fprintf(f, "variable mu_wall string %.17g\n", m.mu_gw);
+  std::fprintf(f, "variable ylo string %.17g\n", -0.5 * s.geometry.W);
+  std::fprintf(f, "variable yhi string %.17g\n", 0.5 * s.geometry.W);
+  std::fprintf(f, "variable skin string %.17g\n", s.numerics.skin);
+  std::fprintf(f, "variable gx string %.17g\n", g.x);
+  std::fprintf(f, "variable gz string %.17g\n", g.z);
+  std::fclose(f);
+}
+
+
+std::int64_t read_dump(const fs::path& path, const std::function<void(const DumpFrame&)>& each) {
+  std::ifstream in(path);
+  if (!in) throw std::runtime_error("cannot read " + path.string());
+  const std::vector<std::string> need{"id", "type", "x", "y", "z", "vx", "vy", "vz",
+                                      "omegax", "omegay", "omegaz", "radius"};
+  DumpFrame frame;
+  std::int64_t frames = 0;
+  std::string line;
+  auto fail = [&](const std::string& why) {
+    throw std::runtime_error(path.string() + ", frame " + std::to_string(frames + 1) + " (step " +
+                             std::to_string(frame.step) + "): " + why);
+  };
+  while (std::getline(in, line)) {
+    if (line.rfind("ITEM: TIMESTEP", 0) != 0) continue;
+    if (!(in >> frame.step)) fail("no step after ITEM: TIMESTEP");
+    std::getline(in, line);
+    std::getline(in, line);
+    if (line.rfind("ITEM: NUMBER OF ATOMS", 0) != 0) fail("no ITEM: NUMBER OF ATOMS");
+    std::size_t n = 0;
+    if (!(in >> n) || n == 0) fail("no atom count");
+    std::getline(in, line);
+    std::getline(in, line);  // ITEM: BOX BOUNDS
+    for (int k = 0; k < 3; ++k) std::getline(in, line);
+    std::getline(in, line);
+    if (line.rfind("ITEM: ATOMS", 0) != 0) fail("no ITEM: ATOMS");
+    std::istringstream cols(line.substr(11));
+    std::vector<std::string> names;
+    for (std::string c; cols >> c;) names.push_back(c);
+    std::vector<int> at;
+    for (const auto& want : need) {
+      const auto it = std::find(names.begin(), names.end(), want);
+      if (it == names.end()) fail("no column " + want);
+      at.push_back(static_cast<int>(it - names.begin()));
+    }
+    struct Row { double v[12]; };
+    std::vector<Row> rows(n);
+    std::vector<char> seen(n, 0);
+    std::vector<double> field(names.size());
+    for (std::size_t r = 0; r < n; ++r) {
+      if (!std::getline(in, line)) fail("ends after " + std::to_string(r) + " of " + std::to_string(n) + " atoms");
+      std::istringstream ls(line);
+      for (auto& f : field) {
+        if (!(ls >> f)) fail("short atom line: " + line);
+      }
+      const double id = field[static_cast<std::size_t>(at[0])];
+      if (id < 1 || id > static_cast<double>(n) || seen[static_cast<std::size_t>(id) - 1]) {
+        fail("atom id out of range or repeated: " + line);
+      }
+      const auto slot = static_cast<std::size_t>(id) - 1;
+      seen[slot] = 1;
+      for (std::size_t c = 0; c < need.size(); ++c) rows[slot].v[c] = field[static_cast<std::size_t>(at[c])];
+    }
+    frame.particles = Particles{};
+    for (const Row& g : rows) {
+      const std::size_t i = frame.particles.n;
+      frame.particles.add(g.v[2], g.v[3], g.v[4], g.v[11], g.v[1] == 2.0);
+      auto& p = frame.particles;
+      p.vx[i] = g.v[5]; p.vy[i] = g.v[6]; p.vz[i] = g.v[7];
+      p.wx[i] = g.v[8]; p.wy[i] = g.v[9]; p.wz[i] = g.v[10];
+    }
+    each(frame);
+    ++frames;
+  }
+  return frames;
+}
+
+}  // namespace chute::bench

@@ -1,0 +1,148 @@
+// The LAMMPS files of the benchmarks: what LAMMPS is given is our state bit for bit, and
+// what it dumps comes back in our grain order, or is refused with the frame and the reason.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <filesystem>
+#include <fstream>
+#include <string>
+#include <vector>
+
+#include "../../bench/lammps_io.hpp"
+#include "chute/scene/chute.hpp"
+#include "chute/spec.hpp"
+
+namespace fs = std::filesystem;
+using chute::Particles;
+
+namespace {
+
+fs::path temp_dir(const std::string& name) {
+  const fs::path d = fs::temp_directory_path() / ("chute_lammps_io_" + name);
+  fs::remove_all(d);
+  fs::create_directories(d);
+  return d;
+}
+
+chute::Spec small_spec() {
+  chute::Spec s;
+  s.geometry.W = 4;
+  s.geometry.Lx = 6;
+  s.geometry.N = 200;
+  s.protocol.theta = 30;
+  chute::validate(s);
+  return s;
+}
+
+// a dump frame of `p` with the columns in `order` and the atoms listed from last to first
+std::string dump_frame(const Particles& p, long step, const std::vector<std::string>& order) {
+  std::string t = "ITEM: TIMESTEP\n" + std::to_string(step) + "\nITEM: NUMBER OF ATOMS\n" + std::to_string(p.n) +
+                  "\nITEM: BOX BOUNDS pp ff mm\n0 6\n-2 2\n0 20\nITEM: ATOMS";
+  for (const auto& c : order) t += " " + c;
+  t += "\n";
+  char buf[64];
+  for (std::size_t k = p.n; k-- > 0;) {
+    for (std::size_t c = 0; c < order.size(); ++c) {
+      const std::string& name = order[c];
+      double v = 0;
+      if (name == "id") v = static_cast<double>(k + 1);
+      else if (name == "type") v = k < p.n_frozen ? 2 : 1;
+      else if (name == "x") v = p.x[k];
+      else if (name == "y") v = p.y[k];
+      else if (name == "z") v = p.z[k];
+      else if (name == "vx") v = p.vx[k];
+      else if (name == "vy") v = p.vy[k];
+      else if (name == "vz") v = p.vz[k];
+      else if (name == "omegax") v = p.wx[k];
+      else if (name == "omegay") v = p.wy[k];
+      else if (name == "omegaz") v = p.wz[k];
+      else if (name == "radius") v = p.radius[k];
+      std::snprintf(buf, sizeof buf, "%s%.17g", c ? " " : "", v);
+      t += buf;
+    }
+    t += "\n";
+  }
+  return t;
+}
+
+const std::vector<std::string> kColumns{"radius", "id", "vz", "type", "x", "y", "z", "vx", "vy",
+                                        "omegaz", "omegax", "omegay"};
+
+}  // namespace
+
+TEST(LammpsFiles, DataFileCarriesTheSceneBitForBit) {
+  const chute::Spec s = small_spec();
+  Particles p = chute::build_chute(s).particles;
+  for (std::size_t i = p.n_frozen; i < p.n; ++i) p.wz[i] = 0.1 * static_cast<double>(i) / 3.0;
+  const fs::path f = temp_dir("data") / "scene.data";
+  chute::bench::write_data(f, "key line", p, chute::bench::bench_box(s));
+  const auto back = chute::bench::read_data(f, "key line");
+  ASSERT_TRUE(back.has_value());
+  EXPECT_EQ(back->n, p.n);
+  EXPECT_EQ(back->n_frozen, p.n_frozen);
+  EXPECT_EQ(back->x, p.x);
+  EXPECT_EQ(back->z, p.z);
+  EXPECT_EQ(back->radius, p.radius);
+  EXPECT_EQ(back->wz, p.wz);
+  EXPECT_FALSE(chute::bench::read_data(f, "another key").has_value());
+}
+
+TEST(LammpsFiles, DumpFramesComeBackInOurGrainOrderWhateverTheColumnAndAtomOrder) {
+  const chute::Spec s = small_spec();
+  Particles p = chute::build_chute(s).particles;
+  for (std::size_t i = p.n_frozen; i < p.n; ++i) {
+    p.vx[i] = 1.0 + static_cast<double>(i) / 7.0;
+    p.wy[i] = -static_cast<double>(i) / 11.0;
+  }
+  const fs::path f = temp_dir("dump") / "frames.dump";
+  {
+    std::ofstream out(f);
+    out << dump_frame(p, 1000, kColumns) << dump_frame(p, 1500, kColumns);
+  }
+  std::vector<long> steps;
+  const auto frames = chute::bench::read_dump(f, [&](const chute::bench::DumpFrame& fr) {
+    steps.push_back(static_cast<long>(fr.step));
+    EXPECT_EQ(fr.particles.n, p.n);
+    EXPECT_EQ(fr.particles.n_frozen, p.n_frozen);
+    EXPECT_EQ(fr.particles.x, p.x);
+    EXPECT_EQ(fr.particles.vx, p.vx);
+    EXPECT_EQ(fr.particles.wy, p.wy);
+    EXPECT_EQ(fr.particles.radius, p.radius);
+    EXPECT_EQ(fr.particles.mass, p.mass);
+  });
+  EXPECT_EQ(frames, 2);
+  EXPECT_EQ(steps, (std::vector<long>{1000, 1500}));
+}
+
+TEST(LammpsFiles, MalformedDumpIsRefusedWithTheFrameAndTheReason) {
+  const chute::Spec s = small_spec();
+  const Particles p = chute::build_chute(s).particles;
+  const fs::path dir = temp_dir("bad");
+  auto refused = [&](const std::string& text) -> std::string {
+    const fs::path f = dir / "bad.dump";
+    std::ofstream(f) << text;
+    try {
+      chute::bench::read_dump(f, [](const chute::bench::DumpFrame&) {});
+    } catch (const std::runtime_error& e) {
+      return e.what();
+    }
+    return "";
+  };
+  std::vector<std::string> no_spin = kColumns;
+  no_spin.erase(std::find(no_spin.begin(), no_spin.end(), "omegaz"));
+  EXPECT_NE(refused(dump_frame(p, 10, no_spin)).find("no column omegaz"), std::string::npos);
+
+  std::string good = dump_frame(p, 20, kColumns);
+  std::string cut = good.substr(0, good.rfind('\n', good.size() - 2) + 1);  // last atom missing
+  const std::string why = refused(dump_frame(p, 10, kColumns) + cut);
+  EXPECT_NE(why.find("frame 2"), std::string::npos) << why;
+  EXPECT_NE(why.find("ends after"), std::string::npos) << why;
+
+  std::string twice = good;  // the first atom line repeated over the second
+  const auto first = twice.find("ITEM: ATOMS");
+  const auto l1 = twice.find('\n', first) + 1;
+  const auto l2 = twice.find('\n', l1) + 1;
+  const auto l3 = twice.find('\n', l2) + 1;
+  twice.replace(l2, l3 - l2, twice.substr(l1, l2 - l1));
+  EXPECT_NE(refused(twice).find("repeated"), std::string::npos);
+}
