@@ -14,7 +14,7 @@ build_target() {
 
 # parse_options "USAGE" NAME... -- "$@": each "--NAME VALUE" of the arguments after "--" sets
 # the shell variable NAME to VALUE (NAME among those listed); anything else prints
-# "usage: SCRIPT USAGE" and exits 2.
+# "usage: SCRIPT USAGE" and exits 2. An underscore in NAME is a dash in the option (--flow-kn).
 parse_options() {
   local usage="$1" names=() name ok
   shift
@@ -23,7 +23,7 @@ parse_options() {
   while [ $# -gt 0 ]; do
     ok=0
     for name in "${names[@]}"; do
-      if [ "$1" = "--$name" ] && [ $# -ge 2 ]; then printf -v "$name" '%s' "$2"; ok=1; fi
+      if [ "$1" = "--${name//_/-}" ] && [ $# -ge 2 ]; then printf -v "$name" '%s' "$2"; ok=1; fi
     done
     if [ "$ok" = 0 ]; then echo "usage: $0 $usage" >&2; exit 2; fi
     shift 2
