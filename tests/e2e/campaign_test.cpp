@@ -12,11 +12,8 @@
 #include "server/campaigns.hpp"
 #include "server/events.hpp"
 #include "server/sqlite_store.hpp"
-#include "server/test_util.hpp"
 
-using chute::e2e::Daemon;
-using chute::e2e::get_json;
-using chute::e2e::post_json;
+using namespace chute::e2e;
 using nlohmann::json;
 
 namespace {
@@ -145,9 +142,7 @@ void check_after_restart(httplib::Client& c, Daemon& d, const std::string& id, c
 }
 
 TEST(CampaignDaemon, RunsMembersAcrossASigkillToFitsFiguresAndCreatesNothingTwice) {
-  chute::test::TempDir dir;
-  Daemon d(dir.path() / "data");
-  d.start();
+  TempDaemon d;
   auto c = d.client();
   // theta 45 and 55, three seeds; the bisection adds the bottom of its range (44) for seed 1
   const json doc = campaign_doc("e2e", {{"protocol.theta", {45, 55}}, {"seed", {1, 2, 3}}},
@@ -174,9 +169,7 @@ TEST(CampaignDaemon, RunsMembersAcrossASigkillToFitsFiguresAndCreatesNothingTwic
 }
 
 TEST(CampaignDaemon, CancelAndResumeActOnEveryMember) {
-  chute::test::TempDir dir;
-  Daemon d(dir.path() / "data");
-  d.start();
+  TempDaemon d;
   auto c = d.client();
   json doc = {{"name", "endless"}, {"base", json::parse(chute::e2e::endless_spec(1))}, {"axes", {{"seed", {1, 2}}}}};
   const json created = post_json(c, "/v1/campaigns", doc.dump(), 201);
@@ -200,16 +193,14 @@ TEST(CampaignDaemon, CancelAndResumeActOnEveryMember) {
 }
 
 TEST(CampaignClient, SubmitWaitStatusTableFitsAndReport) {
-  chute::test::TempDir dir;
-  Daemon d(dir.path() / "data");
-  d.start();
+  TempDaemon d;
   const auto chute = [&](std::vector<std::string> args) {
     args.insert(args.begin(), "campaign");
     args.push_back("--server");
     args.push_back(d.url());
     return chute::e2e::run_program(CHUTE_BIN, args, 120);
   };
-  const std::string file = (dir.path() / "c.json").string();
+  const std::string file = (d.folder() / "c.json").string();
   std::ofstream(file) << campaign_doc("cli", {{"protocol.theta", {50}}, {"seed", {1, 2}}}).dump();
   auto f = chute({"submit", file, "--wait"});
   ASSERT_EQ(f.exit_code, 0) << f.err;
@@ -226,7 +217,7 @@ TEST(CampaignClient, SubmitWaitStatusTableFitsAndReport) {
   f = chute({"fits", id});
   EXPECT_EQ(f.exit_code, 0);
   EXPECT_NE(f.out.find("l_over_W_vs_tan_theta"), std::string::npos) << f.out;
-  const auto out = dir.path() / "report";
+  const auto out = d.folder() / "report";
   f = chute({"report", id, "-o", out.string()});
   ASSERT_EQ(f.exit_code, 0) << f.err;
   for (const char* name : {"report.md", "table.csv", "fits.json", "phase_diagram.svg", "l_over_W.svg"}) {

@@ -5,10 +5,8 @@
 
 #include "core/scenes.hpp"
 #include "e2e/daemon.hpp"
-#include "server/test_util.hpp"
 
-using chute::e2e::Daemon;
-using chute::e2e::run_program;
+using namespace chute::e2e;
 using nlohmann::json;
 
 namespace {
@@ -16,24 +14,21 @@ namespace {
 class ClientTest : public ::testing::Test {
  protected:
   void SetUp() override {
-    daemon_ = std::make_unique<Daemon>(dir_.path() / "data");
-    daemon_->start();
-    spec_ = (dir_.path() / "tiny.json").string();
+    spec_ = (daemon_.folder() / "tiny.json").string();
     std::ofstream(spec_) << chute::e2e::tiny_spec(1);
   }
   chute::e2e::Finished chute(std::vector<std::string> args) {
     args.push_back("--server");
-    args.push_back(daemon_->url());
+    args.push_back(daemon_.url());
     return run_program(CHUTE_BIN, args);
   }
   std::string file(const std::string& name, const std::string& text) {
-    const auto p = (dir_.path() / name).string();
+    const auto p = (daemon_.folder() / name).string();
     std::ofstream(p) << text;
     return p;
   }
 
-  chute::test::TempDir dir_;
-  std::unique_ptr<Daemon> daemon_;
+  chute::e2e::TempDaemon daemon_;
   std::string spec_;
 };
 
@@ -76,7 +71,7 @@ TEST_F(ClientTest, ListStatusProfilesAndWatchReportAFinishedJob) {
   EXPECT_EQ(status.exit_code, 0);
   EXPECT_EQ(json::parse(status.out)["status"], "capped");
 
-  const std::string out = (dir_.path() / "result.json").string();
+  const std::string out = (daemon_.folder() / "result.json").string();
   EXPECT_EQ(chute({"profiles", id, "-o", out}).exit_code, 0);
   std::ifstream in(out);
   EXPECT_EQ(json::parse(in)["job"], id);
@@ -91,7 +86,7 @@ TEST_F(ClientTest, CancelAndResumeAndTheirExitCodes) {
   const std::string id = first_line(chute({"submit", endless}).out);
   const auto cancel = chute({"cancel", id});
   EXPECT_EQ(cancel.exit_code, 0) << cancel.err;
-  auto c = daemon_->client();
+  auto c = daemon_.client();
   chute::e2e::wait_final(c, id, 20);
   EXPECT_EQ(chute({"watch", id}).exit_code, 9);
   EXPECT_EQ(chute({"cancel", id}).exit_code, 7);
@@ -105,7 +100,7 @@ TEST_F(ClientTest, FailuresHaveTheirDocumentedExitCodes) {
   const auto bad = chute({"submit", file("bad.json", R"({"material":{"kn":-1}})")});
   EXPECT_EQ(bad.exit_code, 3);
   EXPECT_NE(bad.err.find("material.kn"), std::string::npos) << bad.err;
-  EXPECT_EQ(chute({"submit", (dir_.path() / "missing.json").string()}).exit_code, 4);
+  EXPECT_EQ(chute({"submit", (daemon_.folder() / "missing.json").string()}).exit_code, 4);
   EXPECT_EQ(chute({"submit"}).exit_code, 2);
   EXPECT_EQ(chute({"list", "--bogus"}).exit_code, 2);
   const auto gone = run_program(CHUTE_BIN, {"list", "--server", "http://127.0.0.1:1"});

@@ -92,7 +92,9 @@ Finished run_program(const std::string& program, const std::vector<std::string>&
 }
 
 Daemon::Daemon(std::filesystem::path data_dir, std::vector<std::string> extra_args)
-    : data_dir_(std::move(data_dir)), extra_(std::move(extra_args)), log_file_(data_dir_.string() + ".log") {}
+    : data_dir_(std::move(data_dir)), extra_(std::move(extra_args)), log_file_(data_dir_.string() + ".log") {
+  start();
+}
 
 Daemon::~Daemon() {
   if (pid_ > 0) stop(SIGKILL);

@@ -10,6 +10,8 @@
 #include <string>
 #include <vector>
 
+#include "server/test_util.hpp"
+
 namespace chute::e2e {
 
 struct Finished {
@@ -21,6 +23,8 @@ struct Finished {
 /// Runs `program args...` to its end (at most `timeout_s`, then SIGKILL) and captures its output.
 Finished run_program(const std::string& program, const std::vector<std::string>& args, double timeout_s = 60);
 
+/// chuted on data_dir, started: the constructor returns once it listens (on a free port) and
+/// throws with its log if it does not. stop() and start() again restart it on the same data.
 class Daemon {
  public:
   Daemon(std::filesystem::path data_dir, std::vector<std::string> extra_args = {});
@@ -28,7 +32,7 @@ class Daemon {
   Daemon(const Daemon&) = delete;
   Daemon& operator=(const Daemon&) = delete;
 
-  /// Starts chuted and waits until it listens; throws with its log if it does not.
+  /// Starts chuted again after stop() and waits until it listens; throws with its log if it does not.
   void start();
   /// Sends `sig` and waits for the exit; returns the exit code (-N for a signal).
   int stop(int sig = SIGTERM, double timeout_s = 30);
@@ -48,6 +52,15 @@ class Daemon {
   std::filesystem::path log_file_;
   pid_t pid_ = -1;
   int port_ = 0;
+};
+
+/// A Daemon on a fresh temporary folder of its own (the data directory is folder()/data), removed
+/// with it: the set-up most tests share.
+class TempDaemon : private chute::test::TempDir, public Daemon {
+ public:
+  explicit TempDaemon(std::vector<std::string> extra_args = {})
+      : Daemon(TempDir::path() / "data", std::move(extra_args)) {}
+  const std::filesystem::path& folder() const { return TempDir::path(); }
 };
 
 /// GET path, expecting `status`; returns the body as JSON.

@@ -15,13 +15,7 @@
 #include "server/sqlite_store.hpp"
 #include "server/test_util.hpp"
 
-using chute::e2e::Daemon;
-using chute::e2e::endless_spec;
-using chute::e2e::get_json;
-using chute::e2e::post_json;
-using chute::e2e::tiny_spec;
-using chute::e2e::wait_final;
-using chute::e2e::wait_for;
+using namespace chute::e2e;
 using nlohmann::json;
 namespace srv = chute::server;
 
@@ -57,9 +51,7 @@ bool running_with_steps(httplib::Client& c, const std::string& id) {
 }  // namespace
 
 TEST(Daemon, RunsASubmittedJobAndServesItsProfiles) {
-  chute::test::TempDir dir;
-  Daemon d(dir.path() / "data");
-  d.start();
+  TempDaemon d;
   auto c = d.client();
   EXPECT_EQ(get_json(c, "/v1/health")["status"], "ok");
 
@@ -117,9 +109,7 @@ TEST(Daemon, RunsASubmittedJobAndServesItsProfiles) {
 }
 
 TEST(Daemon, ASecondSubmissionOfTheSameSpecAndSeedReturnsTheFirstJob) {
-  chute::test::TempDir dir;
-  Daemon d(dir.path() / "data", {"--workers", "0"});
-  d.start();
+  TempDaemon d({"--workers", "0"});
   auto c = d.client();
   const json first = post_json(c, "/v1/jobs", tiny_spec(1), 201);
   const json again = post_json(c, "/v1/jobs", tiny_spec(1), 200);
@@ -136,9 +126,7 @@ TEST(Daemon, ASecondSubmissionOfTheSameSpecAndSeedReturnsTheFirstJob) {
 }
 
 TEST(Daemon, CancelStopsARunningJobAndResumeContinuesIt) {
-  chute::test::TempDir dir;
-  Daemon d(dir.path() / "data");
-  d.start();
+  TempDaemon d;
   auto c = d.client();
   const std::string id = post_json(c, "/v1/jobs", endless_spec(1), 201)["id"];
   ASSERT_TRUE(wait_for([&] { return running_with_steps(c, id); }));
@@ -171,9 +159,7 @@ TEST(Daemon, CancelStopsARunningJobAndResumeContinuesIt) {
 // Each malformed, invalid or impossible request gets its status and a JSON error naming
 // the field; none of them makes a job or hurts the daemon.
 TEST(Daemon, EveryBadRequestGetsItsStatusAndAJsonError) {
-  chute::test::TempDir dir;
-  Daemon d(dir.path() / "data", {"--workers", "0", "--max-body", "4096", "--max-grains", "1000"});
-  d.start();
+  TempDaemon d({"--workers", "0", "--max-body", "4096", "--max-grains", "1000"});
   auto c = d.client();
   const std::string queued = post_json(c, "/v1/jobs", tiny_spec(1), 201)["id"];
 
@@ -254,12 +240,10 @@ TEST(Daemon, AfterSigkillEveryJobEndsOnceAndTheResultMatchesAnUninterruptedRun) 
   chute::test::TempDir dir;
   const std::string a_spec = chute::e2e::checkpointed_spec(11, 30000, 2.0);
   Daemon reference(dir.path() / "reference");
-  reference.start();
   auto rc = reference.client();
   const std::string ref_id = post_json(rc, "/v1/jobs", a_spec, 201)["id"];
 
   Daemon d(dir.path() / "data");
-  d.start();
   auto c = d.client();
   const std::string a = post_json(c, "/v1/jobs", a_spec, 201)["id"];
   const std::string b = post_json(c, "/v1/jobs", tiny_spec(12), 201)["id"];
@@ -318,9 +302,7 @@ TEST(Daemon, AfterSigkillEveryJobEndsOnceAndTheResultMatchesAnUninterruptedRun) 
 }
 
 TEST(Daemon, SigtermSuspendsTheRunningJobAndTheNextStartResumesIt) {
-  chute::test::TempDir dir;
-  Daemon d(dir.path() / "data");
-  d.start();
+  TempDaemon d;
   auto c = d.client();
   const std::string id = post_json(c, "/v1/jobs", endless_spec(2), 201)["id"];
   ASSERT_TRUE(wait_for([&] { return running_with_steps(c, id); }));
@@ -345,9 +327,7 @@ TEST(Daemon, SigtermSuspendsTheRunningJobAndTheNextStartResumesIt) {
 }
 
 TEST(Daemon, ARestartReplaysTheLogIntoTheSameJobTable) {
-  chute::test::TempDir dir;
-  Daemon d(dir.path() / "data");
-  d.start();
+  TempDaemon d;
   auto c = d.client();
   std::vector<std::string> ids;
   for (int seed = 1; seed <= 3; ++seed) ids.push_back(post_json(c, "/v1/jobs", tiny_spec(seed, 600), 201)["id"]);
@@ -371,9 +351,7 @@ TEST(Daemon, ARestartReplaysTheLogIntoTheSameJobTable) {
 // 8 clients submit 25 jobs each and poll between submissions. No event is lost: every job
 // exists, ends, and its stream's versions are 1, 2, 3, ... Latencies are recorded.
 TEST(Daemon, TwoHundredConcurrentSubmissionsAndPollsLoseNoEvent) {
-  chute::test::TempDir dir;
-  Daemon d(dir.path() / "data", {"--workers", "2", "--http-threads", "8"});
-  d.start();
+  TempDaemon d({"--workers", "2", "--http-threads", "8"});
   constexpr int kClients = 8, kEach = 25;
   std::mutex mu;
   std::vector<double> latency_ms;
@@ -439,7 +417,6 @@ TEST(Daemon, WithATokenFileEveryRequestNeedsTheBearerToken) {
   const auto token_file = dir.path() / "token";
   std::ofstream(token_file) << "e2e-token-0123456789abcdef\n";
   Daemon d(dir.path() / "data", {"--token-file", token_file.string()});
-  d.start();
   auto c = d.client();
   auto none = c.Get("/v1/health");
   ASSERT_TRUE(none);
@@ -461,9 +438,7 @@ TEST(Daemon, RefusesToListenBeyondLoopbackWithoutAToken) {
 }
 
 TEST(Daemon, RefusesASecondDaemonOnTheSameDataDirectory) {
-  chute::test::TempDir dir;
-  Daemon d(dir.path() / "data");
-  d.start();
+  TempDaemon d;
   const auto f = chute::e2e::run_program(CHUTED_BIN, {"--data", d.data_dir().string(), "--listen", "127.0.0.1:0"});
   EXPECT_EQ(f.exit_code, 1);
   EXPECT_NE(f.err.find("in use by another chuted"), std::string::npos) << f.err;
@@ -471,11 +446,9 @@ TEST(Daemon, RefusesASecondDaemonOnTheSameDataDirectory) {
 }
 
 TEST(Daemon, RefusesAPortAnotherDaemonListensOn) {
-  chute::test::TempDir dir;
-  Daemon d(dir.path() / "data");
-  d.start();
+  TempDaemon d;
   const auto f = chute::e2e::run_program(
-      CHUTED_BIN, {"--data", (dir.path() / "other").string(), "--listen", "127.0.0.1:" + std::to_string(d.port())});
+      CHUTED_BIN, {"--data", (d.folder() / "other").string(), "--listen", "127.0.0.1:" + std::to_string(d.port())});
   EXPECT_EQ(f.exit_code, 1);
   EXPECT_NE(f.err.find("cannot listen"), std::string::npos) << f.err;
   EXPECT_EQ(d.stop(), 0);

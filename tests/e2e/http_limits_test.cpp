@@ -20,11 +20,7 @@
 #include "e2e/daemon.hpp"
 #include "server/test_util.hpp"
 
-using chute::e2e::Daemon;
-using chute::e2e::get_json;
-using chute::e2e::post_json;
-using chute::e2e::tiny_spec;
-using chute::e2e::wait_final;
+using namespace chute::e2e;
 using nlohmann::json;
 using Clock = std::chrono::steady_clock;
 
@@ -205,9 +201,7 @@ std::string padded(const std::string& doc, std::size_t size) { return doc + std:
 }  // namespace
 
 TEST(HttpLimits, AFreshClientIsAnsweredPromptlyWhileIdleAndTricklingConnectionsAreOpen) {
-  chute::test::TempDir dir;
-  Daemon d(dir.path() / "data", {"--workers", "0"});
-  d.start();
+  TempDaemon d({"--workers", "0"});
   std::vector<int> idle = idle_connections(d.port(), 200);
   Tricklers slow(d.port(), 10);
   std::this_thread::sleep_for(std::chrono::milliseconds(500));
@@ -219,9 +213,7 @@ TEST(HttpLimits, AFreshClientIsAnsweredPromptlyWhileIdleAndTricklingConnectionsA
 }
 
 TEST(HttpLimits, ARequestWhoseHeadersAreNotCompleteInTimeIsDropped) {
-  chute::test::TempDir dir;
-  Daemon d(dir.path() / "data", {"--workers", "0", "--header-timeout", "1"});
-  d.start();
+  TempDaemon d({"--workers", "0", "--header-timeout", "1"});
   const int fd = connect_to(d.port());
   const std::string request = "GET /v1/health HTTP/1.1\r\nHost: 127.0.0.1\r\nX-Slow: " + std::string(100, 'x');
   const auto start = Clock::now();
@@ -248,9 +240,7 @@ TEST(HttpLimits, ARequestWhoseHeadersAreNotCompleteInTimeIsDropped) {
 }
 
 TEST(HttpLimits, IdleKeepAliveConnectionsHoldNoRequestThreadAndAreClosedWhenIdle) {
-  chute::test::TempDir dir;
-  Daemon d(dir.path() / "data", {"--workers", "0", "--http-threads", "2", "--keep-alive-idle", "2"});
-  d.start();
+  TempDaemon d({"--workers", "0", "--http-threads", "2", "--keep-alive-idle", "2"});
   // 100 keep-alive connections that each get one answer and then stay silent
   std::vector<int> kept;
   int answered = 0;
@@ -280,9 +270,7 @@ TEST(HttpLimits, IdleKeepAliveConnectionsHoldNoRequestThreadAndAreClosedWhenIdle
 }
 
 TEST(HttpLimits, PastMaxConnectionsTheOldestIdleConnectionMakesRoom) {
-  chute::test::TempDir dir;
-  Daemon d(dir.path() / "data", {"--workers", "0", "--max-connections", "20"});
-  d.start();
+  TempDaemon d({"--workers", "0", "--max-connections", "20"});
   std::vector<int> idle = idle_connections(d.port(), 40);
   std::this_thread::sleep_for(std::chrono::milliseconds(300));
   Latencies health, jobs;
@@ -300,9 +288,7 @@ TEST(HttpLimits, PastMaxConnectionsTheOldestIdleConnectionMakesRoom) {
 }
 
 TEST(HttpLimits, AChunkedBodyPastMaxBodyGets413) {
-  chute::test::TempDir dir;
-  Daemon d(dir.path() / "data", {"--workers", "0"});
-  d.start();
+  TempDaemon d({"--workers", "0"});
   for (std::size_t size : {std::size_t{2} << 20, std::size_t{8} << 20}) {
     const std::string reply = chunked_upload(d.port(), padded(tiny_spec(1), size));
     EXPECT_EQ(reply.rfind("HTTP/1.1 413", 0), 0u) << size << " bytes: " << reply.substr(0, 300);
@@ -316,9 +302,7 @@ TEST(HttpLimits, AChunkedBodyPastMaxBodyGets413) {
 }
 
 TEST(HttpLimits, AnEndlessChunkedBodyIsRefusedWithoutReadingItAll) {
-  chute::test::TempDir dir;
-  Daemon d(dir.path() / "data", {"--workers", "0"});
-  d.start();
+  TempDaemon d({"--workers", "0"});
   const auto start = Clock::now();
   const std::string reply = chunked_upload(d.port(), tiny_spec(1), std::size_t{4} << 30);
   EXPECT_EQ(reply.rfind("HTTP/1.1 413", 0), 0u) << reply.substr(0, 300);
@@ -328,9 +312,7 @@ TEST(HttpLimits, AnEndlessChunkedBodyIsRefusedWithoutReadingItAll) {
 }
 
 TEST(HttpLimits, CompressedOrUnframedBodiesCannotPassTheLimit) {
-  chute::test::TempDir dir;
-  Daemon d(dir.path() / "data", {"--workers", "0"});
-  d.start();
+  TempDaemon d({"--workers", "0"});
   const std::string spec = tiny_spec(1);
   // a compressed body could inflate past any limit once decoded
   std::string reply = chute::e2e::raw_http(
@@ -357,7 +339,6 @@ TEST(HttpLimits, TheBearerSchemeIsCaseInsensitive) {
   const auto token_file = dir.path() / "token";
   std::ofstream(token_file) << "e2e-token-0123456789abcdef\n";
   Daemon d(dir.path() / "data", {"--workers", "0", "--token-file", token_file.string()});
-  d.start();
   for (const char* scheme : {"Bearer", "bearer", "BEARER", "bEaReR"}) {
     const std::string reply = chute::e2e::raw_http(
         d.port(), std::string("GET /v1/health HTTP/1.1\r\nHost: x\r\nAuthorization: ") + scheme +
@@ -374,9 +355,7 @@ TEST(HttpLimits, TheBearerSchemeIsCaseInsensitive) {
 }
 
 TEST(HttpLimits, AnEventsPageSaysTheStreamsLastVersion) {
-  chute::test::TempDir dir;
-  Daemon d(dir.path() / "data", {"--workers", "1"});
-  d.start();
+  TempDaemon d({"--workers", "1"});
   auto c = d.client();
   const std::string id = post_json(c, "/v1/jobs", tiny_spec(3), 201)["id"];
   wait_final(c, id);
@@ -393,9 +372,7 @@ TEST(HttpLimits, AnEventsPageSaysTheStreamsLastVersion) {
 }
 
 TEST(HttpLimits, ShutdownIsNotHeldByIdleTricklingOrKeptAliveConnections) {
-  chute::test::TempDir dir;
-  Daemon d(dir.path() / "data", {"--workers", "0"});
-  d.start();
+  TempDaemon d({"--workers", "0"});
   std::vector<int> idle = idle_connections(d.port(), 50);
   const int kept = connect_to(d.port());
   ASSERT_TRUE(send_all(kept, "GET /v1/health HTTP/1.1\r\nHost: 127.0.0.1\r\n\r\n"));

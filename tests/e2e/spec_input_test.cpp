@@ -3,17 +3,12 @@
 #include <gtest/gtest.h>
 
 #include "e2e/daemon.hpp"
-#include "server/test_util.hpp"
 
-using chute::e2e::Daemon;
-using chute::e2e::get_json;
-using chute::e2e::post_json;
+using namespace chute::e2e;
 using nlohmann::json;
 
 TEST(DaemonSpecInput, OutOfRangeNumbersAreRefusedNamingTheFieldAndTheValue) {
-  chute::test::TempDir dir;
-  Daemon d(dir.path() / "data");
-  d.start();
+  TempDaemon d;
   auto c = d.client();
   struct Case { std::string body, field, sent; };
   const Case cases[] = {

@@ -6,15 +6,12 @@
 #include <thread>
 
 #include "e2e/daemon.hpp"
-#include "server/test_util.hpp"
 
-using chute::e2e::Daemon;
+using namespace chute::e2e;
 using nlohmann::json;
 
 TEST(Watch, FollowsTheLiveEventsAndEndsWhenTheJobEndsNotAtTheNextPoll) {
-  chute::test::TempDir dir;
-  Daemon d(dir.path() / "data");
-  d.start();
+  TempDaemon d;
   auto c = d.client();
   // the one worker is busy, so the watched job is still queued when watch begins
   const std::string blocker = chute::e2e::post_json(c, "/v1/jobs", chute::e2e::endless_spec(30), 201)["id"];

@@ -19,12 +19,7 @@
 #include "server/options.hpp"
 #include "server/slurm_executor.hpp"
 
-using chute::e2e::Daemon;
-using chute::e2e::get_json;
-using chute::e2e::post_json;
-using chute::e2e::run_program;
-using chute::e2e::wait_final;
-using chute::e2e::wait_for;
+using namespace chute::e2e;
 using nlohmann::json;
 namespace fs = std::filesystem;
 
@@ -131,7 +126,6 @@ std::string profiles(httplib::Client& c, const std::string& id) {
 // The result of `spec` from the local executor (one worker), as GET /profiles gives it.
 json local_result(const fs::path& data, const std::string& spec, const std::string& ends = "completed") {
   Daemon d(data);
-  d.start();
   auto c = d.client();
   const std::string id = submit(c, spec);
   const json job = wait_final(c, id, 120);
@@ -153,7 +147,6 @@ TEST_F(SlurmExecutor, JobRunsUnderSlurmAndEndsAsTheLocalRun) {
   const json local = local_result(root_ / "local", spec);
 
   Daemon d(root_ / "slurm", slurm_args());
-  d.start();
   auto c = d.client();
   const std::string id = submit(c, spec);
   std::vector<std::string> sids;
@@ -179,7 +172,6 @@ TEST_F(SlurmExecutor, RequeueMidRunResumesFromCheckpointAndEndsIdentical) {
   const json local = local_result(root_ / "local", spec, "capped");
 
   Daemon d(root_ / "slurm", slurm_args());
-  d.start();
   auto c = d.client();
   const std::string id = submit(c, spec);
   ASSERT_TRUE(wait_for([&] { return !events(c, id, "checkpoint_written").empty(); }, 60)) << d.log();
@@ -216,7 +208,6 @@ TEST_F(SlurmExecutor, TimeLimitSignalCheckpointsThenResumesIdentical) {
     return j.dump();
   };
   Daemon local(root_ / "local");
-  local.start();
   auto lc = local.client();
   const auto t0 = std::chrono::steady_clock::now();
   wait_final(lc, submit(lc, sized(20000)), 120);
@@ -226,7 +217,6 @@ TEST_F(SlurmExecutor, TimeLimitSignalCheckpointsThenResumesIdentical) {
   const std::string local_id = submit(lc, spec);  // the reference, meanwhile
 
   Daemon d(root_ / "slurm", slurm_args({"--slurm-time", "1", "--slurm-signal", "52"}));
-  d.start();
   auto c = d.client();
   const std::string id = submit(c, spec);
   ASSERT_EQ(id, local_id);
@@ -266,7 +256,6 @@ TEST_F(SlurmExecutor, ChutedKilledWhileBatchJobsRunLosesNone) {
   const json local_b = local_result(root_ / "local-b", b, "capped");
 
   Daemon d(root_ / "slurm", slurm_args());
-  d.start();
   std::string ia, ib;
   {
     auto c = d.client();
@@ -291,7 +280,6 @@ TEST_F(SlurmExecutor, ChutedKilledWhileBatchJobsRunLosesNone) {
 
 TEST_F(SlurmExecutor, CancelCheckpointsThenScancels) {
   Daemon d(root_ / "slurm", slurm_args({"--slurm-cancel-grace", "20"}));
-  d.start();
   auto c = d.client();
   const std::string id = submit(c, chute::e2e::endless_spec(16));
   ASSERT_TRUE(wait_for([&] { return get_json(c, "/v1/jobs/" + id)["status"] == "running"; }, 60)) << d.log();
@@ -311,7 +299,6 @@ TEST_F(SlurmExecutor, CancelCheckpointsThenScancels) {
 
 TEST_F(SlurmExecutor, ScancelOutsideChutedEndsTheJobCancelledNotResubmitted) {
   Daemon d(root_ / "slurm", slurm_args());
-  d.start();
   auto c = d.client();
   const std::string id = submit(c, chute::e2e::endless_spec(18));
   ASSERT_TRUE(wait_for([&] { return get_json(c, "/v1/jobs/" + id)["status"] == "running"; }, 60)) << d.log();
@@ -326,7 +313,6 @@ TEST_F(SlurmExecutor, ScancelOutsideChutedEndsTheJobCancelledNotResubmitted) {
 TEST_F(SlurmExecutor, JobSlurmRefusesFailsWithSlurmsReason) {
   Daemon d(root_ / "slurm", {"--executor", "slurm", "--slurm-partition", "no_such_partition", "--slurm-poll", "0.2",
                              "--slurm-chute", CHUTE_BIN});
-  d.start();
   auto c = d.client();
   const std::string id = submit(c, chute::e2e::tiny_spec(17));
   const json job = wait_final(c, id, 60);
@@ -341,7 +327,6 @@ TEST_F(SlurmExecutor, CampaignThroughSlurmEndsAsTheLocalOne) {
                     {"base", json::parse(chute::e2e::steady_spec(1))},
                     {"axes", {{"seed", {21, 22, 23}}}}};
   auto run_campaign = [&](Daemon& d) {
-    d.start();
     auto c = d.client();
     const std::string cid = post_json(c, "/v1/campaigns", doc.dump(), 201)["id"];
     json v;
