@@ -37,20 +37,14 @@ using chute::server::FrontLimits;
 
 constexpr std::size_t kMaxBody = 4096;
 
-FrontLimits fuzz_limits() {
-  FrontLimits l;
-  l.threads = 4;
-  l.header_timeout_s = 2;
-  l.body_timeout_s = 2;
-  l.io_timeout_s = 2;
-  l.max_body = kMaxBody;
-  return l;
-}
+// short timeouts, so that a case the front holds on to ends quickly
+constexpr FrontLimits kFuzzLimits{
+    .threads = 4, .header_timeout_s = 2, .body_timeout_s = 2, .io_timeout_s = 2, .max_body = kMaxBody};
 
 // The daemon's HTTP side on a free loopback port, for the whole run (never destroyed: libFuzzer
 // ends the process).
 struct Served {
-  Served() : service(store, options()), server(fuzz_limits()) {
+  Served() : service(store, options()), server(kFuzzLimits) {
     chute::server::install_api(server, service, chute::server::HttpOptions{kMaxBody, "fuzz-token-0123456789"});
     port = server.bind("127.0.0.1", 0);
     if (port < 0) fail("bind", std::strerror(errno));

@@ -122,18 +122,11 @@ int main(int argc, char** argv) {
                  opt.service.data_dir.c_str(), static_cast<long long>(m.log_position), m.queued, opt.service.workers,
                  opt.service.executor.kind == ExecutorOptions::Kind::slurm ? "slurm" : "local");
 
-    FrontLimits limits;
-    limits.threads = opt.http_threads;
-    limits.max_connections = opt.max_connections;
-    limits.header_timeout_s = opt.header_timeout_s;
-    limits.keep_alive_idle_s = opt.keep_alive_idle_s;
-    limits.body_timeout_s = opt.body_timeout_s;
-    limits.max_body = opt.max_body;
-    raise_descriptor_limit(limits.max_connections);
-    HttpServer svr(limits);
+    raise_descriptor_limit(opt.front.max_connections);
+    HttpServer svr(opt.front);
     CampaignService campaigns(store, service);
     campaigns.start();
-    HttpOptions http{opt.max_body, token};
+    HttpOptions http{opt.front.max_body, token};
     http.campaigns = &campaigns;
     install_api(svr, service, http);
     const int port = svr.bind(opt.host, opt.port);

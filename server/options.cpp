@@ -154,7 +154,7 @@ DaemonOptions parse_daemon_options(const std::vector<std::string>& args) {
     } else if (a == "--progress-every") {
       o.service.progress_event_s = parse_number<double>(a, value(), 0.01, 3600.0);
     } else if (a == "--max-body") {
-      o.max_body = parse_number<std::size_t>(a, value(), 1024, std::size_t{64} << 20);
+      o.front.max_body = parse_number<std::size_t>(a, value(), 1024, std::size_t{64} << 20);
     } else if (a == "--max-grains") {
       o.service.limits.max_grains = parse_number<std::int64_t>(a, value(), 1, std::int64_t{1} << 40);
     } else if (a == "--max-time") {
@@ -164,15 +164,15 @@ DaemonOptions parse_daemon_options(const std::vector<std::string>& args) {
     } else if (a == "--max-queued") {
       o.service.limits.max_queued = parse_number<std::size_t>(a, value(), 1, std::size_t{1} << 30);
     } else if (a == "--http-threads") {
-      o.http_threads = parse_number<int>(a, value(), 1, 1024);
+      o.front.threads = parse_number<int>(a, value(), 1, 1024);
     } else if (a == "--max-connections") {
-      o.max_connections = parse_number<int>(a, value(), 1, 65536);
+      o.front.max_connections = parse_number<int>(a, value(), 1, 65536);
     } else if (a == "--header-timeout") {
-      o.header_timeout_s = parse_number<double>(a, value(), 0.1, 3600.0);
+      o.front.header_timeout_s = parse_number<double>(a, value(), 0.1, 3600.0);
     } else if (a == "--keep-alive-idle") {
-      o.keep_alive_idle_s = parse_number<double>(a, value(), 0.1, 3600.0);
+      o.front.keep_alive_idle_s = parse_number<double>(a, value(), 0.1, 3600.0);
     } else if (a == "--body-timeout") {
-      o.body_timeout_s = parse_number<double>(a, value(), 0.1, 3600.0);
+      o.front.body_timeout_s = parse_number<double>(a, value(), 0.1, 3600.0);
     } else if (a == "--executor") {
       const std::string& e = value();
       if (e == "local") o.service.executor.kind = ExecutorOptions::Kind::local;

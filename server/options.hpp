@@ -6,6 +6,7 @@
 #include <string>
 #include <vector>
 
+#include "server/http_front.hpp"
 #include "server/job_service.hpp"
 #include "server/sqlite_store.hpp"
 
@@ -16,13 +17,7 @@ struct DaemonOptions {
   std::string host = "127.0.0.1";
   int port = 8080;                    ///< 0: any free port (printed at start)
   std::filesystem::path token_file;   ///< empty: no token
-  std::size_t max_body = 256 * 1024;  ///< request body limit [bytes]
-  // the HTTP front (http_front.hpp)
-  int http_threads = 16;              ///< requests answered at once
-  int max_connections = 512;          ///< open connections at once
-  double header_timeout_s = 5;        ///< a request head must be complete within this
-  double keep_alive_idle_s = 5;       ///< an idle keep-alive connection is closed after this
-  double body_timeout_s = 30;         ///< a request body must be complete within this after its head
+  FrontLimits front;                  ///< the HTTP front: request threads, connections, timeouts, body limit
   Durability durability = Durability::full;
 };
 

@@ -15,20 +15,20 @@ TEST(DaemonOptions, DefaultsToLoopbackPort8080AndOneWorker) {
   EXPECT_EQ(o.service.workers, 1);
   EXPECT_EQ(o.service.data_dir, "/tmp/x");
   EXPECT_EQ(o.durability, Durability::full);
-  EXPECT_EQ(o.http_threads, 16);
-  EXPECT_EQ(o.max_connections, 512);
-  EXPECT_DOUBLE_EQ(o.header_timeout_s, 5);
-  EXPECT_DOUBLE_EQ(o.keep_alive_idle_s, 5);
-  EXPECT_DOUBLE_EQ(o.body_timeout_s, 30);
+  EXPECT_EQ(o.front.threads, 16);
+  EXPECT_EQ(o.front.max_connections, 512);
+  EXPECT_DOUBLE_EQ(o.front.header_timeout_s, 5);
+  EXPECT_DOUBLE_EQ(o.front.keep_alive_idle_s, 5);
+  EXPECT_DOUBLE_EQ(o.front.body_timeout_s, 30);
 }
 
 TEST(DaemonOptions, ParsesTheHttpClientLimitsAndRefusesBadOnes) {
   const DaemonOptions o = parse_daemon_options({"--max-connections", "64", "--header-timeout", "1.5",
                                                 "--keep-alive-idle", "0.5", "--body-timeout", "12"});
-  EXPECT_EQ(o.max_connections, 64);
-  EXPECT_DOUBLE_EQ(o.header_timeout_s, 1.5);
-  EXPECT_DOUBLE_EQ(o.keep_alive_idle_s, 0.5);
-  EXPECT_DOUBLE_EQ(o.body_timeout_s, 12);
+  EXPECT_EQ(o.front.max_connections, 64);
+  EXPECT_DOUBLE_EQ(o.front.header_timeout_s, 1.5);
+  EXPECT_DOUBLE_EQ(o.front.keep_alive_idle_s, 0.5);
+  EXPECT_DOUBLE_EQ(o.front.body_timeout_s, 12);
   for (const std::vector<std::string>& args : std::vector<std::vector<std::string>>{
            {"--max-connections", "0"}, {"--header-timeout", "0"}, {"--keep-alive-idle", "-1"},
            {"--body-timeout", "forever"}, {"--http-threads", "0"}}) {
@@ -54,14 +54,14 @@ TEST(DaemonOptions, ParsesEveryFlag) {
   EXPECT_EQ(o.host, "127.0.0.2");
   EXPECT_EQ(o.port, 0);
   EXPECT_EQ(o.service.workers, 3);
-  EXPECT_EQ(o.max_body, 4096u);
+  EXPECT_EQ(o.front.max_body, 4096u);
   EXPECT_EQ(o.service.limits.max_grains, 500);
   EXPECT_DOUBLE_EQ(o.service.limits.max_sim_time, 50);
   EXPECT_EQ(o.service.limits.max_steps, 9000u);
   EXPECT_EQ(o.service.limits.max_queued, 7u);
   EXPECT_DOUBLE_EQ(o.service.progress_event_s, 0.5);
   EXPECT_EQ(o.durability, Durability::normal);
-  EXPECT_EQ(o.http_threads, 4);
+  EXPECT_EQ(o.front.threads, 4);
   EXPECT_EQ(o.service.cores, 2);
 }
 
