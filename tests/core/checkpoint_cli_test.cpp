@@ -84,6 +84,19 @@ bool holds(const fs::path& dir, const std::string& suffix) {
   return false;
 }
 
+// A scratch folder with kSpec as spec.json and the result of its uninterrupted run.
+struct ReferenceRun {
+  fs::path dir = scratch_dir();
+  fs::path spec = dir / "spec.json";
+  nlohmann::json result;
+  ReferenceRun() {
+    std::ofstream(spec) << kSpec;
+    const fs::path out = dir / "ref.json";
+    EXPECT_EQ(run_cli({"run", spec.string(), "-o", out.string(), "--quiet"}, dir / "ref.log"), 0) << slurp(dir / "ref.log");
+    result = result_without_timing(out);
+  }
+};
+
 // whether the process has ended; then `code` is its exit code, or minus its signal
 bool exited(pid_t pid, int& code) {
   int st = 0;
@@ -95,12 +108,10 @@ bool exited(pid_t pid, int& code) {
 }  // namespace
 
 TEST(CheckpointCli, KilledRunsResumeToTheUninterruptedResult) {
-  const fs::path dir = scratch_dir();
-  const fs::path spec = dir / "spec.json";
-  std::ofstream(spec) << kSpec;
-  const fs::path ref = dir / "ref.json";
-  ASSERT_EQ(run_cli({"run", spec.string(), "-o", ref.string(), "--quiet"}, dir / "ref.log"), 0) << slurp(dir / "ref.log");
-  const nlohmann::json expected = result_without_timing(ref);
+  const ReferenceRun ref;
+  const fs::path& dir = ref.dir;
+  const fs::path& spec = ref.spec;
+  const nlohmann::json& expected = ref.result;
   ASSERT_EQ(expected["status"], "steady");
   const auto total_steps = expected["steps"].get<std::uint64_t>();
   ASSERT_GT(total_steps, 1000u);
@@ -163,11 +174,9 @@ TEST(CheckpointCli, KilledRunsResumeToTheUninterruptedResult) {
 // SIGTERM: the run stops at a step boundary, checkpoints there, writes an interrupted
 // result and exits 9 (stopped); resuming finishes it exactly.
 TEST(CheckpointCli, SigtermCheckpointsAndResumeFinishesTheRun) {
-  const fs::path dir = scratch_dir();
-  const fs::path spec = dir / "spec.json";
-  std::ofstream(spec) << kSpec;
-  const fs::path ref = dir / "ref.json";
-  ASSERT_EQ(run_cli({"run", spec.string(), "-o", ref.string(), "--quiet"}, dir / "ref.log"), 0) << slurp(dir / "ref.log");
+  const ReferenceRun ref;
+  const fs::path& dir = ref.dir;
+  const fs::path& spec = ref.spec;
   const fs::path ck = dir / "ck";
   const fs::path out = dir / "out.json";
   const pid_t pid = spawn_cli({"run", spec.string(), "--checkpoint-dir", ck.string(), "-o", out.string(), "--quiet"},
@@ -189,7 +198,7 @@ TEST(CheckpointCli, SigtermCheckpointsAndResumeFinishesTheRun) {
   const fs::path res = dir / "res.json";
   ASSERT_EQ(run_cli({"resume", ck.string(), "-o", res.string(), "--quiet"}, dir / "resume.log"), 0)
       << slurp(dir / "resume.log");
-  EXPECT_EQ(result_without_timing(res), result_without_timing(ref));
+  EXPECT_EQ(result_without_timing(res), ref.result);
 }
 
 TEST(CheckpointCli, InspectSummarisesAFileAndRefusesADamagedOne) {

@@ -40,6 +40,24 @@ class StopAfter : public RunObserver {
   std::atomic<bool>& flag_;
 };
 
+// Drives `run` as a run that dies after its checkpoint: it stops at step 700, is checkpointed
+// to `ck`, goes on and stops again at `dies_at`, where the test leaves it as a crash would.
+class CheckpointThenDie {
+ public:
+  CheckpointThenDie(chute::Run& run, const fs::path& ck, std::uint64_t dies_at)
+      : at_checkpoint_(700, stop_checkpoint_), at_death_(dies_at, stop_death_) {
+    run.add_observer(&at_checkpoint_);
+    EXPECT_EQ(run.execute(&stop_checkpoint_), Status::interrupted);
+    write_checkpoint(run, ck);
+    run.add_observer(&at_death_);
+    EXPECT_EQ(run.execute(&stop_death_), Status::interrupted);
+  }
+
+ private:
+  std::atomic<bool> stop_checkpoint_{false}, stop_death_{false};
+  StopAfter at_checkpoint_, at_death_;
+};
+
 // the tiny chute, capped at 1600 steps (spin-up only: a second or two of CPU)
 Spec short_chute() {
   Spec s = testing::tiny_chute(1);
@@ -183,15 +201,8 @@ TEST(Trajectory, ResumedRunHasTheTrajectoryOfAnUninterruptedOne) {
     chute::Run first(short_chute());
     first.set_progress_interval(0);
     TrajectoryWriter wb(first, file, 100);
-    std::atomic<bool> stop1{false}, stop2{false};
-    StopAfter at700(700, stop1);
-    first.add_observer(&at700);
-    ASSERT_EQ(first.execute(&stop1), Status::interrupted);
-    write_checkpoint(first, ck);
     // the run goes on past its checkpoint and dies there: those frames must go
-    StopAfter at1200(1200, stop2);
-    first.add_observer(&at1200);
-    ASSERT_EQ(first.execute(&stop2), Status::interrupted);
+    const CheckpointThenDie died(first, ck, 1200);
     ASSERT_GT(wb.frames(), 12u);
   }
   const Checkpoint c = read_checkpoint(ck);
@@ -270,14 +281,7 @@ TEST(Trajectory, ResumeFromATornFileNeverCrashesAndKeepsTheFramesUpToTheCheckpoi
     CopyFileAt journal(TrajectoryWriter::journal_path(file), {{1300, dir / "b.journal"}});
     first.add_observer(&copies);
     first.add_observer(&journal);
-    std::atomic<bool> stop1{false}, stop2{false};
-    StopAfter at700(700, stop1);
-    first.add_observer(&at700);
-    ASSERT_EQ(first.execute(&stop1), Status::interrupted);
-    write_checkpoint(first, ck);
-    StopAfter at1300(1300, stop2);
-    first.add_observer(&at1300);
-    ASSERT_EQ(first.execute(&stop2), Status::interrupted);
+    const CheckpointThenDie died(first, ck, 1300);
   }
   const auto a = file_bytes(dir / "a.h5");
   const auto b = file_bytes(dir / "b.h5");

@@ -97,6 +97,23 @@ std::size_t count(EventStore& store, const std::string& id, const std::string& t
 
 JobStatus status_of(JobService& s, const std::string& id) { return s.get(id)->job.status; }
 
+// A job service on a fresh data folder, with its event store there, one worker and fast
+// retries (options changed by `tune` first), started.
+struct ServiceOnDisk {
+  chute::test::TempDir dir;
+  SqliteEventStore store;
+  JobService svc;
+  explicit ServiceOnDisk(const std::function<void(ServiceOptions&)>& tune = nullptr)
+      : store(dir.path() / "events.sqlite", Durability::normal), svc(store, options(dir.path(), tune)) {
+    svc.start();
+  }
+  static ServiceOptions options(const fs::path& dir, const std::function<void(ServiceOptions&)>& tune) {
+    ServiceOptions o = fast_retries(dir, 1);
+    if (tune) tune(o);
+    return o;
+  }
+};
+
 // The job id a spec gets, learnt from a service that runs nothing.
 std::string id_of(const chute::Spec& spec, EventStore& store, const fs::path& dir) {
   JobService queue_only(store, fast_retries(dir, 0));
@@ -324,14 +341,12 @@ TEST(JobFaults, AnUnwritableJobDirectoryIsRetriedThenLeavesTheJobResumable) {
 // another spec's checkpoints) is not retried, and a job whose directory breaks while it
 // runs is suspended and continues from its checkpoint once the directory works again.
 TEST(JobFaults, ADirectoryThatBreaksWhileTheJobRunsSuspendsItAndItContinuesLater) {
-  chute::test::TempDir dir;
-  SqliteEventStore store(dir.path() / "events.sqlite", Durability::normal);
-  ServiceOptions o = fast_retries(dir.path(), 1);
-  o.infra_retries = 1000;
-  o.retry_backoff_s = 0.2;
-  o.retry_backoff_max_s = 0.2;
-  JobService svc(store, o);
-  svc.start();
+  ServiceOnDisk on_disk([](ServiceOptions& o) {
+    o.infra_retries = 1000;
+    o.retry_backoff_s = 0.2;
+    o.retry_backoff_max_s = 0.2;
+  });
+  auto& [dir, store, svc] = on_disk;
   chute::Spec spec = tiny(6, 6000);
   spec.checkpoint.every_t = 0.3;
   const std::string id = svc.submit(spec, 0).job.job.id;
@@ -356,10 +371,8 @@ TEST(JobFaults, ADirectoryThatBreaksWhileTheJobRunsSuspendsItAndItContinuesLater
 
 // Item: cancelling while the job's directory cannot be written ends cancelled, not failed.
 TEST(JobFaults, CancellingWhileTheDirectoryIsUnwritableEndsCancelled) {
-  chute::test::TempDir dir;
-  SqliteEventStore store(dir.path() / "events.sqlite", Durability::normal);
-  JobService svc(store, fast_retries(dir.path(), 1));
-  svc.start();
+  ServiceOnDisk on_disk;
+  auto& [dir, store, svc] = on_disk;
   chute::Spec spec = endless(7);
   spec.checkpoint.every_t = 0.3;
   const std::string id = svc.submit(spec, 0).job.job.id;
@@ -384,10 +397,8 @@ TEST(JobFaults, CancellingWhileTheDirectoryIsUnwritableEndsCancelled) {
 // Item: after a rejected checkpoint the job's list names exactly the files in its
 // directory, once each, and every set-aside file keeps its own name.
 TEST(JobFaults, AfterRejectedCheckpointsTheListMatchesTheDirectoryAndSetAsideFilesAreKept) {
-  chute::test::TempDir dir;
-  SqliteEventStore store(dir.path() / "events.sqlite", Durability::normal);
-  JobService svc(store, fast_retries(dir.path(), 1));
-  svc.start();
+  ServiceOnDisk on_disk;
+  auto& [dir, store, svc] = on_disk;
   chute::Spec spec = endless(8);
   spec.checkpoint.every_t = 0.5;  // about 600 steps between checkpoints
   spec.checkpoint.keep = 3;
