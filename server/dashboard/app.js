@@ -125,6 +125,24 @@
 
   // ---- the job list
 
+  // A row of a list: a cell per field (in order, each marked with its field's name), the
+  // first a link to `href`.
+  function listRow(href, fields) {
+    const tr = document.createElement("tr");
+    Object.entries(fields).forEach(([field, text], i) => {
+      const td = document.createElement("td");
+      if (i === 0) {
+        const a = document.createElement("a");
+        a.href = href;
+        a.textContent = text;
+        td.append(a);
+      } else td.textContent = text;
+      td.dataset.field = field;
+      tr.append(td);
+    });
+    return tr;
+  }
+
   function jobsView() {
     let timer = null;
     let stopped = false;
@@ -136,23 +154,13 @@
         const body = $("jobs").tBodies[0];
         body.replaceChildren(
           ...list.jobs.map((j) => {
-            const tr = document.createElement("tr");
-            tr.dataset.job = j.id;
-            const cells = [j.id, j.name || "", j.status, j.phase || "",
-              j.progress && j.progress.fraction !== null ? `${(100 * j.progress.fraction).toFixed(0)} %` : "–",
-              timeOf(j.progress), j.timestamps.submitted];
-            cells.forEach((text, i) => {
-              const td = document.createElement("td");
-              if (i === 0) {
-                const a = document.createElement("a");
-                a.href = `#/jobs/${j.id}`;
-                a.textContent = text;
-                td.append(a);
-              } else if (i === 2) statusCell(td, text);
-              else td.textContent = text;
-              td.dataset.field = ["id", "name", "status", "phase", "progress", "t", "submitted"][i];
-              tr.append(td);
+            const tr = listRow(`#/jobs/${j.id}`, {
+              id: j.id, name: j.name || "", status: j.status, phase: j.phase || "",
+              progress: j.progress && j.progress.fraction !== null ? `${(100 * j.progress.fraction).toFixed(0)} %` : "–",
+              t: timeOf(j.progress), submitted: j.timestamps.submitted,
             });
+            tr.dataset.job = j.id;
+            statusCell(tr.cells[2], j.status);
             return tr;
           }));
         $("jobs-total").textContent = `${list.total} job${list.total === 1 ? "" : "s"}`;
@@ -164,20 +172,11 @@
     }
     function renderCampaigns(list) {
       $("campaigns-table").tBodies[0].replaceChildren(...list.campaigns.map((c) => {
-        const tr = document.createElement("tr");
-        tr.dataset.campaign = c.id;
-        const cells = [c.id, c.name, c.state, String(c.members), String(c.finished), `${(100 * c.progress).toFixed(0)} %`];
-        cells.forEach((text, i) => {
-          const td = document.createElement("td");
-          if (i === 0) {
-            const a = document.createElement("a");
-            a.href = `#/campaigns/${c.id}`;
-            a.textContent = text;
-            td.append(a);
-          } else td.textContent = text;
-          td.dataset.field = ["id", "name", "state", "members", "finished", "progress"][i];
-          tr.append(td);
+        const tr = listRow(`#/campaigns/${c.id}`, {
+          id: c.id, name: c.name, state: c.state, members: String(c.members), finished: String(c.finished),
+          progress: `${(100 * c.progress).toFixed(0)} %`,
         });
+        tr.dataset.campaign = c.id;
         return tr;
       }));
     }

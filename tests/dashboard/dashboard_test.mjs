@@ -71,6 +71,21 @@ const spec = {
   numerics: { threads: 1, max_steps: 80000 },
 };
 
+// Back to the list: the row of the `kind` (job or campaign) `id` comes to show `field`
+// completed, and its link opens that job's or campaign's page.
+async function listShowsCompletedAndLinks(page, kind, id, field) {
+  await page.click("a.brand");
+  await page.waitForFunction(([kind, id, field]) => {
+    const td = document.querySelector(`tr[data-${kind}="${id}"] td[data-field="${field}"]`);
+    return td && td.textContent === "completed";
+  }, [kind, id, field], { timeout: 10000 });
+  check(true, `the list shows the ${kind} completed`);
+  await page.click(`tr[data-${kind}="${id}"] a`);
+  await page.waitForFunction(([kind, id]) => location.hash === `#/${kind}s/${id}`
+    && document.getElementById(`${kind}-id`).textContent === id, [kind, id], { timeout: 10000 });
+  check(true, `the list's link opens the ${kind}'s page`);
+}
+
 let browser;
 const problems = []; // console errors and uncaught exceptions of the page
 try {
@@ -130,16 +145,7 @@ try {
   console.log(`screenshot: ${shot}`);
 
   // back to the list: the finished job's row agrees with the API, and links to its page
-  await page.click("a.brand");
-  await page.waitForFunction((id) => {
-    const td = document.querySelector(`tr[data-job="${id}"] td[data-field="status"]`);
-    return td && td.textContent === "completed";
-  }, job.id, { timeout: 10000 });
-  check(true, "the job list shows the job completed");
-  await page.click(`tr[data-job="${job.id}"] a`);
-  await page.waitForFunction((id) => location.hash === `#/jobs/${id}`
-    && document.getElementById("job-id").textContent === id, job.id, { timeout: 10000 });
-  check(true, "the list's link opens the job's page");
+  await listShowsCompletedAndLinks(page, "job", job.id, "status");
 
   // a tiny campaign (two seeds of a short run): its page follows it to its end through the
   // campaign's event stream and agrees with the API; the list links to it
@@ -180,16 +186,7 @@ try {
   }
   check(figs.length === 6, "six figures are shown");
   await page.screenshot({ path: path.join(artefacts, "campaign.png"), fullPage: true });
-  await page.click("a.brand");
-  await page.waitForFunction((id) => {
-    const td = document.querySelector(`tr[data-campaign="${id}"] td[data-field="state"]`);
-    return td && td.textContent === "completed";
-  }, camp.id, { timeout: 10000 });
-  check(true, "the list shows the campaign completed");
-  await page.click(`tr[data-campaign="${camp.id}"] a`);
-  await page.waitForFunction((id) => location.hash === `#/campaigns/${id}`
-    && document.getElementById("campaign-id").textContent === id, camp.id, { timeout: 10000 });
-  check(true, "the list's link opens the campaign's page");
+  await listShowsCompletedAndLinks(page, "campaign", camp.id, "state");
   check(problems.length === 0, `no console errors (${problems.join("; ") || "none"})`);
 
   // with --token-file the page loads without the token, asks for it, then shows the jobs
