@@ -273,7 +273,7 @@ void install_api(httplib::Server& svr, JobService& svc, const HttpOptions& opt) 
                 src.final_state = [&cs, cid]() -> std::optional<EventSource::End> {
                   const auto [version, end] = cs.version_and_end(cid);
                   if (end.empty()) return std::nullopt;
-                  return EventSource::End{version, "\"campaign\":\"" + cid + "\",\"state\":\"" + end + "\""};
+                  return EventSource::End{version, {{"campaign", cid}, {"state", end}}};
                 };
                 src.wait = [](std::int64_t, std::chrono::milliseconds timeout) {
                   std::this_thread::sleep_for(timeout);  // the watcher appends at most every poll

@@ -70,12 +70,14 @@ bool send_next(const EventSource& src, Cursor& cursor, const StreamOptions& opt,
   }
   const bool ended = end && cursor.after >= end->version;
   if (ended) {
-    out += "event: end\ndata: {" + end->fields + ",\"last_version\":" + std::to_string(cursor.after) + "}\n\n";
+    nlohmann::ordered_json data = end->data;
+    data["last_version"] = cursor.after;
+    out += "event: end\ndata: " + wire(data) + "\n\n";
   }
   // fresher progress than the stored events; no id: not part of the log
   if (!ended && opt.live.count() > 0 && src.live && Clock::now() >= cursor.next_live) {
-    const std::string live = src.live();
-    if (!live.empty()) out += "event: live\ndata: " + live + "\n\n";
+    const nlohmann::json live = src.live();
+    if (!live.is_null()) out += "event: live\ndata: " + wire(live) + "\n\n";
     cursor.next_live = Clock::now() + opt.live;
   }
   if (!out.empty()) {
@@ -148,15 +150,14 @@ void stream_events(JobService& svc, const httplib::Request& req, httplib::Respon
   src.final_state = [&svc, id]() -> std::optional<EventSource::End> {
     const std::optional<JobSnapshot> job = svc.get(id);
     if (!job || !is_final(job->job.status)) return std::nullopt;
-    return EventSource::End{job->job.version,
-                            "\"job\":\"" + id + "\",\"status\":\"" + to_string(job->job.status) + "\""};
+    return EventSource::End{job->job.version, {{"job", id}, {"status", to_string(job->job.status)}}};
   };
   src.wait = [&svc, id](std::int64_t after, std::chrono::milliseconds timeout) {
     svc.wait_for_events(id, after, timeout);
   };
-  src.live = [&svc, id]() -> std::string {
+  src.live = [&svc, id]() -> nlohmann::json {
     const std::optional<JobSnapshot> job = svc.get(id);
-    return job && job->live ? wire(job_json(*job, false)) : std::string();
+    return job && job->live ? job_json(*job, false) : nlohmann::json();
   };
   stream_source(std::move(src), req, res);
 }

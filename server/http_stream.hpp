@@ -7,6 +7,7 @@
 #include <chrono>
 #include <cstdint>
 #include <functional>
+#include <nlohmann/json.hpp>
 #include <optional>
 #include <string>
 #include <vector>
@@ -25,8 +26,8 @@ class JobService;
 /// What a stream of stored events follows: a job's stream, or a campaign's.
 struct EventSource {
   struct End {
-    std::int64_t version = 0;  ///< the stream's version once final
-    std::string fields;        ///< the end message's members before last_version, as JSON text
+    std::int64_t version = 0;      ///< the stream's version once final
+    nlohmann::ordered_json data;   ///< the end message's data but last_version, which follows these members
   };
   std::string what;  ///< "job <id>": the opening comment
   /// Called once the parameters are valid, before anything is sent: throws ServiceError to refuse.
@@ -36,8 +37,8 @@ struct EventSource {
   std::function<std::optional<End>()> final_state;
   /// Returns when an event after `after` is stored or the timeout has passed.
   std::function<void(std::int64_t after, std::chrono::milliseconds timeout)> wait;
-  /// The `live` message's data (empty: none now); unset: ?live_ms= is ignored.
-  std::function<std::string()> live;
+  /// The `live` message's data (null: none now); unset: ?live_ms= is ignored.
+  std::function<nlohmann::json()> live;
 };
 
 /// True when the request asks for the stream (?stream=1); ?stream=0 or none: the JSON page.

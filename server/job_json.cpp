@@ -100,6 +100,7 @@ json error_json(const std::string& code, const std::string& message, const std::
 }
 
 std::string wire(const json& doc) { return doc.dump(-1, ' ', false, json::error_handler_t::replace); }
+std::string wire(const nlohmann::ordered_json& doc) { return doc.dump(-1, ' ', false, json::error_handler_t::replace); }
 
 std::string metrics_text(const Metrics& m) {
   std::ostringstream o;

@@ -25,6 +25,8 @@ nlohmann::json error_json(const std::string& code, const std::string& message, c
 /// A document as it goes on the wire: compact, invalid UTF-8 (from a client's text quoted in
 /// a message) replaced.
 std::string wire(const nlohmann::json& doc);
+/// The same for a document whose members keep the order they were added in.
+std::string wire(const nlohmann::ordered_json& doc);
 
 /// A run's result document as the API serves it: with the job id, and provisional when the
 /// run marks it so (its sampling period did not run to its end) or when the job has not
