@@ -15,7 +15,7 @@ target_link_libraries(chute_macro_sweep PRIVATE chute::core)
 # The cost of the threads of a step meeting (OpenMP region and barrier, the engine's barrier).
 add_executable(chute_sync_cost sync_cost.cpp)
 target_link_libraries(chute_sync_cost PRIVATE chute::core)
-target_include_directories(chute_sync_cost PRIVATE ${PROJECT_SOURCE_DIR}/core/src)
+target_include_directories(chute_sync_cost PRIVATE ${PROJECT_SOURCE_DIR}/core/src/engine)
 
 # The soak test of the daemon under random kill -9 (bench/soak.sh runs it; not in CI).
 add_executable(chute_soak soak.cpp ${PROJECT_SOURCE_DIR}/tests/e2e/daemon.cpp)

@@ -33,12 +33,12 @@
 #include <string>
 #include <vector>
 
-#include "chute/io/checkpoint.hpp"
-#include "chute/run.hpp"
-#include "chute/run_state.hpp"
-#include "chute/spec.hpp"
-#include "chute/spec_json.hpp"
 #include "chute/analysis/svg_chart.hpp"
+#include "chute/io/checkpoint.hpp"
+#include "chute/run/run.hpp"
+#include "chute/run/run_state.hpp"
+#include "chute/spec/spec.hpp"
+#include "chute/spec/spec_json.hpp"
 
 namespace fs = std::filesystem;
 using nlohmann::json;

@@ -14,10 +14,10 @@
 #include <string>
 #include <vector>
 
+#include "chute/engine/neighbours.hpp"
+#include "chute/engine/simulation.hpp"
 #include "chute/io/checkpoint.hpp"
-#include "chute/neighbours.hpp"
 #include "chute/scene/chute.hpp"
-#include "chute/simulation.hpp"
 
 namespace {
 

@@ -21,11 +21,11 @@
 #include <string>
 #include <vector>
 
-#include "chute/free_space.hpp"
-#include "chute/material.hpp"
-#include "chute/particles.hpp"
-#include "chute/simulation.hpp"
 #include "chute/analysis/svg_chart.hpp"
+#include "chute/engine/free_space.hpp"
+#include "chute/engine/material.hpp"
+#include "chute/engine/particles.hpp"
+#include "chute/engine/simulation.hpp"
 
 namespace fs = std::filesystem;
 using namespace chute;

@@ -1,5 +1,5 @@
 // What it costs the threads of one step to meet: opening an OpenMP parallel region, an
-// OpenMP barrier, and the engine's own spin barrier (core/src/spin_barrier.hpp), each in
+// OpenMP barrier, and the engine's own spin barrier (core/src/engine/spin_barrier.hpp), each in
 // microseconds per use, best of five rounds. The step on two threads meets three times.
 //
 // Then what meeting costs when the machine itself is uneven: each thread streams through

@@ -35,12 +35,12 @@
 #include <thread>
 #include <vector>
 
+#include "chute/engine/material.hpp"
+#include "chute/engine/particles.hpp"
+#include "chute/engine/simulation.hpp"
 #include "chute/io/checkpoint.hpp"
-#include "chute/material.hpp"
-#include "chute/particles.hpp"
 #include "chute/scene/chute.hpp"
-#include "chute/simulation.hpp"
-#include "chute/spec.hpp"
+#include "chute/spec/spec.hpp"
 
 namespace fs = std::filesystem;
 using chute::Particles;

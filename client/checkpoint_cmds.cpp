@@ -11,7 +11,7 @@
 #include <optional>
 
 #include "chute/io/atomic_file.hpp"
-#include "chute/spec.hpp"
+#include "chute/spec/spec.hpp"
 #include "exit_codes.hpp"
 #include "progress_bar.hpp"
 #include "run_output.hpp"

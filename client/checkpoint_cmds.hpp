@@ -9,7 +9,7 @@
 #include <vector>
 
 #include "chute/io/checkpoint.hpp"
-#include "chute/run.hpp"
+#include "chute/run/run.hpp"
 
 namespace chute::cli {
 

@@ -2,7 +2,7 @@
 
 #include <cstdio>
 
-#include "chute/simulation.hpp"
+#include "chute/engine/simulation.hpp"
 
 namespace chute::cli {
 

@@ -2,7 +2,7 @@
 // One-line progress bar on stderr: phase, simulated time, percentage, steps/s, ETA.
 #include <string>
 
-#include "chute/run_events.hpp"
+#include "chute/run/run_events.hpp"
 
 namespace chute::cli {
 

@@ -19,8 +19,8 @@
 #include <stdexcept>
 #include <thread>
 
-#include "chute/job_vocabulary.hpp"
-#include "chute/run.hpp"
+#include "chute/run/job_vocabulary.hpp"
+#include "chute/run/run.hpp"
 #include "exit_codes.hpp"
 #include "progress_bar.hpp"
 #include "remote_client.hpp"

@@ -4,7 +4,7 @@
 // closing summary.
 #include <string>
 
-#include "chute/run.hpp"
+#include "chute/run/run.hpp"
 
 namespace chute::cli {
 

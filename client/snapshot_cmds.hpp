@@ -8,7 +8,7 @@
 #include <vector>
 
 #include "chute/io/trajectory.hpp"
-#include "chute/run.hpp"
+#include "chute/run/run.hpp"
 
 namespace chute::cli {
 

@@ -8,8 +8,8 @@
 #include <cstdlib>
 #include <string>
 
-#include "chute/spec.hpp"
-#include "chute/spec_json.hpp"
+#include "chute/spec/spec.hpp"
+#include "chute/spec/spec_json.hpp"
 
 namespace {
 

@@ -13,9 +13,9 @@ cp -n examples/*.json "$out/spec-corpus/" 2>/dev/null || true
 echo '{}' > "$out/spec-corpus/empty.json"
 flags="-std=c++20 -O1 -g -fno-omit-frame-pointer -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=undefined"
 # nlohmann_json and OpenMP (omp_get_num_procs) are the spec parser's only dependencies
-srcs="fuzz/spec_fuzz.cpp core/src/spec.cpp"
+srcs="fuzz/spec_fuzz.cpp core/src/spec/spec.cpp"
 stale=0
-for f in $srcs core/include/chute/spec.hpp core/include/chute/spec_json.hpp core/include/chute/material.hpp; do
+for f in $srcs core/include/chute/spec/spec.hpp core/include/chute/spec/spec_json.hpp core/include/chute/engine/material.hpp; do
   [ "$out/spec_fuzz" -nt "$f" ] || stale=1
 done
 if [ "$stale" = 1 ]; then

@@ -10,7 +10,7 @@
 #include <sstream>
 
 #include "chute/analysis/svg_chart.hpp"
-#include "chute/spec_json.hpp"
+#include "chute/spec/spec_json.hpp"
 #include "server/http_errors.hpp"
 #include "server/job_json.hpp"
 #include "server/sha256.hpp"

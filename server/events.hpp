@@ -36,7 +36,7 @@
 #include <optional>
 #include <string>
 
-#include "chute/run_events.hpp"
+#include "chute/run/run_events.hpp"
 #include "server/event_store.hpp"
 
 namespace chute::server::ev {

@@ -11,7 +11,7 @@
 #include <string>
 #include <vector>
 
-#include "chute/run_events.hpp"
+#include "chute/run/run_events.hpp"
 #include "server/event_store.hpp"
 #include "server/jobs.hpp"
 

@@ -10,14 +10,14 @@
 #include <thread>
 #include <nlohmann/json.hpp>
 
-#include "chute/spec_json.hpp"
+#include "chute/spec/spec_json.hpp"
+#include "server/campaigns.hpp"
+#include "server/dashboard_route.hpp"
 #include "server/http_errors.hpp"
 #include "server/http_front.hpp"
-#include "server/campaigns.hpp"
+#include "server/http_stream.hpp"
 #include "server/job_json.hpp"
 #include "server/job_service.hpp"
-#include "server/dashboard_route.hpp"
-#include "server/http_stream.hpp"
 #include "server/openapi_route.hpp"
 #include "server/run_source.hpp"
 

@@ -6,7 +6,7 @@
 #include <nlohmann/json.hpp>
 #include <string>
 
-#include "chute/spec.hpp"
+#include "chute/spec/spec.hpp"
 #include "server/event_store.hpp"
 #include "server/job_json.hpp"
 #include "server/job_service.hpp"

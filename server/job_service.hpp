@@ -20,14 +20,14 @@
 #include <tuple>
 #include <vector>
 
-#include "chute/spec.hpp"
+#include "chute/spec/spec.hpp"
 #include "server/event_store.hpp"
 #include "server/events.hpp"
 #include "server/executor.hpp"
 #include "server/jobs.hpp"
 
 namespace chute {
-struct Progress;  // chute/run.hpp
+struct Progress;  // chute/run/run.hpp
 }
 
 namespace chute::server {

@@ -7,12 +7,12 @@
 #include <string>
 #include <vector>
 
-#include "chute/job_vocabulary.hpp"
+#include "chute/run/job_vocabulary.hpp"
 #include "server/event_store.hpp"
 
 namespace chute::server {
 
-// JobStatus, its names, is_final and has_final_result: chute/job_vocabulary.hpp
+// JobStatus, its names, is_final and has_final_result: chute/run/job_vocabulary.hpp
 using chute::JobStatus;
 
 struct CheckpointRef {

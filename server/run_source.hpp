@@ -13,7 +13,7 @@
 #include <utility>
 #include <vector>
 
-#include "chute/run.hpp"
+#include "chute/run/run.hpp"
 #include "server/jobs.hpp"
 
 namespace chute::server {

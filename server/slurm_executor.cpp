@@ -17,7 +17,7 @@
 #include <sstream>
 
 #include "chute/io/atomic_file.hpp"
-#include "chute/spec.hpp"
+#include "chute/spec/spec.hpp"
 #include "server/events.hpp"
 #include "server/job_json.hpp"
 #include "server/run_source.hpp"

@@ -1,22 +1,9 @@
-# the engine (simulation, neighbours, particles), the protocol driver (run, its observers, run_state), the spec, the job vocabulary
-target_sources(chute_core PRIVATE
-  particles.cpp
-  neighbours.cpp
-  simulation.cpp
-  spec.cpp
-  job_vocabulary.cpp
-  run.cpp
-  run_observers.cpp
-  run_state.cpp
-)
-# the four-lane contact law and neighbour search: files compiled for AVX2 (without FMA, so that it gives the
-# bits of the two-lane law), chosen at run time on CPUs that have it
-if(CMAKE_SYSTEM_PROCESSOR MATCHES "^(x86_64|AMD64|amd64)$")
-  target_sources(chute_core PRIVATE pair_lanes_avx2.cpp neighbour_scan_avx2.cpp)
-  set_source_files_properties(pair_lanes_avx2.cpp neighbour_scan_avx2.cpp TARGET_DIRECTORY chute_core
-                              PROPERTIES COMPILE_OPTIONS "-mavx2;-mno-fma;-ffp-contract=off")
-endif()
-add_subdirectory(scene)
-add_subdirectory(measure)
-add_subdirectory(analysis)
-add_subdirectory(io)
+# chute_core's sources, a folder per layer as in core/include/chute (contact/ is header-only),
+# from the bottom up; each folder lists its own.
+add_subdirectory(engine)    # grains, the box, the neighbour list, the step loop
+add_subdirectory(spec)      # the job's description and its JSON
+add_subdirectory(scene)     # the paper's chute from a spec
+add_subdirectory(measure)   # sphere–cell volumes, the profile sampler, the result document
+add_subdirectory(run)       # the protocol driver, its observers and checkpointable state, the job vocabulary
+add_subdirectory(io)        # checkpoints, trajectories, atomic writes
+add_subdirectory(analysis)  # fits and campaigns

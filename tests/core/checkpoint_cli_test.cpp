@@ -15,9 +15,9 @@
 #include <thread>
 
 #include "checkpoint_support.hpp"
-#include "core/scenes.hpp"
-#include "chute/rng.hpp"
+#include "chute/engine/rng.hpp"
 #include "chute/scene/chute.hpp"
+#include "core/scenes.hpp"
 
 extern char** environ;
 

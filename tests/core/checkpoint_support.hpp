@@ -13,9 +13,9 @@
 #include <vector>
 
 #include "chute/io/checkpoint.hpp"
-#include "chute/run.hpp"
-#include "chute/run_state.hpp"
-#include "chute/spec.hpp"
+#include "chute/run/run.hpp"
+#include "chute/run/run_state.hpp"
+#include "chute/spec/spec.hpp"
 
 namespace chute::testing {
 

@@ -4,9 +4,9 @@
 #include <cmath>
 #include <nlohmann/json.hpp>
 
-#include "chute/run.hpp"
+#include "chute/run/run.hpp"
 #include "chute/scene/chute.hpp"
-#include "chute/spec.hpp"
+#include "chute/spec/spec.hpp"
 
 using namespace chute;
 

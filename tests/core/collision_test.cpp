@@ -3,8 +3,8 @@
 
 #include <cmath>
 
-#include "chute/material.hpp"
-#include "chute/simulation.hpp"
+#include "chute/engine/material.hpp"
+#include "chute/engine/simulation.hpp"
 #include "scenes.hpp"
 
 using namespace chute;

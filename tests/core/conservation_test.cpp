@@ -3,9 +3,9 @@
 
 #include <cmath>
 
-#include "chute/material.hpp"
-#include "chute/rng.hpp"
-#include "chute/simulation.hpp"
+#include "chute/engine/material.hpp"
+#include "chute/engine/rng.hpp"
+#include "chute/engine/simulation.hpp"
 #include "scenes.hpp"
 
 using namespace chute;

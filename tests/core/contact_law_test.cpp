@@ -5,8 +5,8 @@
 #include <cmath>
 
 #include "chute/contact/law.hpp"
-#include "chute/material.hpp"
-#include "chute/rng.hpp"
+#include "chute/engine/material.hpp"
+#include "chute/engine/rng.hpp"
 
 using namespace chute;
 

@@ -4,9 +4,9 @@
 #include <cmath>
 #include <cstring>
 
+#include "chute/engine/simulation.hpp"
 #include "chute/scene/chute.hpp"
-#include "chute/simulation.hpp"
-#include "chute/spec.hpp"
+#include "chute/spec/spec.hpp"
 
 using namespace chute;
 

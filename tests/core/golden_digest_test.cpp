@@ -23,11 +23,11 @@
 #include <string>
 #include <vector>
 
+#include "chute/engine/simulation.hpp"
 #include "chute/io/checkpoint.hpp"
-#include "chute/run.hpp"
+#include "chute/run/run.hpp"
 #include "chute/scene/chute.hpp"
-#include "chute/simulation.hpp"
-#include "chute/spec.hpp"
+#include "chute/spec/spec.hpp"
 
 using namespace chute;
 

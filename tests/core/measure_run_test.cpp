@@ -9,7 +9,7 @@
 
 #include "chute/measure/profiles.hpp"
 #include "chute/measure/results.hpp"
-#include "chute/run.hpp"
+#include "chute/run/run.hpp"
 
 namespace {
 

@@ -6,8 +6,8 @@
 #include <set>
 #include <utility>
 
-#include "chute/rng.hpp"
-#include "chute/simulation.hpp"
+#include "chute/engine/rng.hpp"
+#include "chute/engine/simulation.hpp"
 #include "scenes.hpp"
 
 using namespace chute;

@@ -1,9 +1,9 @@
 // The step loop allocates nothing once running (counts every operator new).
 #include <gtest/gtest.h>
 
+#include "chute/run/run.hpp"
+#include "chute/spec/spec.hpp"
 #include "core/allocation_counter.hpp"
-#include "chute/run.hpp"
-#include "chute/spec.hpp"
 
 
 TEST(NoAllocation, StepLoopDoesNotAllocateAfterWarmUp) {

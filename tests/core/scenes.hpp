@@ -2,10 +2,10 @@
 // Small hand-built scenes for the engine tests.
 #include <cmath>
 
-#include "chute/material.hpp"
-#include "chute/particles.hpp"
-#include "chute/free_space.hpp"
-#include "chute/simulation.hpp"
+#include "chute/engine/free_space.hpp"
+#include "chute/engine/material.hpp"
+#include "chute/engine/particles.hpp"
+#include "chute/engine/simulation.hpp"
 
 namespace chute::testing {
 

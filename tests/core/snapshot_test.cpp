@@ -14,12 +14,12 @@
 #include <fstream>
 #include <sstream>
 
-#include "core/allocation_counter.hpp"
-#include "core/checkpoint_support.hpp"
 #include "chute/io/checkpoint.hpp"
 #include "chute/io/trajectory.hpp"
 #include "chute/io/xdmf.hpp"
-#include "chute/spec.hpp"
+#include "chute/spec/spec.hpp"
+#include "core/allocation_counter.hpp"
+#include "core/checkpoint_support.hpp"
 
 namespace chute {
 namespace {

@@ -3,9 +3,9 @@
 
 #include <string>
 
-#include "chute/material.hpp"
-#include "chute/spec.hpp"
-#include "chute/spec_json.hpp"
+#include "chute/engine/material.hpp"
+#include "chute/spec/spec.hpp"
+#include "chute/spec/spec_json.hpp"
 
 using namespace chute;
 

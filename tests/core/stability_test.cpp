@@ -3,9 +3,9 @@
 
 #include <nlohmann/json.hpp>
 
-#include "chute/run.hpp"
-#include "chute/run_state.hpp"
-#include "chute/spec.hpp"
+#include "chute/run/run.hpp"
+#include "chute/run/run_state.hpp"
+#include "chute/spec/spec.hpp"
 #include "core/scenes.hpp"
 
 using namespace chute;

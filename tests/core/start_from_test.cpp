@@ -8,9 +8,9 @@
 #include <stdexcept>
 #include <string>
 
-#include "chute/run.hpp"
-#include "chute/run_state.hpp"
-#include "chute/spec.hpp"
+#include "chute/run/run.hpp"
+#include "chute/run/run_state.hpp"
+#include "chute/spec/spec.hpp"
 
 using namespace chute;
 

@@ -7,7 +7,7 @@
 #include <cmath>
 #include <vector>
 
-#include "chute/run_observers.hpp"
+#include "chute/run/run_observers.hpp"
 
 using namespace chute;
 using namespace chute::steady;

@@ -5,7 +5,7 @@
 #include <functional>
 #include <thread>
 
-#include "chute/spec.hpp"
+#include "chute/spec/spec.hpp"
 
 namespace chute::test {
 

@@ -6,7 +6,7 @@
 #include <set>
 #include <sstream>
 
-#include "chute/spec_json.hpp"
+#include "chute/spec/spec_json.hpp"
 
 namespace chute::campaign {
 

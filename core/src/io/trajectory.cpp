@@ -18,10 +18,10 @@
 #include <system_error>
 #include <type_traits>
 
+#include "chute/engine/simulation.hpp"
 #include "chute/io/atomic_file.hpp"
 #include "chute/io/checkpoint.hpp"
 #include "chute/io/xdmf.hpp"
-#include "chute/simulation.hpp"
 
 namespace chute {
 

@@ -8,8 +8,8 @@
 #include <stdexcept>
 #include <tuple>
 
-#include "chute/material.hpp"
-#include "chute/rng.hpp"
+#include "chute/engine/material.hpp"
+#include "chute/engine/rng.hpp"
 
 namespace chute {
 

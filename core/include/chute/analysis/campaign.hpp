@@ -19,7 +19,7 @@
 #include <utility>
 #include <vector>
 
-#include "chute/spec.hpp"
+#include "chute/spec/spec.hpp"
 
 namespace chute::campaign {
 

@@ -17,7 +17,7 @@
 // Branches are selects, every operation in one fixed order, so each lane gives the bits
 // of the one-lane law.
 #include "chute/contact/lanes.hpp"
-#include "chute/vec3.hpp"
+#include "chute/engine/vec3.hpp"
 
 namespace chute::contact {
 

@@ -18,9 +18,9 @@
 #include <utility>
 #include <vector>
 
-#include "chute/run.hpp"
-#include "chute/run_state.hpp"
-#include "chute/spec.hpp"
+#include "chute/run/run.hpp"
+#include "chute/run/run_state.hpp"
+#include "chute/spec/spec.hpp"
 
 namespace chute {
 

@@ -16,7 +16,7 @@
 #include <string>
 #include <vector>
 
-#include "chute/run.hpp"
+#include "chute/run/run.hpp"
 
 namespace chute {
 

@@ -47,9 +47,9 @@
 #include <string>
 #include <vector>
 
-#include "chute/run_events.hpp"
-#include "chute/simulation.hpp"
-#include "chute/spec.hpp"
+#include "chute/engine/simulation.hpp"
+#include "chute/run/run_events.hpp"
+#include "chute/spec/spec.hpp"
 
 namespace chute::measure {
 

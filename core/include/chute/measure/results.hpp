@@ -16,7 +16,7 @@
 #include <vector>
 
 #include "chute/measure/profiles.hpp"
-#include "chute/spec.hpp"
+#include "chute/spec/spec.hpp"
 
 namespace chute::measure {
 

@@ -5,7 +5,7 @@
 #include <nlohmann/json.hpp>
 
 #include "chute/measure/profiles.hpp"
-#include "chute/spec.hpp"
+#include "chute/spec/spec.hpp"
 
 namespace chute::measure {
 

@@ -25,11 +25,11 @@
 #include <memory>
 #include <vector>
 
-#include "chute/box.hpp"
-#include "chute/particles.hpp"
-#include "chute/simulation.hpp"
-#include "chute/spec.hpp"
-#include "chute/vec3.hpp"
+#include "chute/engine/box.hpp"
+#include "chute/engine/particles.hpp"
+#include "chute/engine/simulation.hpp"
+#include "chute/engine/vec3.hpp"
+#include "chute/spec/spec.hpp"
 
 namespace chute {
 

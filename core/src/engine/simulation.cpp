@@ -1,4 +1,4 @@
-#include "chute/simulation.hpp"
+#include "chute/engine/simulation.hpp"
 
 #include <omp.h>
 

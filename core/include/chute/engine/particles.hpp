@@ -9,7 +9,7 @@
 #include <cstdint>
 #include <vector>
 
-#include "chute/aligned.hpp"
+#include "chute/engine/aligned.hpp"
 
 namespace chute {
 

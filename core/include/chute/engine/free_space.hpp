@@ -1,8 +1,8 @@
 #pragma once
 // Engine parameters for grains in free space: no sidewalls, no periodic boundary, no gravity
 // (binary collisions in the tests and the speed–accuracy benchmark).
-#include "chute/material.hpp"
-#include "chute/simulation.hpp"
+#include "chute/engine/material.hpp"
+#include "chute/engine/simulation.hpp"
 
 namespace chute {
 

@@ -1,4 +1,4 @@
-#include "chute/spec.hpp"
+#include "chute/spec/spec.hpp"
 
 #include <omp.h>
 #include <unistd.h>
@@ -12,8 +12,8 @@
 #include <string>
 #include <vector>
 
-#include "chute/material.hpp"
-#include "chute/spec_json.hpp"
+#include "chute/engine/material.hpp"
+#include "chute/spec/spec_json.hpp"
 
 namespace chute {
 

@@ -1,6 +1,6 @@
 #pragma once
 // Everything a Run holds that decides how it continues: the engine's state (EngineState,
-// chute/simulation.hpp) and the protocol driver's. Run::export_state and Run::import_state
+// chute/engine/simulation.hpp) and the protocol driver's. Run::export_state and Run::import_state
 // copy it out and in; chute/io/checkpoint.hpp writes it to a file and reads it back.
 // Not state: the wall-clock progress cadence.
 #include <array>
@@ -10,10 +10,10 @@
 #include <utility>
 #include <vector>
 
-#include "chute/particles.hpp"
-#include "chute/run.hpp"
-#include "chute/simulation.hpp"
-#include "chute/vec3.hpp"
+#include "chute/engine/particles.hpp"
+#include "chute/engine/simulation.hpp"
+#include "chute/engine/vec3.hpp"
+#include "chute/run/run.hpp"
 
 namespace chute {
 

@@ -1,13 +1,13 @@
 // Run::export_state / import_state: the checkpoint boundary of the protocol driver.
-#include "chute/run_state.hpp"
+#include "chute/run/run_state.hpp"
 
 #include <algorithm>
 #include <cmath>
 #include <stdexcept>
 #include <string>
 
-#include "chute/material.hpp"
-#include "chute/simulation.hpp"
+#include "chute/engine/material.hpp"
+#include "chute/engine/simulation.hpp"
 #include "chute/measure/profiles.hpp"
 
 namespace chute {

@@ -2,7 +2,7 @@
 // The chute protocol driver: spin-up at theta_start, transient at theta until the
 // flow is steady (or jams, or the budget runs out), then sampling.
 //
-// The driver owns the Simulation and calls its observers (chute/run_events.hpp) at step
+// The driver owns the Simulation and calls its observers (chute/run/run_events.hpp) at step
 // boundaries; observers never change the state. Every decision depends on the state only
 // (never on wall-clock time), so a run is reproducible step for step, and a checkpointer
 // observing it saves at any boundary it asks for without changing the trajectory.
@@ -15,14 +15,14 @@
 
 #include <nlohmann/json.hpp>
 
-#include "chute/run_events.hpp"
-#include "chute/run_observers.hpp"
-#include "chute/simulation.hpp"
-#include "chute/spec.hpp"
+#include "chute/engine/simulation.hpp"
+#include "chute/run/run_events.hpp"
+#include "chute/run/run_observers.hpp"
+#include "chute/spec/spec.hpp"
 
 namespace chute {
 
-struct RunState;  // chute/run_state.hpp
+struct RunState;  // chute/run/run_state.hpp
 namespace measure {
 class ProfileSampler;  // chute/measure/profiles.hpp
 }
@@ -68,7 +68,7 @@ class Run {
   /// The result's warnings: springs too soft for the load, a flow that drifted while sampled.
   std::vector<std::string> warnings() const;
 
-  // checkpoint / restart (defined in run_state.cpp; see chute/run_state.hpp)
+  // checkpoint / restart (defined in run_state.cpp; see chute/run/run_state.hpp)
   /// Copies out everything that decides how the run continues.
   RunState export_state() const;
   /// Replaces the state by one exported from a Run of the same spec; not while executing.

@@ -1,11 +1,11 @@
-#include "chute/run_observers.hpp"
+#include "chute/run/run_observers.hpp"
 
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
 
-#include "chute/material.hpp"
-#include "chute/simulation.hpp"
+#include "chute/engine/material.hpp"
+#include "chute/engine/simulation.hpp"
 
 namespace chute {
 

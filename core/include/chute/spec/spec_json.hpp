@@ -2,7 +2,7 @@
 // nlohmann-json conversions of the spec (for the .cpp files at the JSON boundary).
 #include <nlohmann/json.hpp>
 
-#include "chute/spec.hpp"
+#include "chute/spec/spec.hpp"
 
 namespace chute {
 

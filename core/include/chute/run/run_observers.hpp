@@ -16,8 +16,8 @@
 #include <string>
 #include <vector>
 
-#include "chute/run_events.hpp"
-#include "chute/spec.hpp"
+#include "chute/run/run_events.hpp"
+#include "chute/spec/spec.hpp"
 
 namespace chute {
 

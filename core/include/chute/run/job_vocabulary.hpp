@@ -1,7 +1,7 @@
 #pragma once
 // The words the daemon and the client share about a job: its statuses by name, which of
 // them are final, and what a job id looks like. A run's own phases and statuses, with their
-// names, are in chute/run_events.hpp.
+// names, are in chute/run/run_events.hpp.
 #include <optional>
 #include <string_view>
 

@@ -1,4 +1,4 @@
-#include "chute/neighbours.hpp"
+#include "chute/engine/neighbours.hpp"
 
 #include <algorithm>
 #include <cmath>

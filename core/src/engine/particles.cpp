@@ -1,8 +1,8 @@
-#include "chute/particles.hpp"
+#include "chute/engine/particles.hpp"
 
 #include <stdexcept>
 
-#include "chute/material.hpp"
+#include "chute/engine/material.hpp"
 
 namespace chute {
 

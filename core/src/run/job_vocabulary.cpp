@@ -1,4 +1,4 @@
-#include "chute/job_vocabulary.hpp"
+#include "chute/run/job_vocabulary.hpp"
 
 #include <algorithm>
 #include <cstddef>

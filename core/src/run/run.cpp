@@ -1,4 +1,4 @@
-#include "chute/run.hpp"
+#include "chute/run/run.hpp"
 
 #include <algorithm>
 #include <chrono>
@@ -9,7 +9,7 @@
 #include "chute/measure/profiles.hpp"
 #include "chute/measure/results_json.hpp"
 #include "chute/scene/chute.hpp"
-#include "chute/spec_json.hpp"
+#include "chute/spec/spec_json.hpp"
 
 namespace chute {
 

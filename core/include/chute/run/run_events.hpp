@@ -12,7 +12,7 @@
 
 namespace chute {
 
-class Simulation;  // chute/simulation.hpp
+class Simulation;  // chute/engine/simulation.hpp
 
 enum class Phase { spinup, transient, sampling, done };
 enum class Status { running, steady, jammed, not_steady, capped, interrupted, failed };

@@ -11,8 +11,8 @@
 #include <cstdint>
 #include <vector>
 
-#include "chute/box.hpp"
-#include "chute/particles.hpp"
+#include "chute/engine/box.hpp"
+#include "chute/engine/particles.hpp"
 
 namespace chute {
 

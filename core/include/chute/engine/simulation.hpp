@@ -9,17 +9,17 @@
 // given partition count whatever the OpenMP scheduling. On several threads, run(n)
 // keeps one team of threads for all n steps: each thread drifts and then finishes the
 // grains of its own partitions, and the threads meet three times a step at a spin barrier
-// (core/src/spin_barrier.hpp), not at OpenMP's. The arithmetic runs on
+// (core/src/engine/spin_barrier.hpp), not at OpenMP's. The arithmetic runs on
 // one, two (SSE2) or four (AVX2, where the CPU has it) grains or contacts at a
 // time, each lane rounding as the one-lane code does: the same bits either way.
 #include <cstdint>
 #include <vector>
 
-#include "chute/box.hpp"
-#include "chute/material.hpp"
-#include "chute/neighbours.hpp"
-#include "chute/particles.hpp"
-#include "chute/vec3.hpp"
+#include "chute/engine/box.hpp"
+#include "chute/engine/material.hpp"
+#include "chute/engine/neighbours.hpp"
+#include "chute/engine/particles.hpp"
+#include "chute/engine/vec3.hpp"
 
 namespace chute {
 
