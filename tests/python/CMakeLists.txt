@@ -24,3 +24,9 @@ if(CHUTE_NODE)
            COMMAND ${CHUTE_NODE} ${CMAKE_SOURCE_DIR}/tests/openapi/validate.mjs ${CMAKE_SOURCE_DIR}/server/openapi.json)
   set_tests_properties(openapi_document_is_valid PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 60)
 endif()
+
+# core/'s include graph: no cycle among the files, no folder including one above it
+if(CHUTE_PYTHON3)
+  add_test(NAME core_includes_form_layers_without_cycles
+           COMMAND ${CHUTE_PYTHON3} ${CMAKE_SOURCE_DIR}/scripts/check-includes.py ${CMAKE_SOURCE_DIR})
+endif()
