@@ -30,12 +30,9 @@ add_library(chute_server STATIC
   campaigns.cpp
   options.cpp
 )
-# Its headers are included as "server/....hpp": a folder in the build tree holds one link,
-# server -> this folder, so that nothing else of the repository is on the include path.
-set(CHUTE_SERVER_INCLUDE ${CMAKE_CURRENT_BINARY_DIR}/include)
-file(MAKE_DIRECTORY ${CHUTE_SERVER_INCLUDE})
-file(CREATE_LINK ${CMAKE_CURRENT_SOURCE_DIR} ${CHUTE_SERVER_INCLUDE}/server SYMBOLIC)
-target_include_directories(chute_server PUBLIC ${CHUTE_SERVER_INCLUDE})
+# Its headers are in include/server/, included as "server/....hpp"; nothing else of the
+# repository is on the include path.
+target_include_directories(chute_server PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(chute_server
   PUBLIC chute::core Threads::Threads
   PRIVATE PkgConfig::SQLITE3 httplib::httplib nlohmann_json::nlohmann_json)
