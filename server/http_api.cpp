@@ -209,24 +209,21 @@ struct Route {
   std::vector<std::string> methods;
 };
 
-}  // namespace
+// Without the bearer token nothing but the dashboard's files is answered (401).
+void install_token_check(httplib::Server& svr, const std::string& token) {
+  svr.set_pre_routing_handler([expected = token](const Request& req, Response& res) {
+    const std::optional<std::string> given = bearer_credentials(req.get_header_value("Authorization"));
+    if (is_dashboard_path(req.path) || (given && same_secret(*given, expected))) {
+      return httplib::Server::HandlerResponse::Unhandled;  // the dashboard's files hold no data
+    }
+    res.set_header("WWW-Authenticate", "Bearer realm=\"chuted\"");
+    send_error(res, {401, "unauthorized", "this server needs 'Authorization: Bearer <token>'", ""});
+    return httplib::Server::HandlerResponse::Handled;
+  });
+}
 
-void install_api(httplib::Server& svr, JobService& svc, const HttpOptions& opt) {
-  // connections, deadlines and framing are the front's (http_front.hpp); this is the API
-  svr.set_payload_max_length(opt.max_body);
-
-  if (!opt.token.empty()) {
-    const std::string expected = opt.token;
-    svr.set_pre_routing_handler([expected](const Request& req, Response& res) {
-      const std::optional<std::string> given = bearer_credentials(req.get_header_value("Authorization"));
-      if (is_dashboard_path(req.path) || (given && same_secret(*given, expected))) {
-        return httplib::Server::HandlerResponse::Unhandled;  // the dashboard's files hold no data
-      }
-      res.set_header("WWW-Authenticate", "Bearer realm=\"chuted\"");
-      send_error(res, {401, "unauthorized", "this server needs 'Authorization: Bearer <token>'", ""});
-      return httplib::Server::HandlerResponse::Handled;
-    });
-  }
+// JSON errors for what no route answers, for bodies the front cut, and for exceptions.
+void install_error_handlers(httplib::Server& svr) {
   svr.set_error_handler([](const Request& req, Response& res) {
     if (const int cut = cut_body_status(); cut != 0) {
       // the library says 400 for a body the front cut; the connection closes after this answer
@@ -257,39 +254,43 @@ void install_api(httplib::Server& svr, JobService& svc, const HttpOptions& opt) 
     }
     send(res, 500, error_json("internal", what));
   });
+}
 
+// GET /v1/campaigns/{id}/events: a page of the campaign's events, or their stream.
+void install_campaign_events_route(httplib::Server& svr, CampaignService& cs) {
   const std::string id = "([^/]+)";
-  if (opt.campaigns) {
-    install_campaign_routes(svr, *opt.campaigns);
-    CampaignService& cs = *opt.campaigns;
-    svr.Get("/v1/campaigns/" + id + "/events", guarded([&cs](const Request& q, Response& r) {
-              const std::string cid = q.matches[1];
-              if (!valid_job_id(cid)) throw HttpError{404, "not_found", "no campaign " + excerpt(cid), ""};
-              if (wants_event_stream(q)) {
-                EventSource src;
-                src.what = "campaign " + cid;
-                src.check = [&cs, cid] { cs.version_and_end(cid); };  // 404 before any byte
-                src.read = [&cs, cid](std::int64_t after, std::size_t limit) { return cs.events(cid, after, limit); };
-                src.final_state = [&cs, cid]() -> std::optional<EventSource::End> {
-                  const auto [version, end] = cs.version_and_end(cid);
-                  if (end.empty()) return std::nullopt;
-                  return EventSource::End{version, {{"campaign", cid}, {"state", end}}};
-                };
-                src.wait = [](std::int64_t, std::chrono::milliseconds timeout) {
-                  std::this_thread::sleep_for(timeout);  // the watcher appends at most every poll
-                };
-                return stream_source(std::move(src), q, r);
-              }
-              const auto after = query_int<std::int64_t>(q, "after", 0, 0, INT64_MAX);
-              const auto limit = query_int<std::size_t>(q, "limit", 1000, 1, 10000);
-              const std::vector<Event> page = cs.events(cid, after, limit);
-              std::int64_t last = page.empty() ? 0 : page.back().version;
-              last = std::max(last, cs.version_and_end(cid).first);
-              nlohmann::json list = nlohmann::json::array();
-              for (const Event& e : page) list.push_back(event_json(e));
-              send(r, 200, nlohmann::json{{"campaign", cid}, {"events", list}, {"last_version", last}});
-            }));
-  }
+  svr.Get("/v1/campaigns/" + id + "/events", guarded([&cs](const Request& q, Response& r) {
+            const std::string cid = q.matches[1];
+            if (!valid_job_id(cid)) throw HttpError{404, "not_found", "no campaign " + excerpt(cid), ""};
+            if (wants_event_stream(q)) {
+              EventSource src;
+              src.what = "campaign " + cid;
+              src.check = [&cs, cid] { cs.version_and_end(cid); };  // 404 before any byte
+              src.read = [&cs, cid](std::int64_t after, std::size_t limit) { return cs.events(cid, after, limit); };
+              src.final_state = [&cs, cid]() -> std::optional<EventSource::End> {
+                const auto [version, end] = cs.version_and_end(cid);
+                if (end.empty()) return std::nullopt;
+                return EventSource::End{version, {{"campaign", cid}, {"state", end}}};
+              };
+              src.wait = [](std::int64_t, std::chrono::milliseconds timeout) {
+                std::this_thread::sleep_for(timeout);  // the watcher appends at most every poll
+              };
+              return stream_source(std::move(src), q, r);
+            }
+            const auto after = query_int<std::int64_t>(q, "after", 0, 0, INT64_MAX);
+            const auto limit = query_int<std::size_t>(q, "limit", 1000, 1, 10000);
+            const std::vector<Event> page = cs.events(cid, after, limit);
+            std::int64_t last = page.empty() ? 0 : page.back().version;
+            last = std::max(last, cs.version_and_end(cid).first);
+            nlohmann::json list = nlohmann::json::array();
+            for (const Event& e : page) list.push_back(event_json(e));
+            send(r, 200, nlohmann::json{{"campaign", cid}, {"events", list}, {"last_version", last}});
+          }));
+}
+
+// /v1/jobs and its sub-routes, /v1/health, /v1/metrics, the OpenAPI document and the dashboard.
+void install_job_routes(httplib::Server& svr, JobService& svc, const HttpOptions& opt) {
+  const std::string id = "([^/]+)";
   svr.Post("/v1/jobs", guarded([&svc, opt](const Request& q, Response& r) { submit(svc, opt, q, r); }));
   svr.Get("/v1/jobs", guarded([&svc](const Request& q, Response& r) { list(svc, q, r); }));
   svr.Get("/v1/jobs/" + id, guarded([&svc](const Request& q, Response& r) {
@@ -344,7 +345,11 @@ void install_api(httplib::Server& svr, JobService& svc, const HttpOptions& opt) 
   svr.Get("/v1/metrics", guarded([&svc](const Request&, Response& r) {
             send(r, 200, metrics_text(svc.metrics()), "text/plain; version=0.0.4");
           }));
+}
 
+// Every route answers the methods it has, 405 with Allow to the others, and 204 with Allow to OPTIONS.
+void install_method_refusals(httplib::Server& svr, bool campaigns) {
+  const std::string id = "([^/]+)";
   const std::vector<Route> routes = {
       {"/v1/jobs", {"GET", "POST"}},
       {"/v1/jobs/" + id, {"GET"}},
@@ -358,7 +363,7 @@ void install_api(httplib::Server& svr, JobService& svc, const HttpOptions& opt) 
       {"/v1/openapi.json", {"GET"}},
   };
   std::vector<Route> all = routes;
-  if (opt.campaigns) {
+  if (campaigns) {
     const std::string c = "/v1/campaigns/" + id;
     all.insert(all.end(), {{"/v1/campaigns", {"GET", "POST"}},
                            {c, {"GET"}},
@@ -389,6 +394,21 @@ void install_api(httplib::Server& svr, JobService& svc, const HttpOptions& opt) 
       res.status = 204;
     });
   }
+}
+
+}  // namespace
+
+void install_api(httplib::Server& svr, JobService& svc, const HttpOptions& opt) {
+  // connections, deadlines and framing are the front's (http_front.hpp); this is the API
+  svr.set_payload_max_length(opt.max_body);
+  if (!opt.token.empty()) install_token_check(svr, opt.token);
+  install_error_handlers(svr);
+  if (opt.campaigns) {
+    install_campaign_routes(svr, *opt.campaigns);
+    install_campaign_events_route(svr, *opt.campaigns);
+  }
+  install_job_routes(svr, svc, opt);
+  install_method_refusals(svr, opt.campaigns != nullptr);
 }
 
 }  // namespace chute::server
