@@ -9,9 +9,9 @@
 #include <stdexcept>
 #include <vector>
 
-#include "chute/material.hpp"
+#include "chute/engine/material.hpp"
+#include "chute/engine/vec3.hpp"
 #include "chute/scene/chute.hpp"
-#include "chute/vec3.hpp"
 
 namespace chute::bench {
 

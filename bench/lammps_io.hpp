@@ -9,9 +9,9 @@
 #include <optional>
 #include <string>
 
-#include "chute/box.hpp"
-#include "chute/particles.hpp"
-#include "chute/spec.hpp"
+#include "chute/engine/box.hpp"
+#include "chute/engine/particles.hpp"
+#include "chute/spec/spec.hpp"
 
 namespace chute::bench {
 

@@ -10,7 +10,7 @@
 
 #include "../../bench/lammps_io.hpp"
 #include "chute/scene/chute.hpp"
-#include "chute/spec.hpp"
+#include "chute/spec/spec.hpp"
 
 namespace fs = std::filesystem;
 using chute::Particles;
