@@ -31,3 +31,8 @@ target_link_libraries(chute_rebuild PRIVATE chute::core)
 # LAMMPS data, parameter and dump files, shared by the tools that run LAMMPS on our grains.
 add_library(chute_bench_lammps STATIC lammps_io.cpp)
 target_link_libraries(chute_bench_lammps PUBLIC chute::core)
+
+# chute_crosscheck: a chute run repeated in LAMMPS and measured by our sampler
+# (bench/crosscheck.sh drives it).
+add_executable(chute_crosscheck crosscheck.cpp)
+target_link_libraries(chute_crosscheck PRIVATE chute_bench_lammps nlohmann_json::nlohmann_json)

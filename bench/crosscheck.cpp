@@ -1,0 +1,170 @@
+// chute_crosscheck: the same chute run in LAMMPS, measured by our own sampler, so that the
+// two engines can be compared profile by profile (bench/crosscheck.sh drives it).
+//
+//   chute_crosscheck prepare RESULT.json DIR
+//       From a finished `chute run` result: its initial scene (rebuilt from the spec and
+//       seed, the same grains, base and walls) as DIR/scene.data, and DIR/params.lmp with
+//       the numerics and the protocol in steps: spin-up at theta_start for t_start, the
+//       target angle until the time the run was declared steady, then its sampling period,
+//       with a frame dumped every `sampling.every` steps. bench/lammps/in.crosscheck runs it.
+//
+//   chute_crosscheck measure RESULT.json DUMP -o OUT.json
+//       Feeds the frames of LAMMPS' dump through the ProfileSampler exactly as a run feeds
+//       its samples (same grid, blocks and estimators) and writes a result file with the
+//       profiles and scalars, readable by `chute profiles` and `chute plot`.
+//
+// What cannot be the same: LAMMPS' damping (one gamma_n per pair style, so e_n is exact
+// only for the reference pair; see lammps_io.hpp), and the flux through the periodic
+// boundary, which the frames do not carry (q_star is null; q_star_integral, the volume
+// flux summed over the slabs, is measured in both).
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+#include <optional>
+#include <sstream>
+#include <stdexcept>
+#include <string>
+
+#include <nlohmann/json.hpp>
+
+#include "chute/engine/simulation.hpp"
+#include "chute/measure/profiles.hpp"
+#include "chute/measure/results_json.hpp"
+#include "chute/scene/chute.hpp"
+#include "chute/spec/spec.hpp"
+#include "lammps_io.hpp"
+
+namespace fs = std::filesystem;
+using nlohmann::json;
+
+namespace {
+
+[[noreturn]] void usage(const std::string& why) {
+  std::cerr << "chute_crosscheck: " << why << "\n"
+            << "usage: chute_crosscheck prepare RESULT.json DIR\n"
+            << "       chute_crosscheck measure RESULT.json DUMP -o OUT.json\n";
+  std::exit(2);
+}
+
+struct RunRecord {
+  chute::Spec spec;
+  double steady_at = 0;  ///< time the run entered its sampling period
+};
+
+RunRecord read_result(const fs::path& file) {
+  std::ifstream in(file);
+  if (!in) throw std::runtime_error("cannot read " + file.string());
+  const json j = json::parse(in, nullptr, false);
+  if (j.is_discarded() || !j.is_object()) throw std::runtime_error(file.string() + ": not a JSON object");
+  if (!j.contains("spec") || !j["spec"].is_object()) throw std::runtime_error(file.string() + ": no spec");
+  if (!j.contains("steady_at") || !j["steady_at"].is_number()) {
+    throw std::runtime_error(file.string() + ": steady_at is not a number (the run never reached sampling)");
+  }
+  RunRecord r{chute::parse_stored_spec(j["spec"].dump()), j["steady_at"].get<double>()};
+  chute::validate(r.spec);
+  return r;
+}
+
+std::int64_t steps_for(double t, double dt) { return static_cast<std::int64_t>(std::llround(t / dt)); }
+
+void prepare(const fs::path& result, const fs::path& dir) {
+  const RunRecord run = read_result(result);
+  const chute::Spec& s = run.spec;
+  fs::create_directories(dir);
+  const chute::ChuteScene scene = chute::build_chute(s);
+  const fs::path data = dir / "scene.data";
+  chute::bench::write_data(data, "chute crosscheck scene of " + s.name, scene.particles, chute::bench::bench_box(s));
+  const fs::path params = dir / "params.lmp";
+  chute::bench::write_lammps_params(params, data, s, s.protocol.theta);
+
+  const double dt = chute::time_step(s);
+  const chute::Vec3 g0 = chute::gravity_for(s.protocol.theta_start);
+  std::ofstream f(params, std::ios::app);
+  f.precision(17);
+  f << "# the protocol of " << result.filename().string() << " in steps of dt\n"
+    << "variable gx_start string " << g0.x << "\n"
+    << "variable gz_start string " << g0.z << "\n"
+    << "variable steps_spinup string " << steps_for(s.protocol.t_start, dt) << "\n"
+    << "variable steps_transient string " << steps_for(run.steady_at - s.protocol.t_start, dt) << "\n"
+    << "variable steps_sample string " << steps_for(s.protocol.t_sample, dt) << "\n"
+    << "variable dump_every string " << s.sampling.every << "\n"
+    << "variable dump_file string " << fs::absolute(dir / "frames.dump").string() << "\n";
+  if (!f) throw std::runtime_error("cannot write " + params.string());
+  std::printf("prepared %s: %zu grains (%zu frozen), dt = %.6g, %lld + %lld + %lld steps, a frame every %d\n",
+              dir.c_str(), scene.particles.n, scene.particles.n_frozen, dt,
+              static_cast<long long>(steps_for(s.protocol.t_start, dt)),
+              static_cast<long long>(steps_for(run.steady_at - s.protocol.t_start, dt)),
+              static_cast<long long>(steps_for(s.protocol.t_sample, dt)), s.sampling.every);
+}
+
+void measure(const fs::path& result, const fs::path& dump, const fs::path& out) {
+  const RunRecord run = read_result(result);
+  const chute::Spec& s = run.spec;
+  const chute::ChuteScene scene = chute::build_chute(s);
+  chute::EngineParams ep = chute::engine_params(s, scene.box);
+  ep.gravity = chute::gravity_for(s.protocol.theta);
+  ep.threads = 1;
+  chute::measure::ProfileSampler sampler(chute::measure::sampler_config(s));
+
+  const double dt = chute::time_step(s);
+  const std::int64_t first_step =
+      steps_for(s.protocol.t_start, dt) + steps_for(run.steady_at - s.protocol.t_start, dt);
+  std::int64_t used = 0;
+  const std::int64_t frames = chute::bench::read_dump(dump, [&](const chute::bench::DumpFrame& frame) {
+    if (frame.step <= first_step) return;  // the frame at the start of sampling, as a run skips it
+    if (frame.particles.n != scene.particles.n || frame.particles.n_frozen != scene.particles.n_frozen) {
+      throw std::runtime_error(dump.string() + ": a frame of " + std::to_string(frame.particles.n) +
+                               " grains, the scene has " + std::to_string(scene.particles.n));
+    }
+    chute::Simulation sim(frame.particles, ep);  // contacts from the frame's positions
+    if (!sampler.begun()) sampler.begin(sim);
+    sampler.sample(sim);
+    ++used;
+  });
+  if (used == 0) throw std::runtime_error(dump.string() + ": no frame after the start of sampling");
+  sampler.finish();
+
+  json j;
+  j["name"] = s.name + " (LAMMPS)";
+  j["engine"] = "lammps";
+  j["frames"] = frames;
+  j["samples"] = used;
+  j["spec"] = json::parse(chute::spec_to_json(s));
+  j["status"] = "steady";
+  j["phase"] = "done";
+  j["steady_at"] = run.steady_at;
+  j.update(chute::measure::profiles_json_value(sampler, s, false));
+  const fs::path tmp = out.string() + ".tmp";
+  {
+    std::ofstream f(tmp);
+    f << j.dump(1) << "\n";
+    if (!f) throw std::runtime_error("cannot write " + tmp.string());
+  }
+  fs::rename(tmp, out);
+  std::printf("measured %lld of %lld frames of %s into %s\n", static_cast<long long>(used),
+              static_cast<long long>(frames), dump.c_str(), out.c_str());
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  if (argc < 2) usage("no command");
+  const std::string cmd = argv[1];
+  try {
+    if (cmd == "prepare") {
+      if (argc != 4) usage("prepare needs RESULT.json DIR");
+      prepare(argv[2], argv[3]);
+    } else if (cmd == "measure") {
+      if (argc != 6 || std::string(argv[4]) != "-o") usage("measure needs RESULT.json DUMP -o OUT.json");
+      measure(argv[2], argv[3], argv[5]);
+    } else {
+      usage("unknown command " + cmd);
+    }
+  } catch (const std::exception& e) {
+    std::cerr << "chute_crosscheck: " << e.what() << "\n";
+    return 1;
+  }
+  return 0;
+}
