@@ -60,7 +60,8 @@ Run::Run(Spec spec)
     : spec_((validate(spec), std::move(spec))),
       dt_(time_step(spec_)),
       guard_(spec_, dt_),
-      series_(dt_, spec_.protocol.t_start + spec_.protocol.t_transient_max + spec_.protocol.t_sample),
+      series_(dt_, spec_.protocol.t_start + spec_.protocol.t_transient_max + spec_.protocol.t_sample,
+              spec_.protocol.watch_bed ? std::optional(measure::BedProbe::for_spec(spec_)) : std::nullopt),
       steady_(spec_.protocol, series_, dt_) {
   ChuteScene scene = build_chute(spec_);
   rng_state_ = scene.rng_state;
@@ -159,6 +160,67 @@ std::string Run::sampling_drift() const {
   return w;
 }
 
+// How old the bed was when sampling began: since t = 0 and since its quantities last
+// drifted beyond their tolerances (the windows of the steady test, over the whole series up
+// to the steady point).
+nlohmann::json Run::bed_age() const {
+  using nlohmann::json;
+  json a = {{"unit", "sqrt(d/g)"}, {"since_start", nullptr}, {"since_drift", nullptr}, {"drift_at", nullptr},
+            {"reason", nullptr}};
+  const double steady_time = steady_.steady_time();
+  if (steady_time < 0) {
+    a["reason"] = "the flow was not found steady: no sampling period began";
+    return a;
+  }
+  a["since_start"] = steady_time;
+  char why[256];
+  if (!series_.watches_bed()) {
+    a["reason"] = "protocol.watch_bed is false: the bed was not measured";
+    return a;
+  }
+  const std::vector<steady::Quantity> bed = steady::bed_quantities(spec_.protocol);
+  const double at = steady::last_drift(series_.points(), bed, steady_.per_window(), 0.0, steady_time + 0.5 * dt_,
+                                       spec_.protocol.steady_tol);
+  if (std::isnan(at)) {
+    std::snprintf(why, sizeof why,
+                  "the bed's two windows agreed at every diagnostic point up to t = %.4g: it was never seen to drift "
+                  "beyond bed_z0_tol or bed_nu_tol",
+                  steady_time);
+    a["reason"] = why;
+    return a;
+  }
+  a["since_drift"] = steady_time - at;
+  a["drift_at"] = at;
+  return a;
+}
+
+// The bed over the sampling period, on its two halves: the mean z0 and creeping-zone nu
+// each within their tolerances (a half without a measured point is not compared).
+std::string Run::sampling_bed_drift() const {
+  const double steady_time = steady_.steady_time();
+  if (steady_time < 0 || !series_.watches_bed()) return {};
+  const std::vector<SeriesPoint>& series = series_.points();
+  std::size_t first = 0;
+  while (first < series.size() && series[first].t < steady_time - 0.5 * dt_) ++first;
+  const std::size_t end = series.size();
+  if (end < first + 4) return {};  // too short to split into halves of two points or more
+  const std::size_t half = (end - first) / 2;
+  const std::span<const SeriesPoint> halves(series.data() + (end - 2 * half), 2 * half);
+  std::string out;
+  for (const steady::Quantity& q : steady::bed_quantities(spec_.protocol)) {
+    const steady::Comparison c = steady::compare_windows(halves, q, half, spec_.protocol.steady_tol);
+    if (c.within) continue;
+    char w[300];
+    std::snprintf(w, sizeof w,
+                  "%sthe bed drifted during sampling: between the halves of the period from t = %.4g the mean %s went "
+                  "from %.4g to %.4g, more than its tolerance %.3g (protocol.bed_%s_tol)",
+                  out.empty() ? "" : "; ", halves.front().t, q.name, c.first, c.second, q.floor,
+                  q.value == &SeriesPoint::z0 ? "z0" : "nu");
+    out += w;
+  }
+  return out;
+}
+
 std::vector<std::string> Run::warnings() const { return warnings_for(sim_->overlaps()); }
 
 std::vector<std::string> Run::warnings_for(const Simulation::OverlapStats& ov) const {
@@ -172,6 +234,7 @@ std::vector<std::string> Run::warnings_for(const Simulation::OverlapStats& ov) c
     out.push_back(w);
   }
   if (std::string drift = sampling_drift(); !drift.empty()) out.push_back(std::move(drift));
+  if (std::string drift = sampling_bed_drift(); !drift.empty()) out.push_back(std::move(drift));
   return out;
 }
 
@@ -345,13 +408,24 @@ nlohmann::json Run::result() const {
   j["overlap"] = {{"mean", ov.mean}, {"max", ov.max}, {"contacts", ov.contacts}};
   j["warnings"] = warnings_for(ov);
   json t = json::array(), ke = json::array(), out = json::array(), nc = json::array();
+  json z0 = json::array(), nu_creep = json::array();
+  const auto finite_or_null = [](double v) { return std::isfinite(v) ? json(v) : json(nullptr); };
   for (const auto& s : series_.points()) {
     t.push_back(s.t);
     ke.push_back(s.ke_per_grain);
     out.push_back(s.outflow);
     nc.push_back(s.contacts_per_grain);
+    if (series_.watches_bed()) {
+      z0.push_back(finite_or_null(s.z0));
+      nu_creep.push_back(finite_or_null(s.nu_creep));
+    }
   }
   j["series"] = {{"t", t}, {"ke_per_grain", ke}, {"outflow_mass", out}, {"contacts_per_grain", nc}};
+  if (series_.watches_bed()) {
+    j["series"]["z0"] = z0;
+    j["series"]["nu_creep"] = nu_creep;
+  }
+  j["bed_age"] = bed_age();
   const double particle_steps = static_cast<double>(steps_run_) * static_cast<double>(p.n);
   j["performance"] = {{"steps", steps_run_},
                       {"wall_s", wall_s_},

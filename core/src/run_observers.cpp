@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <limits>
 
 #include "chute/material.hpp"
 #include "chute/simulation.hpp"
@@ -25,19 +26,35 @@ Comparison compare_windows(std::span<const SeriesPoint> series, const Quantity& 
                            double tol) {
   const std::size_t end = series.size(), w = per_window;
   Comparison c{q.name, 0.0, 0.0, false};
+  // the mean of the finite points of [from, to), NaN when there is none
+  const auto finite_mean = [&](std::size_t from, std::size_t to) {
+    double sum = 0.0;
+    std::size_t n = 0;
+    for (std::size_t k = from; k < to; ++k) {
+      const double v = series[k].*q.value;
+      if (std::isfinite(v)) {
+        sum += v;
+        ++n;
+      }
+    }
+    return n > 0 ? sum / static_cast<double>(n) : std::numeric_limits<double>::quiet_NaN();
+  };
   switch (q.measure) {
     case Measure::mean:
-      for (std::size_t k = end - 2 * w; k < end - w; ++k) c.first += series[k].*q.value;
-      for (std::size_t k = end - w; k < end; ++k) c.second += series[k].*q.value;
-      c.first /= w;
-      c.second /= w;
+      c.first = finite_mean(end - 2 * w, end - w);
+      c.second = finite_mean(end - w, end);
+      if (std::isnan(c.first) || std::isnan(c.second)) {
+        c.measured = false;
+        c.within = true;
+        return c;
+      }
       break;
     case Measure::change:
       c.first = series[end - w - 1].*q.value - series[end - 2 * w - 1].*q.value;
       c.second = series[end - 1].*q.value - series[end - w - 1].*q.value;
       break;
   }
-  c.within = within_tolerance(c.first, c.second, tol, q.floor);
+  c.within = within_tolerance(c.first, c.second, q.tol >= 0 ? q.tol : tol, q.floor);  // false with a NaN
   return c;
 }
 
@@ -56,6 +73,25 @@ Status verdict(std::span<const SeriesPoint> series, std::span<const Quantity> qu
 std::vector<Quantity> protocol_quantities() {
   return {{"ke_per_grain", &SeriesPoint::ke_per_grain, Measure::mean, 0.0},
           {"outflow_mass", &SeriesPoint::outflow, Measure::change, 2.0}};
+}
+
+std::vector<Quantity> bed_quantities(const ProtocolSpec& pr) {
+  return {{"z0", &SeriesPoint::z0, Measure::mean, pr.bed_z0_tol, 0.0},
+          {"nu_creep", &SeriesPoint::nu_creep, Measure::mean, pr.bed_nu_tol, 0.0}};
+}
+
+double last_drift(std::span<const SeriesPoint> series, std::span<const Quantity> quantities, std::size_t per_window,
+                  double t_from, double t_to, double tol) {
+  for (std::size_t end = series.size(); end > 0; --end) {
+    const std::span<const SeriesPoint> upto = series.first(end);
+    const double t = upto.back().t;
+    if (t > t_to) continue;
+    if (t < t_from || !has_two_windows(upto, per_window)) break;
+    for (const Quantity& q : quantities) {
+      if (!compare_windows(upto, q, per_window, tol).within) return t;
+    }
+  }
+  return std::numeric_limits<double>::quiet_NaN();
 }
 
 }  // namespace steady
@@ -103,14 +139,21 @@ std::string EnergyGuard::check(const Simulation& sim) {
 
 // ---- diagnostic series ---------------------------------------------------------------
 
-DiagnosticSeries::DiagnosticSeries(double dt, double t_total)
-    : dt_(dt), every_(std::max<std::uint64_t>(1, static_cast<std::uint64_t>(std::llround(0.5 / dt)))) {
+DiagnosticSeries::DiagnosticSeries(double dt, double t_total, std::optional<measure::BedProbe> bed)
+    : dt_(dt),
+      every_(std::max<std::uint64_t>(1, static_cast<std::uint64_t>(std::llround(0.5 / dt)))),
+      bed_(std::move(bed)) {
   points_.reserve(static_cast<std::size_t>(t_total / interval()) + 16);
 }
 
 const SeriesPoint& DiagnosticSeries::record(const Simulation& sim) {
   points_.push_back(SeriesPoint{sim.time(), ke_per_mobile_grain(sim), sim.outflow_mass(),
                                 2.0 * static_cast<double>(sim.contacts()) / static_cast<double>(sim.particles().n)});
+  if (bed_) {
+    const measure::BedMeasure m = bed_->measure(sim.particles());
+    points_.back().z0 = m.z0;
+    points_.back().nu_creep = m.nu_creep;
+  }
   return points_.back();
 }
 
@@ -130,7 +173,11 @@ SteadyStateDetector::SteadyStateDetector(const ProtocolSpec& protocol, const Dia
       series_(series),
       dt_(dt),
       quantities_(steady::protocol_quantities()),
-      per_window_(static_cast<std::size_t>(std::llround(protocol.steady_window / series.interval()))) {}
+      per_window_(static_cast<std::size_t>(std::llround(protocol.steady_window / series.interval()))) {
+  if (protocol.watch_bed) {
+    for (const steady::Quantity& q : steady::bed_quantities(protocol)) quantities_.push_back(q);
+  }
+}
 
 void SteadyStateDetector::on_phase(Phase p, const Simulation& sim) {
   if (p == Phase::transient) start_step_ = sim.step_count();

@@ -61,6 +61,12 @@ class ObjectReader {
       out = v->get<std::string>();
     }
   }
+  void boolean(const std::string& key, bool& out) {
+    if (const json* v = find(key)) {
+      if (!v->is_boolean()) throw SpecError(field(key), "must be true or false");
+      out = v->get<bool>();
+    }
+  }
   const json* object(const std::string& key) { return find(key); }
 
   void refuse_unknown() const {
@@ -143,7 +149,10 @@ void validate_model(const NumericsSpec& n) {
 
 Spec from_json_value(const json& j, bool stored) {
   Spec s;
-  if (stored) s.geometry.base = "lattice";
+  if (stored) {
+    s.geometry.base = "lattice";
+    s.protocol.watch_bed = false;
+  }
   ObjectReader top(j, "");
   top.string("name", s.name);
   top.integer("seed", s.seed, 0, UINT64_MAX);
@@ -175,6 +184,9 @@ Spec from_json_value(const json& j, bool stored) {
     r.number("steady_window", s.protocol.steady_window);
     r.number("steady_tol", s.protocol.steady_tol);
     r.number("jam_ke", s.protocol.jam_ke);
+    r.boolean("watch_bed", s.protocol.watch_bed);
+    r.number("bed_z0_tol", s.protocol.bed_z0_tol);
+    r.number("bed_nu_tol", s.protocol.bed_nu_tol);
     r.refuse_unknown();
   }
   auto given = [](const json* obj, const char* key) {
@@ -335,6 +347,13 @@ json to_json_value(const Spec& s) {
                    {"steady_window", s.protocol.steady_window},
                    {"steady_tol", s.protocol.steady_tol},
                    {"jam_ke", s.protocol.jam_ke}};
+  // the bed watch appears only when it is on: a spec without it keeps the text, and the
+  // identity, it had before the field existed (parse_stored_spec reads the omission back)
+  if (s.protocol.watch_bed) {
+    j["protocol"]["watch_bed"] = true;
+    j["protocol"]["bed_z0_tol"] = s.protocol.bed_z0_tol;
+    j["protocol"]["bed_nu_tol"] = s.protocol.bed_nu_tol;
+  }
   j["numerics"] = {{"dt_over_tc", s.numerics.dt_over_tc},
                    {"skin", s.numerics.skin},
                    {"threads", s.numerics.threads},
@@ -480,6 +499,11 @@ void validate(const Spec& s) {
   require(p.steady_window > 0, "protocol.steady_window", "must be > 0, got " + fmt(p.steady_window));
   require(p.steady_tol > 0 && p.steady_tol < 1, "protocol.steady_tol", "must be in (0, 1), got " + fmt(p.steady_tol));
   require(p.jam_ke >= 0, "protocol.jam_ke", "must be >= 0, got " + fmt(p.jam_ke));
+  require(p.bed_z0_tol > 0 && p.bed_z0_tol <= 100, "protocol.bed_z0_tol",
+          "must be in (0, 100] d (the largest drift of z0 between the steady windows), got " + fmt(p.bed_z0_tol));
+  require(p.bed_nu_tol > 0 && p.bed_nu_tol < 1, "protocol.bed_nu_tol",
+          "must be in (0, 1) (the largest drift of the creeping zone's volume fraction between the steady windows), got " +
+              fmt(p.bed_nu_tol));
   const double limit = dense_stability_limit(m.en);
   require(n.dt_over_tc > 0 && n.dt_over_tc < limit, "numerics.dt_over_tc",
           "must be in (0, " + fmt(limit) + "): velocity Verlet is unstable in a dense bed above dt = 2/(sqrt(2) "

@@ -31,7 +31,8 @@ namespace {
 // 10 ms of wall time, so that a kill often lands in a write.
 constexpr const char* kSpec = R"({"name": "ckpt_kill", "seed": 3,
   "geometry": {"W": 4, "Lx": 6, "N": 200}, "material": {"kn": 1e4},
-  "protocol": {"t_start": 1, "t_transient_max": 3, "t_sample": 2, "steady_window": 0.5, "steady_tol": 0.9},
+  "protocol": {"t_start": 1, "t_transient_max": 3, "t_sample": 2, "steady_window": 0.5, "steady_tol": 0.9,
+               "bed_z0_tol": 100, "bed_nu_tol": 0.99},
   "numerics": {"threads": 1}, "sampling": {"every": 10},
   "checkpoint": {"every_t": 0.5, "every_wall_s": 0.01, "keep": 3}})";
 

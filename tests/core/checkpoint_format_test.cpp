@@ -7,6 +7,7 @@
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <cstring>
 #include <fstream>
 #include <functional>
 #include <limits>
@@ -416,4 +417,65 @@ TEST(CheckpointHash, Fnv1aMatchesTheReferenceValues) {
   EXPECT_EQ(fnv1a64("", 0), 0xcbf29ce484222325ULL);
   EXPECT_EQ(fnv1a64("a", 1), 0xaf63dc4c8601ec8cULL);
   EXPECT_EQ(fnv1a64("foobar", 6), 0x85944171f73967e8ULL);
+}
+
+// ---- the bed's series ----------------------------------------------------------------
+
+namespace {
+bool has_dataset(const fs::path& f, const char* path) {
+  const hid_t file = H5Fopen(f.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT);
+  const bool there = H5Lexists(file, path, H5P_DEFAULT) > 0;
+  H5Fclose(file);
+  return there;
+}
+}  // namespace
+
+// A run that watches the bed stores z0 and the creeping-zone nu beside the rest of the
+// series (-1 where not measured) and reads them back bit for bit, NaN where not measured.
+TEST(CheckpointFile, AWatchedBedKeepsItsSeriesThroughTheFile) {
+  const Written w = small_checkpoint();
+  ASSERT_TRUE(w.spec.protocol.watch_bed);
+  EXPECT_TRUE(has_dataset(w.file, "/state/series/z0"));
+  EXPECT_TRUE(has_dataset(w.file, "/state/series/nu_creep"));
+  std::size_t measured = 0;
+  for (const SeriesPoint& p : w.state.series) measured += std::isfinite(p.z0) ? 1 : 0;
+  EXPECT_GT(measured, 0u);
+  const Checkpoint ck = read_checkpoint(w.file);
+  ASSERT_EQ(ck.state.series.size(), w.state.series.size());
+  EXPECT_EQ(std::memcmp(ck.state.series.data(), w.state.series.data(), w.state.series.size() * sizeof(SeriesPoint)), 0);
+}
+
+// A spec without the bed watch (every spec stored before it existed reads back so) writes no
+// bed columns and reads back with them unmeasured: such a checkpoint continues the steady
+// test it began with.
+TEST(CheckpointFile, ACheckpointWithoutTheBedWatchHasNoBedSeriesAndReadsBackUnwatched) {
+  Spec spec = tiny_chute(1);
+  spec.protocol.watch_bed = false;
+  spec.numerics.max_steps = 300;
+  chute::Run run(spec);
+  run.execute();
+  const fs::path file = scratch_dir() / "unwatched.h5";
+  write_checkpoint(run, file);
+  EXPECT_FALSE(has_dataset(file, "/state/series/z0"));
+  EXPECT_FALSE(has_dataset(file, "/state/series/nu_creep"));
+  const Checkpoint ck = read_checkpoint(file);
+  EXPECT_FALSE(ck.spec.protocol.watch_bed);
+  ASSERT_FALSE(ck.state.series.empty());
+  for (const SeriesPoint& p : ck.state.series) {
+    EXPECT_TRUE(std::isnan(p.z0));
+    EXPECT_TRUE(std::isnan(p.nu_creep));
+  }
+  EXPECT_EQ(ck.spec_json.find("watch_bed"), std::string::npos) << ck.spec_json;
+  auto resumed = ck.make_run();
+  EXPECT_EQ(resumed->steady_detector().quantities().size(), steady::protocol_quantities().size());
+}
+
+// A file whose spec watches the bed but that lacks the bed's series is refused, naming it.
+TEST(CheckpointFile, AWatchedBedWithoutItsSeriesIsRefused) {
+  const Written w = small_checkpoint();
+  {
+    Edit e(w.file);
+    H5Ldelete(e.file(), "/state/series/nu_creep", H5P_DEFAULT);
+  }
+  expect_refused(w.file, CheckpointCheck::missing, "/state/series/nu_creep");
 }

@@ -35,6 +35,10 @@ inline Spec tiny_chute(int threads) {
   s.protocol.t_sample = 1.0;
   s.protocol.steady_window = 0.5;
   s.protocol.steady_tol = 0.9;
+  // the bed is watched (its series is checkpointed) with tolerances as loose as the rest
+  s.protocol.watch_bed = true;
+  s.protocol.bed_z0_tol = 100;
+  s.protocol.bed_nu_tol = 0.99;
   s.numerics.threads = threads;
   s.sampling.every = 10;
   return s;

@@ -157,7 +157,8 @@ TEST(ChuteScene, ProtocolChecksFallOnTheirStepsWhileStepsRunInTeams) {
     const Spec spec = parse_spec(R"({"seed": 5, "geometry": {"W": 4, "Lx": 6, "N": 200},
         "material": {"kn": 1e4},
         "protocol": {"theta_start": 60, "t_start": 2, "theta": 45, "t_transient_max": 4,
-                     "t_sample": 3, "steady_window": 1, "steady_tol": 0.99},
+                     "t_sample": 3, "steady_window": 1, "steady_tol": 0.99,
+                     "bed_z0_tol": 100, "bed_nu_tol": 0.99},
         "numerics": {"dt_over_tc": 0.1, "threads": )" + std::to_string(threads) + R"(},
         "sampling": {"every": 7}})");
     chute::Run run(spec);

@@ -37,7 +37,7 @@ namespace {
 // digest predates geometry.base, whose default (the poured base) builds another scene.
 constexpr const char* kGoldenSpec = R"({"seed": 7, "geometry": {"W": 5, "Lx": 6, "N": 400, "base": "lattice"}, "material": {"kn": 2e3},
     "protocol": {"t_start": 5, "theta": 30, "t_transient_max": 20, "t_sample": 5, "steady_window": 1,
-                 "steady_tol": 0.3},
+                 "steady_tol": 0.3, "bed_z0_tol": 100, "bed_nu_tol": 0.99},
     "sampling": {"every": 20}})";
 
 Spec golden_spec(int threads) {
@@ -113,8 +113,8 @@ constexpr std::uint64_t kEngineSteps = 4000;
 
 // Committed values (see the header for when and how to change them).
 const Golden kGolden[] = {
-    {1, "abe0efcfc7b0de50", "ee05591d24372918", "e860b596093139c1"},
-    {2, "74f072ad13a36f0d", "888ca6f1b0817e7b", "a8eb5ae77e2cb5cc"},
+    {1, "abe0efcfc7b0de50", "ee05591d24372918", "9d1583f795b06d8c"},
+    {2, "74f072ad13a36f0d", "888ca6f1b0817e7b", "7b8d79ec61ebb2e7"},
 };
 
 }  // namespace

@@ -7,6 +7,7 @@
 #include <filesystem>
 #include <nlohmann/json.hpp>
 
+#include "chute/measure/bed.hpp"
 #include "chute/measure/profiles.hpp"
 #include "chute/measure/results.hpp"
 #include "chute/run.hpp"
@@ -23,7 +24,7 @@ class MeasureShortRun : public ::testing::Test {
       "geometry": {"W": 4, "Lx": 6, "N": 200},
       "material": {"kn": 1e4},
       "protocol": {"theta_start": 60, "t_start": 2, "theta": 45, "t_transient_max": 4,
-                   "t_sample": 4, "steady_window": 1, "steady_tol": 0.99},
+                   "t_sample": 4, "steady_window": 1, "steady_tol": 0.99, "bed_z0_tol": 100, "bed_nu_tol": 0.99},
       "numerics": {"dt_over_tc": 0.1, "threads": 1},
       "sampling": {"dz": 0.5, "dy": 1, "every": 10}})"));
     chute::Run run(*spec_);
@@ -119,3 +120,66 @@ TEST_F(MeasureShortRun, CsvAndSvgExportsAreWritten) {
 }
 
 }  // namespace
+
+// The bed watch on a tiny pile: the series holds z0 and the creeping zone's volume fraction
+// at every point, within physical bounds, and over the sampling period they agree with the
+// profile fit's z0 and nu0 (the estimator's definitions match the result's).
+TEST(BedWatchRun, TheSeriesHoldsTheBedAndItAgreesWithTheSampledProfile) {
+  const chute::Spec spec = chute::parse_spec(R"({
+      "name": "bed-watch", "seed": 5,
+      "geometry": {"W": 4, "Lx": 6, "N": 400},
+      "material": {"kn": 1e4},
+      "protocol": {"theta_start": 60, "t_start": 2, "theta": 35, "t_transient_max": 30,
+                   "t_sample": 6, "steady_window": 2, "steady_tol": 0.5},
+      "numerics": {"dt_over_tc": 0.1, "threads": 1},
+      "sampling": {"every": 10}})");
+  ASSERT_TRUE(spec.protocol.watch_bed);
+  chute::Run run(spec);
+  ASSERT_EQ(run.execute(), chute::Status::steady);
+  const json r = run.result();
+  const json& s = r["series"];
+  ASSERT_TRUE(s.contains("z0") && s.contains("nu_creep"));
+  const std::size_t n = s["t"].size();
+  ASSERT_EQ(s["z0"].size(), n);
+  ASSERT_EQ(s["nu_creep"].size(), n);
+  const double t0 = r["steady_at"].get<double>();
+  double z_sum = 0, nu_sum = 0;
+  int z_n = 0, nu_n = 0;
+  for (std::size_t k = 0; k < n; ++k) {
+    ASSERT_TRUE(s["z0"][k].is_number()) << k;  // a pile always has a z0
+    const double z0 = s["z0"][k].get<double>();
+    EXPECT_GT(z0, chute::measure::BedProbe::kFloorMargin) << k;
+    EXPECT_LT(z0, 60.0) << k;
+    const bool sampling = s["t"][k].get<double>() >= t0;
+    if (sampling) {
+      z_sum += z0;
+      ++z_n;
+    }
+    if (s["nu_creep"][k].is_number()) {
+      const double nu = s["nu_creep"][k].get<double>();
+      EXPECT_GT(nu, 0.2) << k;
+      EXPECT_LT(nu, 0.74) << k;  // below the densest packing of spheres
+      if (sampling) {
+        nu_sum += nu;
+        ++nu_n;
+      }
+    }
+  }
+  ASSERT_GT(z_n, 5);
+  ASSERT_GT(nu_n, 5);  // the bed is deep enough for a creeping band
+  const json& sc = r["scalars"];
+  ASSERT_TRUE(sc["z0"]["value"].is_number());
+  EXPECT_NEAR(z_sum / z_n, sc["z0"]["value"].get<double>(), 1.0);
+  EXPECT_NEAR(nu_sum / nu_n, sc["nu0"]["value"].get<double>(), 0.04);
+  // the age of the bed when sampling began, in the unit of time
+  const json& age = r["bed_age"];
+  EXPECT_EQ(age["unit"], "sqrt(d/g)");
+  EXPECT_DOUBLE_EQ(age["since_start"].get<double>(), t0);
+  if (age["since_drift"].is_number()) {
+    EXPECT_GT(age["since_drift"].get<double>(), 0.0);
+    EXPECT_LE(age["since_drift"].get<double>(), t0);
+    EXPECT_NEAR(age["drift_at"].get<double>() + age["since_drift"].get<double>(), t0, 1e-9);
+  } else {
+    EXPECT_TRUE(age["reason"].is_string());
+  }
+}

@@ -10,10 +10,11 @@
 namespace chute::testing {
 
 /// A job whose flow is declared steady by a loose test (one-unit windows, 30%) while it still
-/// slows down after the spin-up, so that its result carries the drift warning (0.6 s).
+/// slows down after the spin-up, so that its result carries the drift warning (0.6 s). The
+/// test of energy and outflow alone: with the bed watched it would wait.
 inline constexpr const char* kDriftingSpec = R"({"geometry": {"W": 5, "Lx": 6, "N": 400}, "material": {"kn": 2e3},
     "protocol": {"t_start": 5, "theta": 30, "t_transient_max": 80, "t_sample": 10, "steady_window": 1,
-                 "steady_tol": 0.3},
+                 "steady_tol": 0.3, "watch_bed": false},
     "numerics": {"threads": 1}})";
 
 /// Free space (chute::free_space) for a material of one friction coefficient.

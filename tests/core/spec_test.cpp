@@ -162,6 +162,41 @@ TEST(Spec, LatticeBaseKeepsTheCanonicalTextOfSpecsWrittenBeforeTheField) {
   EXPECT_EQ(parse_stored_spec(ptext).geometry.base, "poured");
 }
 
+TEST(Spec, BedWatchIsOnForATypedSpecAndItsTolerancesAreValidated) {
+  const Spec s = parse_spec("{}");
+  EXPECT_TRUE(s.protocol.watch_bed);
+  EXPECT_DOUBLE_EQ(s.protocol.bed_z0_tol, 0.25);
+  EXPECT_DOUBLE_EQ(s.protocol.bed_nu_tol, 0.005);
+  EXPECT_FALSE(parse_spec(R"({"protocol": {"watch_bed": false}})").protocol.watch_bed);
+  const Refusal cases[] = {
+      {R"({"protocol": {"watch_bed": 1}})", "protocol.watch_bed", "true or false"},
+      {R"({"protocol": {"bed_z0_tol": 0}})", "protocol.bed_z0_tol", "(0, 100]"},
+      {R"({"protocol": {"bed_z0_tol": -1}})", "protocol.bed_z0_tol", "drift of z0"},
+      {R"({"protocol": {"bed_nu_tol": 0}})", "protocol.bed_nu_tol", "(0, 1)"},
+      {R"({"protocol": {"bed_nu_tol": 1}})", "protocol.bed_nu_tol", "volume fraction"},
+      {R"({"protocol": {"bed_nu_tol": "small"}})", "protocol.bed_nu_tol", "number"},
+  };
+  expect_refusals(cases);
+}
+
+TEST(Spec, SpecsStoredBeforeTheBedWatchKeepTheirTextAndTheirTest) {
+  // a spec without the watch has the canonical text it had before the field existed, and
+  // reads back without it; a watched one writes it with its tolerances
+  const Spec off = parse_spec(R"({"geometry": {"W": 5}, "protocol": {"watch_bed": false}})");
+  const std::string text = spec_to_json(off);
+  EXPECT_EQ(text.find("watch_bed"), std::string::npos) << text;
+  EXPECT_EQ(text.find("bed_z0_tol"), std::string::npos) << text;
+  EXPECT_FALSE(parse_stored_spec(text).protocol.watch_bed);
+  EXPECT_EQ(spec_to_json(parse_stored_spec(text)), text);
+  const Spec on = parse_spec(R"({"geometry": {"W": 5}, "protocol": {"bed_z0_tol": 0.5}})");
+  const std::string wtext = spec_to_json(on);
+  EXPECT_NE(wtext.find("\"watch_bed\":true"), std::string::npos) << wtext;
+  EXPECT_NE(wtext.find("\"bed_z0_tol\":0.5"), std::string::npos) << wtext;
+  EXPECT_NE(wtext, text) << "watched and unwatched are two jobs";
+  EXPECT_TRUE(parse_stored_spec(wtext).protocol.watch_bed);
+  EXPECT_DOUBLE_EQ(parse_stored_spec(wtext).protocol.bed_z0_tol, 0.5);
+}
+
 TEST(Spec, AutoModelOptionsAreValidated) {
   EXPECT_EQ(refused_field(R"({"numerics": {"model": "fast"}})"), "numerics.model");
   EXPECT_EQ(refused_field(R"({"numerics": {"model": 3}})"), "numerics.model");

@@ -23,7 +23,10 @@ std::string soft_pile_at_sixty(double t_sample, double steady_window, double ste
   const nlohmann::json j = {{"geometry", {{"W", 5}, {"Lx", 6}, {"N", 400}}},
                             {"material", {{"kn", 2e3}}},
                             {"protocol", {{"t_start", 2}, {"theta", 60}, {"t_transient_max", 80}, {"t_sample", t_sample},
-                                          {"steady_window", steady_window}, {"steady_tol", steady_tol}}},
+                                          {"steady_window", steady_window}, {"steady_tol", steady_tol},
+                                          // the drift warning of energy and outflow alone: the bed of
+                                          // this shallow pile still drifts when they pass
+                                          {"watch_bed", false}}},
                             {"numerics", {{"threads", 1}}}};
   return j.dump();
 }

@@ -67,7 +67,8 @@ async function api(p, init) {
 // steady at t = 3 at the latest, then 50 time units of sampling: about 8 s on one idle core
 const spec = {
   seed: 31, geometry: { W: 3, Lx: 6, N: 150 }, material: { kn: 1e4 },
-  protocol: { t_start: 1, t_transient_max: 3, t_sample: 50, steady_window: 0.5, steady_tol: 0.9 },
+  protocol: { t_start: 1, t_transient_max: 3, t_sample: 50, steady_window: 0.5, steady_tol: 0.9,
+              bed_z0_tol: 100, bed_nu_tol: 0.99 },
   numerics: { threads: 1, max_steps: 80000 },
 };
 

@@ -237,6 +237,8 @@ std::string steady_spec(int seed) {
   nlohmann::json j = nlohmann::json::parse(tiny_spec(seed, 8000));
   j["protocol"]["t_transient_max"] = 3;
   j["protocol"]["steady_tol"] = 0.9;
+  j["protocol"]["bed_z0_tol"] = 100;  // the bed watched, as loosely as the rest
+  j["protocol"]["bed_nu_tol"] = 0.99;
   return j.dump();
 }
 

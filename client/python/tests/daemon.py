@@ -76,6 +76,8 @@ def steady_spec(seed):
     s = tiny_spec(seed, 8000)
     s["protocol"]["t_transient_max"] = 3
     s["protocol"]["steady_tol"] = 0.9
+    s["protocol"]["bed_z0_tol"] = 100  # the bed watched, as loosely as the rest
+    s["protocol"]["bed_nu_tol"] = 0.99
     return s
 
 

@@ -65,7 +65,9 @@ class Run {
   /// transverse, scalars; provisional unless the run is steady). A JSON value: text only
   /// where it is written to a file or sent.
   nlohmann::json result() const;
-  /// The result's warnings: springs too soft for the load, a flow that drifted while sampled.
+  /// How old the bed was when sampling began (result key "bed_age", docs/results.md).
+  nlohmann::json bed_age() const;
+  /// The result's warnings: springs too soft for the load, a flow or a bed that drifted while sampled.
   std::vector<std::string> warnings() const;
 
   // checkpoint / restart (defined in run_state.cpp; see chute/run_state.hpp)
@@ -93,6 +95,8 @@ class Run {
   void record_series();
   /// Empty, or the warning that the sampling period so far fails the steady test.
   std::string sampling_drift() const;
+  /// Empty, or the warning that the bed drifted beyond its tolerances during sampling.
+  std::string sampling_bed_drift() const;
   /// warnings() for the overlaps of the current state, which result() reports too.
   std::vector<std::string> warnings_for(const Simulation::OverlapStats& ov) const;
   bool health_check();

@@ -4,6 +4,7 @@
 // diagnostic series, the progress report, and the observer interface. No engine types
 // beyond a forward declaration.
 #include <cstdint>
+#include <limits>
 #include <optional>
 #include <string>
 #include <string_view>
@@ -30,6 +31,9 @@ struct SeriesPoint {
   double ke_per_grain; ///< kinetic energy per mobile grain [mgd]
   double outflow;      ///< net mass through the periodic boundary since t = 0 [m]
   double contacts_per_grain;  ///< grain–grain contacts per grain (2 x pairs / grains)
+  /// The bed (measure/bed.hpp), NaN where not measured (the bed watch off, or no slab in the band).
+  double z0 = std::numeric_limits<double>::quiet_NaN();        ///< height where nu is half its maximum [d]
+  double nu_creep = std::numeric_limits<double>::quiet_NaN();  ///< mean nu of the lower half of the bed [1]
 };
 
 struct Progress {

@@ -5,17 +5,20 @@
 // asked for.
 //
 //   EnergyGuard          every ~0.01 time units: a blow-up fails the run within a few steps
-//   DiagnosticSeries     every diagnostic interval: kinetic energy, outflowing mass, contacts
+//   DiagnosticSeries     every diagnostic interval: kinetic energy, outflowing mass, contacts,
+//                        and the bed (z0, creeping-zone nu) when protocol.watch_bed
 //   SteadyStateDetector  at each diagnostic point of the transient: steady, jammed, not steady
 //
 // The steady test itself is a pure function of a series of named quantities
 // (steady::compare_windows), testable on a made-up series with no engine.
 #include <cstddef>
 #include <cstdint>
+#include <optional>
 #include <span>
 #include <string>
 #include <vector>
 
+#include "chute/measure/bed.hpp"
 #include "chute/run_events.hpp"
 #include "chute/spec.hpp"
 
@@ -31,20 +34,25 @@ enum class Measure {
   change,  ///< its change across each window (a running count: the outflowing mass)
 };
 
-/// A quantity of the diagnostic series the steady test watches.
+/// A quantity of the diagnostic series the steady test watches. A `mean` is taken over the
+/// window's finite points (NaN: not measured there); a window with none compares as
+/// agreeing (there is nothing to watch: a bed too shallow for the creeping band).
 struct Quantity {
   const char* name;
   double SeriesPoint::*value;
   Measure measure;
   double floor;  ///< resolution: two windows closer than this always agree [the quantity's unit], >= 0
+  /// relative tolerance; < 0: the protocol's steady_tol. 0 with a floor: an absolute tolerance.
+  double tol = -1;
 };
 
 /// The two windows of one quantity.
 struct Comparison {
   const char* name;
-  double first;   ///< the earlier window's mean or change
+  double first;   ///< the earlier window's mean or change (NaN: not measured in it)
   double second;  ///< the later window's
-  bool within;    ///< within_tolerance(first, second, tol, floor)
+  bool within;    ///< within_tolerance(first, second, tol, floor), or not measured
+  bool measured = true;  ///< false when a window holds no finite point
 };
 
 /// a1 and a2 differ by at most tol times the larger magnitude, or by `floor`.
@@ -55,7 +63,7 @@ bool within_tolerance(double a1, double a2, double tol, double floor);
 bool has_two_windows(std::span<const SeriesPoint> series, std::size_t per_window);
 
 /// `q` over the last two windows of `per_window` points of `series`
-/// (has_two_windows must hold).
+/// (has_two_windows must hold); `tol` is the relative tolerance where q.tol < 0.
 Comparison compare_windows(std::span<const SeriesPoint> series, const Quantity& q, std::size_t per_window,
                            double tol);
 
@@ -71,6 +79,18 @@ Status verdict(std::span<const SeriesPoint> series, std::span<const Quantity> qu
 /// The quantities the protocol watches: the mean kinetic energy per grain (no floor) and
 /// the outflowing mass with a floor of two grain masses (the crossing count's resolution).
 std::vector<Quantity> protocol_quantities();
+
+/// The bed's quantities (protocol.watch_bed): the mean z0 within bed_z0_tol [d] and the mean
+/// creeping-zone volume fraction within bed_nu_tol, both absolute (floor = the tolerance,
+/// no relative part): a relative steady_tol of 5% would let z0 move by a grain diameter and
+/// nu by 0.03, more than the whole ageing of a bed.
+std::vector<Quantity> bed_quantities(const ProtocolSpec& protocol);
+
+/// The time of the last point of `series`, among those with t in [t_from, t_to] that end two
+/// windows of `per_window` points, at which some quantity of `quantities` did not agree
+/// between them; NaN when there is none (or no such point).
+double last_drift(std::span<const SeriesPoint> series, std::span<const Quantity> quantities, std::size_t per_window,
+                  double t_from, double t_to, double tol);
 
 }  // namespace steady
 
@@ -99,11 +119,14 @@ class EnergyGuard : public RunObserver {
 
 /// The diagnostic series, taken every `diag_interval` of simulated time (0.5, at least every
 /// step): kinetic energy per mobile grain, the net mass through the periodic boundary (the
-/// outflow count) and contacts per grain. Checkpointed as /state/series.
+/// outflow count), contacts per grain and, with a bed probe, z0 and the creeping zone's
+/// volume fraction (NaN without). Checkpointed as /state/series.
 class DiagnosticSeries : public RunObserver {
  public:
   /// `t_total`: the protocol's length, for the reservation (no allocation while it runs).
-  DiagnosticSeries(double dt, double t_total);
+  /// `bed`: the probe of the bed, if it is watched.
+  DiagnosticSeries(double dt, double t_total, std::optional<measure::BedProbe> bed = std::nullopt);
+  bool watches_bed() const { return bed_.has_value(); }
   std::uint64_t next_boundary(std::uint64_t step) const override { return step + every_ - step % every_; }
   bool due(std::uint64_t step) const { return step % every_ == 0; }
   std::uint64_t every() const { return every_; }
@@ -120,11 +143,13 @@ class DiagnosticSeries : public RunObserver {
   double dt_;
   std::uint64_t every_;
   std::vector<SeriesPoint> points_;
+  std::optional<measure::BedProbe> bed_;
 };
 
 /// The transient's end. Steady: over the last two windows of steady_window, every watched
 /// quantity changes by less than steady_tol (steady::verdict); jammed: kinetic
-/// energy per grain below jam_ke; not steady: the transient's budget is spent. It follows
+/// energy per grain below jam_ke; not steady: the transient's budget is spent. With
+/// protocol.watch_bed the bed's quantities are watched too (steady::bed_quantities). It follows
 /// the phases (on_phase) and reads the series it is given; its state is the time the flow
 /// was found steady (checkpointed as /state/steady_time) and the transient's first step.
 class SteadyStateDetector : public RunObserver {
@@ -140,6 +165,9 @@ class SteadyStateDetector : public RunObserver {
   Status decide(const Simulation& sim);
   /// The time the flow was found steady [sqrt(d/g)]; -1 while not.
   double steady_time() const { return steady_time_; }
+  /// The step at which the transient began.
+  std::uint64_t transient_start() const { return start_step_; }
+  std::size_t per_window() const { return per_window_; }
   void restore(double steady_time, std::uint64_t transient_start) {
     steady_time_ = steady_time;
     start_step_ = transient_start;

@@ -37,6 +37,14 @@ struct ProtocolSpec {
   double steady_window = 20.0;      ///< window of the steady-state test [sqrt(d/g)]
   double steady_tol = 0.05;         ///< relative tolerance of the steady-state test
   double jam_ke = 1e-5;             ///< kinetic energy per grain below which the pile is jammed [mgd]
+  /// The steady test also watches the bed (the paper: kinetic energy alone is blind to the
+  /// slow evolution of the creeping zone): z0 and the creeping zone's volume fraction, taken
+  /// at every diagnostic point (measure/bed.hpp), must each drift by less than their
+  /// tolerance between the two windows. A stored spec without the field is a run from
+  /// before it existed and keeps its test (false); a spec typed without it gets true.
+  bool watch_bed = true;
+  double bed_z0_tol = 0.25;         ///< largest drift of the windows' mean z0 [d], > 0
+  double bed_nu_tol = 0.005;        ///< largest drift of the windows' mean creeping-zone nu [1], > 0
 };
 
 struct NumericsSpec {
@@ -109,7 +117,8 @@ AutoNumerics auto_numerics(double tolerance);
 /// Parses and validates a JSON spec; throws SpecError.
 Spec parse_spec(const std::string& json_text);
 /// Parses a canonical spec this program stored (a job's spec, a checkpoint's, a run
-/// directory's): like parse_spec, except that an omitted geometry.base is the lattice. The
+/// directory's): like parse_spec, except that an omitted geometry.base is the lattice and an
+/// omitted protocol.watch_bed is false (the steady test before the bed was watched). The
 /// canonical form leaves a lattice base out, so that every spec written before the field
 /// existed keeps its text and its identity (hash, job id); a document typed by a user
 /// without the field gets the paper's poured base.

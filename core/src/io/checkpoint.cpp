@@ -16,6 +16,7 @@
 #include <cmath>
 #include <cstdlib>
 #include <cstring>
+#include <limits>
 #include <map>
 #include <type_traits>
 #include <utility>
@@ -415,6 +416,15 @@ void write_contents(hid_t file, Writer& w, const RunState& s, const Spec& spec,
     w.vector("/state/series/ke_per_grain", ke);
     w.vector("/state/series/outflow_mass", out);
     w.vector("/state/series/contacts_per_grain", nc);
+    if (spec.protocol.watch_bed) {  // the bed's columns, -1 where not measured
+      std::vector<double> z0(m), nu(m);
+      for (std::size_t k = 0; k < m; ++k) {
+        z0[k] = std::isfinite(s.series[k].z0) ? s.series[k].z0 : -1.0;
+        nu[k] = std::isfinite(s.series[k].nu_creep) ? s.series[k].nu_creep : -1.0;
+      }
+      w.vector("/state/series/z0", z0);
+      w.vector("/state/series/nu_creep", nu);
+    }
   }
 
   // observers: the Run's profile sampler, then the further ones
@@ -819,6 +829,16 @@ void read_contents(Reader& r, hid_t file, Checkpoint& ck, std::optional<std::uin
   const std::vector<double> nc = r.read<double>("/state/series/contacts_per_grain", {m});
   s.series.resize(m);
   for (std::size_t k = 0; k < m; ++k) s.series[k] = SeriesPoint{t[k], ke[k], out[k], nc[k]};
+  // the bed's columns: there when the spec watches the bed (a spec stored before the watch
+  // existed reads back with it off, and its file has none)
+  if (ck.spec.protocol.watch_bed || r.exists("/state/series/z0")) {
+    const std::vector<double> z0 = r.read<double>("/state/series/z0", {m});
+    const std::vector<double> nu = r.read<double>("/state/series/nu_creep", {m});
+    for (std::size_t k = 0; k < m; ++k) {
+      s.series[k].z0 = z0[k] >= 0 ? z0[k] : std::numeric_limits<double>::quiet_NaN();
+      s.series[k].nu_creep = nu[k] >= 0 ? nu[k] : std::numeric_limits<double>::quiet_NaN();
+    }
+  }
 
   ck.sections = r.sections();
   const auto profiles = std::find_if(ck.sections.begin(), ck.sections.end(),
