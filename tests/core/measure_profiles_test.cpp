@@ -5,6 +5,7 @@
 #include <map>
 #include <random>
 
+#include "chute/measure/bed.hpp"
 #include "chute/measure/profiles.hpp"
 
 namespace {
@@ -300,3 +301,43 @@ TEST(MeasureProfiles, SamplerRestoredFromItsStateContinuesBitIdentically) {
 }
 
 }  // namespace
+
+// ---- the bed probe -------------------------------------------------------------------
+
+namespace {
+const double kSphereInUnitCube = std::acos(-1.0) / 6.0;  // a unit sphere's share of a unit cube
+}
+
+// A simple cubic lattice of unit spheres 16 layers high fills every 1-d slab to pi/6: the
+// half-maximum crossing lies halfway between the top layer's centre and the empty slab
+// above, at the lattice's top z = 16, and the creeping band (slab centres 3.5 .. 7.5, up to
+// z0/2 = 8) holds pi/6.
+TEST(BedProbe, ALatticeBedHasItsTopAsZ0AndItsPackingAsTheCreepingNu) {
+  const Particles p = cubic_lattice(1.0, 6, 4, 16, 0.0);
+  chute::measure::BedProbe probe(4.0, 6.0, 40);
+  const chute::measure::BedMeasure m = probe.measure(p);
+  EXPECT_NEAR(m.z0, 16.0, 1e-12);
+  EXPECT_NEAR(m.nu_creep, kSphereInUnitCube, 1e-12);
+  for (std::size_t k = 0; k < 16; ++k) EXPECT_NEAR(probe.nu()[k], kSphereInUnitCube, 1e-12) << k;
+  EXPECT_EQ(probe.nu()[16], 0.0);
+  // measured again: the same numbers (the slabs start from zero each time)
+  const chute::measure::BedMeasure again = probe.measure(p);
+  EXPECT_EQ(again.z0, m.z0);
+  EXPECT_EQ(again.nu_creep, m.nu_creep);
+}
+
+// Frozen base grains are not the bed; a pile 6 layers high has no slab centred between 3 d
+// and z0/2 = 3, so no creeping nu; grains above the grid's top are left out.
+TEST(BedProbe, BaseGrainsAreLeftOutAndAShallowPileHasNoCreepingBand) {
+  Particles p;
+  for (int j = 0; j < 4; ++j)
+    for (int i = 0; i < 6; ++i) p.add(i + 0.5, -2.0 + j + 0.5, 20.5, 0.5, true);  // frozen, high up
+  const Particles lattice = cubic_lattice(1.0, 6, 4, 6, 0.0);
+  for (std::size_t i = 0; i < lattice.n; ++i) p.add(lattice.x[i], lattice.y[i], lattice.z[i], 0.5, false);
+  p.add(1.0, 0.0, 100.0, 0.5, false);  // a grain in the gas above the grid
+  chute::measure::BedProbe probe(4.0, 6.0, 30);
+  const chute::measure::BedMeasure m = probe.measure(p);
+  EXPECT_NEAR(m.z0, 6.0, 1e-12);
+  EXPECT_TRUE(std::isnan(m.nu_creep));
+  EXPECT_EQ(probe.nu()[20], 0.0);  // the frozen layer is not counted
+}
