@@ -4,6 +4,7 @@
 
 #include <filesystem>
 #include <fstream>
+#include <sstream>
 #include <nlohmann/json.hpp>
 
 #include "chute/measure/results.hpp"
@@ -151,6 +152,34 @@ TEST(MeasureResults, CsvHasOneRowPerSlabAndPerCell) {
   EXPECT_EQ(lines((dir / "transverse.csv").string(), header), nz * ny + 1);
   EXPECT_EQ(header, "y,z,depth,nu,vx,T,wz,Txx,Tyy,Tzz");
   EXPECT_EQ(lines((dir / "scalars.csv").string(), header), j["scalars"].size() + 1);
+  std::filesystem::remove_all(dir);
+}
+
+// A result written by an older chute lacks the fields added since (here the transverse
+// temperature components): its CSV still has every row, with those cells empty.
+TEST(MeasureResults, CsvOfAResultFromBeforeAFieldExistedHasEmptyCellsForIt) {
+  ProfileSampler sampler = sampled_lattice();
+  json j = json::parse(profiles_json(sampler, small_spec(), false));
+  for (const char* f : {"Txx", "Tyy", "Tzz"}) j["transverse"].erase(f);
+  j["transverse"]["T"] = 0.0;  // a field of another shape than expected is left empty too
+  const std::size_t nz = j["profiles"]["z"].size(), ny = j["transverse"]["y"].size();
+  const auto dir = std::filesystem::temp_directory_path() / ("chute-csv-old-" + std::to_string(::getpid()));
+  const auto files = write_profiles_csv(j.dump(), dir.string());
+  ASSERT_EQ(files.size(), 3u);
+  std::ifstream in(dir / "transverse.csv");
+  std::string line, last;
+  std::size_t n = 0;
+  while (std::getline(in, line)) {
+    last = line;
+    ++n;
+  }
+  EXPECT_EQ(n, nz * ny + 1);
+  std::vector<std::string> cells;
+  std::stringstream row(last + ",");
+  for (std::string c; std::getline(row, c, ',');) cells.push_back(c);
+  ASSERT_EQ(cells.size(), 10u) << last;  // y,z,depth,nu,vx,T,wz,Txx,Tyy,Tzz
+  EXPECT_FALSE(cells[3].empty()) << last;
+  for (std::size_t c : {5u, 7u, 8u, 9u}) EXPECT_TRUE(cells[c].empty()) << "column " << c << ": " << last;
   std::filesystem::remove_all(dir);
 }
 

@@ -632,7 +632,11 @@ std::vector<std::string> write_profiles_csv(const std::string& result_json_text,
       for (std::size_t c = 0; c < ny; ++c) {
         s << cell(tr["y"][c]) << "," << cell(tr["z"][k]) << ","
           << (tr["depth"].is_array() ? cell(tr["depth"][k]) : std::string());
-        for (const char* f : fields) s << "," << cell(tr[f][k][c]);
+        for (const char* f : fields) {  // a result written before a field existed lacks it
+          const bool has = tr.contains(f) && tr[f].is_array() && k < tr[f].size() && tr[f][k].is_array() &&
+                           c < tr[f][k].size();
+          s << "," << (has ? cell(tr[f][k][c]) : std::string());
+        }
         s << "\n";
       }
     }
