@@ -12,7 +12,8 @@ import os
 
 SCALARS = ["Q_star_integral", "Q_star", "l", "h", "V_max", "V_at_minus_half_l", "v_s", "z0",
            "nu0", "nu0_interior", "Nc_creep", "Nc_plateau", "lambda", "kappa", "gammadot",
-           "Txx_over_Tyy_flow", "Txx_over_Tyy_flow_slab", "flux_outside_flowing_zone"]
+           "Txx_over_Tyy_flow", "Txx_over_Tyy_flow_slab", "flux_outside_flowing_zone",
+           "v_s_wall_cells", "wall_rolling_creep"]
 
 
 def number(text):
