@@ -6,6 +6,7 @@
 #include <cstdio>
 #include <string>
 
+#include "chute/analysis/svg_chart.hpp"
 #include "chute/io/atomic_file.hpp"
 #include "chute/io/trajectory.hpp"
 
@@ -30,21 +31,10 @@ std::string dims_text(const std::vector<std::uint64_t>& d) {
   return s;
 }
 
-std::string xml_escape(const std::string& s) {
-  std::string o;
-  for (char c : s) {
-    if (c == '&') o += "&amp;";
-    else if (c == '<') o += "&lt;";
-    else if (c == '>') o += "&gt;";
-    else if (c == '"') o += "&quot;";
-    else o += c;
-  }
-  return o;
-}
 
 std::string data_item(const std::string& file, const XdmfArray& a, const char* number, int precision) {
   return "<DataItem Dimensions=\"" + dims_text(a.dims) + "\" NumberType=\"" + number + "\" Precision=\"" +
-         std::to_string(precision) + "\" Format=\"HDF\">" + xml_escape(file) + ":" + a.path + "</DataItem>";
+         std::to_string(precision) + "\" Format=\"HDF\">" + svg::xml_escape(file) + ":" + a.path + "</DataItem>";
 }
 
 void grid(std::string& out, const XdmfSource& s, const XdmfFrame& f, const std::string& indent) {

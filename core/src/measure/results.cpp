@@ -9,6 +9,7 @@
 #include <sstream>
 
 #include "chute/analysis/fits.hpp"
+#include "chute/analysis/svg_chart.hpp"
 #include "chute/measure/results_json.hpp"
 
 namespace chute::measure {
@@ -687,15 +688,7 @@ std::vector<double> ticks(double lo, double hi) {
   std::vector<double> t;
   const double span = hi - lo;
   if (!(span > 0)) return {lo};
-  const double raw = span / 5.0;
-  const double mag = std::pow(10.0, std::floor(std::log10(raw)));
-  double step = mag;
-  for (double f : {1.0, 2.0, 5.0, 10.0}) {
-    if (f * mag >= raw) {
-      step = f * mag;
-      break;
-    }
-  }
+  const double step = svg::round_step(span / 5.0);
   const double first = std::ceil(lo / step);
   for (int i = 0; i <= 20; ++i) {
     const double v = (first + i) * step;
@@ -789,17 +782,6 @@ std::string svg_document(double w, double h, const std::string& title, const std
   return o.str();
 }
 
-std::string escape(const std::string& s) {
-  std::string o;
-  for (char c : s) {
-    if (c == '<') o += "&lt;";
-    else if (c == '>') o += "&gt;";
-    else if (c == '&') o += "&amp;";
-    else if (c == '\'') o += "&apos;";
-    else o += c;
-  }
-  return o;
-}
 
 }  // namespace
 
@@ -825,7 +807,7 @@ std::vector<std::string> write_profile_plots(const std::string& result_json_text
     }
   }
   if (j.value("provisional", false)) title += "   (provisional)";
-  title = escape(title);
+  title = svg::xml_escape(title);
 
   const std::vector<double> vx = numbers(pr["vx"]);
   std::vector<double> log_vx(vx.size(), kNaN), log_fit(vx.size(), kNaN);

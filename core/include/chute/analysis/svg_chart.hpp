@@ -10,6 +10,29 @@
 
 namespace svg {
 
+/// Text made safe inside an XML element or attribute, whichever quote the attribute uses.
+inline std::string xml_escape(const std::string& s) {
+  std::string o;
+  for (char c : s) {
+    if (c == '&') o += "&amp;";
+    else if (c == '<') o += "&lt;";
+    else if (c == '>') o += "&gt;";
+    else if (c == '"') o += "&quot;";
+    else if (c == '\'') o += "&apos;";
+    else o += c;
+  }
+  return o;
+}
+
+/// A round tick step: the smallest of 1, 2, 5 and 10 times a power of ten that is at least `raw` (> 0).
+inline double round_step(double raw) {
+  const double mag = std::pow(10.0, std::floor(std::log10(raw)));
+  for (double m : {1.0, 2.0, 5.0}) {
+    if (m * mag >= raw) return m * mag;
+  }
+  return 10.0 * mag;
+}
+
 inline std::string fmt(double v, int prec = 4) {
   std::ostringstream s;
   s.precision(prec);
@@ -38,15 +61,7 @@ struct Axis {
       }
       return t;
     }
-    const double raw = (b - a) / 6.0;
-    const double mag = std::pow(10.0, std::floor(std::log10(raw)));
-    double step = mag;
-    for (double m : {1.0, 2.0, 5.0, 10.0}) {
-      if (m * mag >= raw) {
-        step = m * mag;
-        break;
-      }
-    }
+    const double step = round_step((b - a) / 6.0);
     for (double v = std::ceil(a / step) * step; v <= b + 1e-9 * step; v += step) t.push_back(std::fabs(v) < 1e-12 * step ? 0.0 : v);
     return t;
   }
