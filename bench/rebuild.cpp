@@ -6,9 +6,11 @@
 // does) and prints the median wall time per build and per grain, the pair count and
 // a digest of the list (offsets, partners and springs): two builds of the engine that
 // print the same digest made the same list, bit for bit. --narrow: the one-lane search.
+// For T > 1 it also prints each work partition's grains, listed pairs and pairs in contact.
 #include <algorithm>
 #include <bit>
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <string>
@@ -91,6 +93,24 @@ int main(int argc, char** argv) {
       std::printf("build %s threads=%d grains=%zu pairs=%zu skin=%g ms=%.3f best_ms=%.3f ns_per_grain=%.1f digest=%016llx\n",
                   wide ? "wide" : "narrow", t, p.n, nl.pairs(), skin, 1e3 * med, 1e3 * s.front(), 1e9 * med / static_cast<double>(p.n),
                   static_cast<unsigned long long>(list_digest(nl)));
+      // how the work divides between the partitions: grains, listed pairs, pairs in contact
+      for (std::size_t q = 0; q + 1 < nl.part_begin.size(); ++q) {
+        std::size_t slots = 0, touching = 0;
+        for (std::size_t i = nl.part_begin[q]; i < nl.part_begin[q + 1]; ++i) {
+          for (std::uint32_t k = nl.offset[i]; k < nl.offset[i + 1]; ++k) {
+            const std::size_t j = nl.partner[k];
+            double dx = p.x[j] - p.x[i];
+            dx -= box.lx * std::round(dx / box.lx);
+            const double dy = p.y[j] - p.y[i], dz = p.z[j] - p.z[i];
+            const double r = p.radius[i] + p.radius[j];
+            ++slots;
+            if (dx * dx + dy * dy + dz * dz < r * r) ++touching;
+          }
+        }
+        std::printf("  partition %zu of %d: grains=%zu pairs=%zu contacts=%zu shared_rows=%zu\n", q, t,
+                    nl.part_begin[q + 1] - nl.part_begin[q], slots, touching,
+                    nl.shared_begin.size() > q + 1 ? nl.shared_begin[q + 1] - nl.shared_begin[q] : 0);
+      }
     }
   } catch (const std::exception& e) {
     std::fprintf(stderr, "chute_rebuild: %s\n", e.what());
