@@ -102,40 +102,21 @@ void prepare(const fs::path& result, const fs::path& dir) {
 void measure(const fs::path& result, const fs::path& dump, const fs::path& out) {
   const RunRecord run = read_result(result);
   const chute::Spec& s = run.spec;
-  const chute::ChuteScene scene = chute::build_chute(s);
-  chute::EngineParams ep = chute::engine_params(s, scene.box);
-  ep.gravity = chute::gravity_for(s.protocol.theta);
-  ep.threads = 1;
-  chute::measure::ProfileSampler sampler(chute::measure::sampler_config(s));
-
   const double dt = chute::time_step(s);
   const std::int64_t first_step =
       steps_for(s.protocol.t_start, dt) + steps_for(run.steady_at - s.protocol.t_start, dt);
-  std::int64_t used = 0;
-  const std::int64_t frames = chute::bench::read_dump(dump, [&](const chute::bench::DumpFrame& frame) {
-    if (frame.step <= first_step) return;  // the frame at the start of sampling, as a run skips it
-    if (frame.particles.n != scene.particles.n || frame.particles.n_frozen != scene.particles.n_frozen) {
-      throw std::runtime_error(dump.string() + ": a frame of " + std::to_string(frame.particles.n) +
-                               " grains, the scene has " + std::to_string(scene.particles.n));
-    }
-    chute::Simulation sim(frame.particles, ep);  // contacts from the frame's positions
-    if (!sampler.begun()) sampler.begin(sim);
-    sampler.sample(sim);
-    ++used;
-  });
-  if (used == 0) throw std::runtime_error(dump.string() + ": no frame after the start of sampling");
-  sampler.finish();
+  const json profiles = chute::bench::measure_frames(s, first_step, dump);
+  const std::int64_t used = profiles["samples"].get<std::int64_t>();
 
   json j;
   j["name"] = s.name + " (LAMMPS)";
   j["engine"] = "lammps";
-  j["frames"] = frames;
   j["samples"] = used;
   j["spec"] = json::parse(chute::spec_to_json(s));
   j["status"] = "steady";
   j["phase"] = "done";
   j["steady_at"] = run.steady_at;
-  j.update(chute::measure::profiles_json_value(sampler, s, false));
+  j.update(profiles);
   const fs::path tmp = out.string() + ".tmp";
   {
     std::ofstream f(tmp);
@@ -143,8 +124,7 @@ void measure(const fs::path& result, const fs::path& dump, const fs::path& out) 
     if (!f) throw std::runtime_error("cannot write " + tmp.string());
   }
   fs::rename(tmp, out);
-  std::printf("measured %lld of %lld frames of %s into %s\n", static_cast<long long>(used),
-              static_cast<long long>(frames), dump.c_str(), out.c_str());
+  std::printf("measured %lld frames of %s into %s\n", static_cast<long long>(used), dump.c_str(), out.c_str());
 }
 
 }  // namespace

@@ -10,7 +10,10 @@
 #include <vector>
 
 #include "chute/engine/material.hpp"
+#include "chute/engine/simulation.hpp"
 #include "chute/engine/vec3.hpp"
+#include "chute/measure/profiles.hpp"
+#include "chute/measure/results_json.hpp"
 #include "chute/scene/chute.hpp"
 
 namespace chute::bench {
@@ -209,6 +212,30 @@ std::int64_t read_dump(const fs::path& path, const std::function<void(const Dump
     ++frames;
   }
   return frames;
+}
+
+nlohmann::json measure_frames(const Spec& spec, std::int64_t first_step, const fs::path& dump) {
+  const ChuteScene scene = build_chute(spec);
+  EngineParams ep = engine_params(spec, scene.box);
+  ep.gravity = gravity_for(spec.protocol.theta);
+  ep.threads = 1;
+  measure::ProfileSampler sampler(measure::sampler_config(spec));
+  std::int64_t used = 0;
+  read_dump(dump, [&](const DumpFrame& frame) {
+    if (frame.step <= first_step) return;
+    if (frame.particles.n != scene.particles.n || frame.particles.n_frozen != scene.particles.n_frozen) {
+      throw std::runtime_error(dump.string() + ": a frame of " + std::to_string(frame.particles.n) + " grains (" +
+                               std::to_string(frame.particles.n_frozen) + " frozen), the scene has " +
+                               std::to_string(scene.particles.n) + " (" + std::to_string(scene.particles.n_frozen) + ")");
+    }
+    Simulation sim(frame.particles, ep);  // contacts from the frame's positions
+    if (!sampler.begun()) sampler.begin(sim);
+    sampler.sample(sim);
+    ++used;
+  });
+  if (used == 0) throw std::runtime_error(dump.string() + ": no frame after step " + std::to_string(first_step));
+  sampler.finish();
+  return measure::profiles_json_value(sampler, spec, false);
 }
 
 }  // namespace chute::bench

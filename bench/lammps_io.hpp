@@ -9,6 +9,8 @@
 #include <optional>
 #include <string>
 
+#include <nlohmann/json.hpp>
+
 #include "chute/engine/box.hpp"
 #include "chute/engine/particles.hpp"
 #include "chute/spec/spec.hpp"
@@ -47,5 +49,13 @@ struct DumpFrame {
 /// Throws std::runtime_error naming the file, the frame and the reason on a malformed
 /// frame (missing columns, an id out of range or repeated, a short frame).
 std::int64_t read_dump(const std::filesystem::path& path, const std::function<void(const DumpFrame&)>& each);
+
+/// The profiles and scalars of the frames in `dump` taken after `first_step`, measured by the
+/// ProfileSampler of `spec` exactly as a run of it samples (contacts from each frame's
+/// positions; the boundary-crossing flux is not in the frames, so q_star is not measured).
+/// Returns the same JSON members as a run's result adds for its profiles ("samples" counts
+/// the frames used).
+/// Throws std::runtime_error when a frame does not match the spec's scene or no frame is left.
+nlohmann::json measure_frames(const Spec& spec, std::int64_t first_step, const std::filesystem::path& dump);
 
 }  // namespace chute::bench

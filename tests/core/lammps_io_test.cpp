@@ -9,6 +9,9 @@
 #include <vector>
 
 #include "../../bench/lammps_io.hpp"
+#include "chute/measure/profiles.hpp"
+#include "chute/measure/results_json.hpp"
+#include "chute/run/run.hpp"
 #include "chute/scene/chute.hpp"
 #include "chute/spec/spec.hpp"
 
@@ -145,4 +148,76 @@ TEST(LammpsFiles, MalformedDumpIsRefusedWithTheFrameAndTheReason) {
   const auto l3 = twice.find('\n', l2) + 1;
   twice.replace(l2, l3 - l2, twice.substr(l1, l2 - l1));
   EXPECT_NE(refused(twice).find("repeated"), std::string::npos);
+}
+
+namespace {
+
+// Writes every sample a run takes as one frame of a LAMMPS `dump custom`, as the
+// cross-check's LAMMPS deck does.
+class DumpWriter : public chute::RunObserver {
+ public:
+  explicit DumpWriter(const fs::path& file) : out_(file) {}
+  void on_sample(const chute::Simulation& sim) override {
+    const Particles& p = sim.particles();
+    out_ << "ITEM: TIMESTEP\n" << sim.step_count() << "\nITEM: NUMBER OF ATOMS\n" << p.n
+         << "\nITEM: BOX BOUNDS pp ff mm\n0 1\n0 1\n0 1\nITEM: ATOMS id type x y z vx vy vz omegax omegay omegaz radius\n";
+    char buf[512];
+    for (std::size_t i = 0; i < p.n; ++i) {
+      std::snprintf(buf, sizeof buf, "%zu %d %.17g %.17g %.17g %.17g %.17g %.17g %.17g %.17g %.17g %.17g\n", i + 1,
+                    i < p.n_frozen ? 2 : 1, p.x[i], p.y[i], p.z[i], p.vx[i], p.vy[i], p.vz[i], p.wx[i], p.wy[i],
+                    p.wz[i], p.radius[i]);
+      out_ << buf;
+    }
+  }
+
+ private:
+  std::ofstream out_;
+};
+
+}  // namespace
+
+// The cross-check measures LAMMPS' frames with our sampler: fed the frames of one of our own
+// runs, it must give that run's own profiles, slab for slab.
+TEST(LammpsFiles, FramesOfOurOwnRunMeasureAsTheRunItselfSampledThem) {
+  const chute::Spec spec = chute::parse_spec(R"({
+      "name": "frames", "seed": 5,
+      "geometry": {"W": 4, "Lx": 6, "N": 200},
+      "material": {"kn": 1e4},
+      "protocol": {"theta_start": 60, "t_start": 2, "theta": 45, "t_transient_max": 4,
+                   "t_sample": 3, "steady_window": 1, "steady_tol": 0.99, "bed_z0_tol": 100, "bed_nu_tol": 0.99},
+      "numerics": {"dt_over_tc": 0.1, "threads": 1},
+      "sampling": {"dz": 0.5, "dy": 1, "every": 20}})");
+  const fs::path dump = temp_dir("own_frames") / "frames.dump";
+  chute::Run run(spec);
+  chute::measure::ProfileSampler sampler(chute::measure::sampler_config(spec));
+  nlohmann::json own;
+  {
+    DumpWriter writer(dump);
+    run.add_observer(&sampler);
+    run.add_observer(&writer);
+    ASSERT_EQ(run.execute(), chute::Status::steady);
+    own = chute::measure::profiles_json_value(sampler, spec, false);
+  }
+  const nlohmann::json measured = chute::bench::measure_frames(spec, -1, dump);
+  EXPECT_EQ(measured["samples"], own["samples"]);
+  ASSERT_GT(own["samples"].get<int>(), 10);
+  const auto& a = own["profiles"];
+  const auto& b = measured["profiles"];
+  // the grid starts at the same base; its top follows the highest grain at the first sample
+  const std::size_t nz = std::min(a["z"].size(), b["z"].size());
+  ASSERT_GT(nz, 10u);
+  std::size_t compared = 0;
+  for (std::size_t k = 0; k < nz; ++k) {
+    ASSERT_DOUBLE_EQ(a["z"][k].get<double>(), b["z"][k].get<double>());
+    for (const char* f : {"nu", "vx", "Nc"}) {
+      if (!a[f][k].is_number() || !b[f][k].is_number()) {
+        EXPECT_EQ(a[f][k].is_number(), b[f][k].is_number()) << f << " at slab " << k;
+        continue;
+      }
+      EXPECT_NEAR(a[f][k].get<double>(), b[f][k].get<double>(), 1e-12) << f << " at slab " << k;
+      ++compared;
+    }
+  }
+  EXPECT_GT(compared, 30u);
+  EXPECT_THROW(chute::bench::measure_frames(spec, 1 << 30, dump), std::runtime_error) << "no frame after the step";
 }
