@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "../../bench/lammps_io.hpp"
+#include "core/checkpoint_support.hpp"
 #include "chute/measure/profiles.hpp"
 #include "chute/measure/results_json.hpp"
 #include "chute/run/run.hpp"
@@ -179,14 +180,11 @@ class DumpWriter : public chute::RunObserver {
 // The cross-check measures LAMMPS' frames with our sampler: fed the frames of one of our own
 // runs, it must give that run's own profiles, slab for slab.
 TEST(LammpsFiles, FramesOfOurOwnRunMeasureAsTheRunItselfSampledThem) {
-  const chute::Spec spec = chute::parse_spec(R"({
-      "name": "frames", "seed": 5,
-      "geometry": {"W": 4, "Lx": 6, "N": 200},
-      "material": {"kn": 1e4},
-      "protocol": {"theta_start": 60, "t_start": 2, "theta": 45, "t_transient_max": 4,
-                   "t_sample": 3, "steady_window": 1, "steady_tol": 0.99, "bed_z0_tol": 100, "bed_nu_tol": 0.99},
-      "numerics": {"dt_over_tc": 0.1, "threads": 1},
-      "sampling": {"dz": 0.5, "dy": 1, "every": 20}})");
+  chute::Spec spec = chute::testing::tiny_chute(1);  // a tiny pile, steady at once by a loose test
+  spec.protocol.t_sample = 3.0;
+  spec.sampling.dz = 0.5;
+  spec.sampling.every = 20;
+  chute::validate(spec);
   const fs::path dump = temp_dir("own_frames") / "frames.dump";
   chute::Run run(spec);
   chute::measure::ProfileSampler sampler(chute::measure::sampler_config(spec));
