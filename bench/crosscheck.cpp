@@ -18,20 +18,18 @@
 // boundary, which the frames do not carry (q_star is null; q_star_integral, the volume
 // flux summed over the slabs, is measured in both).
 #include <cmath>
+#include <cstdint>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <iostream>
-#include <optional>
 #include <sstream>
 #include <stdexcept>
 #include <string>
 
 #include <nlohmann/json.hpp>
 
-#include "chute/engine/simulation.hpp"
-#include "chute/measure/profiles.hpp"
-#include "chute/measure/results_json.hpp"
+#include "chute/io/atomic_file.hpp"
 #include "chute/scene/chute.hpp"
 #include "chute/spec/spec.hpp"
 #include "lammps_io.hpp"
@@ -67,64 +65,61 @@ RunRecord read_result(const fs::path& file) {
   return r;
 }
 
-std::int64_t steps_for(double t, double dt) { return static_cast<std::int64_t>(std::llround(t / dt)); }
+// The run's protocol in whole steps: what LAMMPS runs, and where its sampling begins.
+struct ProtocolSteps {
+  std::int64_t spinup, transient, sample;
+};
+
+ProtocolSteps protocol_steps(const RunRecord& run) {
+  const chute::ProtocolSpec& pr = run.spec.protocol;
+  const double dt = chute::time_step(run.spec);
+  auto steps = [dt](double t) { return static_cast<std::int64_t>(std::llround(t / dt)); };
+  return {steps(pr.t_start), steps(run.steady_at - pr.t_start), steps(pr.t_sample)};
+}
 
 void prepare(const fs::path& result, const fs::path& dir) {
   const RunRecord run = read_result(result);
   const chute::Spec& s = run.spec;
+  const ProtocolSteps steps = protocol_steps(run);
   fs::create_directories(dir);
   const chute::ChuteScene scene = chute::build_chute(s);
   const fs::path data = dir / "scene.data";
   chute::bench::write_data(data, "chute crosscheck scene of " + s.name, scene.particles, chute::bench::bench_box(s));
-  const fs::path params = dir / "params.lmp";
-  chute::bench::write_lammps_params(params, data, s, s.protocol.theta);
 
-  const double dt = chute::time_step(s);
   const chute::Vec3 g0 = chute::gravity_for(s.protocol.theta_start);
-  std::ofstream f(params, std::ios::app);
-  f.precision(17);
-  f << "# the protocol of " << result.filename().string() << " in steps of dt\n"
-    << "variable gx_start string " << g0.x << "\n"
-    << "variable gz_start string " << g0.z << "\n"
-    << "variable steps_spinup string " << steps_for(s.protocol.t_start, dt) << "\n"
-    << "variable steps_transient string " << steps_for(run.steady_at - s.protocol.t_start, dt) << "\n"
-    << "variable steps_sample string " << steps_for(s.protocol.t_sample, dt) << "\n"
-    << "variable dump_every string " << s.sampling.every << "\n"
-    << "variable dump_file string " << fs::absolute(dir / "frames.dump").string() << "\n";
-  if (!f) throw std::runtime_error("cannot write " + params.string());
+  std::ostringstream more;
+  more.precision(17);
+  more << "# the protocol of " << result.filename().string() << " in steps of dt\n"
+       << "variable gx_start string " << g0.x << "\n"
+       << "variable gz_start string " << g0.z << "\n"
+       << "variable steps_spinup string " << steps.spinup << "\n"
+       << "variable steps_transient string " << steps.transient << "\n"
+       << "variable steps_sample string " << steps.sample << "\n"
+       << "variable dump_every string " << s.sampling.every << "\n"
+       << "variable dump_file string " << fs::absolute(dir / "frames.dump").string() << "\n";
+  chute::bench::write_lammps_params(dir / "params.lmp", data, s, s.protocol.theta, more.str());
   std::printf("prepared %s: %zu grains (%zu frozen), dt = %.6g, %lld + %lld + %lld steps, a frame every %d\n",
-              dir.c_str(), scene.particles.n, scene.particles.n_frozen, dt,
-              static_cast<long long>(steps_for(s.protocol.t_start, dt)),
-              static_cast<long long>(steps_for(run.steady_at - s.protocol.t_start, dt)),
-              static_cast<long long>(steps_for(s.protocol.t_sample, dt)), s.sampling.every);
+              dir.c_str(), scene.particles.n, scene.particles.n_frozen, chute::time_step(s),
+              static_cast<long long>(steps.spinup), static_cast<long long>(steps.transient),
+              static_cast<long long>(steps.sample), s.sampling.every);
 }
 
 void measure(const fs::path& result, const fs::path& dump, const fs::path& out) {
   const RunRecord run = read_result(result);
   const chute::Spec& s = run.spec;
-  const double dt = chute::time_step(s);
-  const std::int64_t first_step =
-      steps_for(s.protocol.t_start, dt) + steps_for(run.steady_at - s.protocol.t_start, dt);
-  const json profiles = chute::bench::measure_frames(s, first_step, dump);
-  const std::int64_t used = profiles["samples"].get<std::int64_t>();
+  const ProtocolSteps steps = protocol_steps(run);
+  const json profiles = chute::bench::measure_frames(s, steps.spinup + steps.transient, dump);
 
   json j;
   j["name"] = s.name + " (LAMMPS)";
   j["engine"] = "lammps";
-  j["samples"] = used;
   j["spec"] = json::parse(chute::spec_to_json(s));
   j["status"] = "steady";
   j["phase"] = "done";
   j["steady_at"] = run.steady_at;
-  j.update(profiles);
-  const fs::path tmp = out.string() + ".tmp";
-  {
-    std::ofstream f(tmp);
-    f << j.dump(1) << "\n";
-    if (!f) throw std::runtime_error("cannot write " + tmp.string());
-  }
-  fs::rename(tmp, out);
-  std::printf("measured %lld frames of %s into %s\n", static_cast<long long>(used), dump.c_str(), out.c_str());
+  j.update(profiles);  // with "samples", the frames used
+  chute::write_file_atomically(out, j.dump(1) + "\n");
+  std::printf("measured %lld frames of %s into %s\n", profiles["samples"].get<long long>(), dump.c_str(), out.c_str());
 }
 
 }  // namespace

@@ -7,11 +7,14 @@
 #include <fstream>
 #include <sstream>
 #include <stdexcept>
+#include <string>
+#include <utility>
 #include <vector>
 
 #include "chute/engine/material.hpp"
 #include "chute/engine/simulation.hpp"
 #include "chute/engine/vec3.hpp"
+#include "chute/io/atomic_file.hpp"
 #include "chute/measure/profiles.hpp"
 #include "chute/measure/results_json.hpp"
 #include "chute/scene/chute.hpp"
@@ -34,31 +37,38 @@ Box bench_box(const Spec& s) {
   return Box{true, s.geometry.Lx, true, 0.5 * s.geometry.W};
 }
 
+namespace {
+
+// printf into a growing string (the files are written whole, atomically)
+template <class... A>
+void append(std::string& out, const char* format, A... args) {
+  char buf[256];
+  const int n = std::snprintf(buf, sizeof buf, format, args...);
+  out.append(buf, static_cast<std::size_t>(std::min<int>(n, sizeof buf - 1)));
+}
+
+}  // namespace
+
 void write_data(const fs::path& path, const std::string& title, const Particles& p,
                 const Box& box) {
   double ztop = 1.0;
   for (std::size_t i = 0; i < p.n; ++i) ztop = std::max(ztop, p.z[i] + p.radius[i]);
-  const fs::path tmp = path.string() + ".tmp";
-  std::FILE* f = std::fopen(tmp.c_str(), "w");
-  if (!f) throw std::runtime_error("cannot write " + tmp.string());
-  std::fprintf(f, "%s\n\n%zu atoms\n2 atom types\n\n", title.c_str(), p.n);
-  std::fprintf(f, "%.17g %.17g xlo xhi\n", 0.0, box.lx);
-  std::fprintf(f, "%.17g %.17g ylo yhi\n", -box.half_w, box.half_w);
-  std::fprintf(f, "%.17g %.17g zlo zhi\n", 0.0, std::ceil(ztop + 1.0));
-  std::fprintf(f, "\nAtoms # sphere\n\n");
+  std::string t = title + "\n\n";
+  append(t, "%zu atoms\n2 atom types\n\n", p.n);
+  append(t, "%.17g %.17g xlo xhi\n", 0.0, box.lx);
+  append(t, "%.17g %.17g ylo yhi\n", -box.half_w, box.half_w);
+  append(t, "%.17g %.17g zlo zhi\n", 0.0, std::ceil(ztop + 1.0));
+  t += "\nAtoms # sphere\n\n";
   for (std::size_t i = 0; i < p.n; ++i) {
-    std::fprintf(f, "%zu %d %.17g %.17g %.17g %.17g %.17g\n", i + 1, i < p.n_frozen ? 2 : 1,
-                 2.0 * p.radius[i], kGrainDensity, p.x[i], p.y[i], p.z[i]);
+    append(t, "%zu %d %.17g %.17g %.17g %.17g %.17g\n", i + 1, i < p.n_frozen ? 2 : 1, 2.0 * p.radius[i],
+           kGrainDensity, p.x[i], p.y[i], p.z[i]);
   }
-  std::fprintf(f, "\nVelocities\n\n");
+  t += "\nVelocities\n\n";
   for (std::size_t i = 0; i < p.n; ++i) {
-    std::fprintf(f, "%zu %.17g %.17g %.17g %.17g %.17g %.17g\n", i + 1, p.vx[i], p.vy[i], p.vz[i],
-                 p.wx[i], p.wy[i], p.wz[i]);
+    append(t, "%zu %.17g %.17g %.17g %.17g %.17g %.17g\n", i + 1, p.vx[i], p.vy[i], p.vz[i], p.wx[i], p.wy[i],
+           p.wz[i]);
   }
-  const bool ok = std::fflush(f) == 0 && !std::ferror(f);
-  std::fclose(f);
-  if (!ok) throw std::runtime_error("cannot write " + tmp.string());
-  fs::rename(tmp, path);
+  write_file_atomically(path, t);
 }
 
 std::optional<Particles> read_data(const fs::path& path, const std::string& key) {
@@ -123,30 +133,30 @@ std::optional<Particles> read_data(const fs::path& path, const std::string& key)
   return p;
 }
 
-void write_lammps_params(const fs::path& path, const fs::path& data, const Spec& s,
-                         double theta) {
+void write_lammps_params(const fs::path& path, const fs::path& data, const Spec& s, double theta,
+                         const std::string& more) {
   const auto& m = s.material;
   const double zeta = damping_ratio(m.en);
   const Vec3 g = gravity_for(theta);
-  std::FILE* f = std::fopen(path.c_str(), "w");
-  if (!f) throw std::runtime_error("cannot write " + path.string());
-  std::fprintf(f, "# written by chute_throughput: parameters of %s\n", data.filename().c_str());
-  std::fprintf(f, "variable data string %s\n", fs::absolute(data).c_str());
-  std::fprintf(f, "variable dt string %.17g\n", time_step(s));
-  std::fprintf(f, "variable kn string %.17g\n", m.kn);
-  std::fprintf(f, "variable kt string %.17g\n", m.kn * m.kt_over_kn);
-  std::fprintf(f, "variable gamman string %.17g\n", 2.0 * zeta * std::sqrt(m.kn / kRefPairMeff));
-  std::fprintf(f, "variable gamman_wall string %.17g\n", 2.0 * zeta * std::sqrt(m.kn / kRefWallMeff));
-  std::fprintf(f, "variable mu string %.17g\n", m.mu_gg);
-  std::fprintf(f, "variable mu_wall string %.17g\n", m.mu_gw);
-  std::fprintf(f, "variable ylo string %.17g\n", -0.5 * s.geometry.W);
-  std::fprintf(f, "variable yhi string %.17g\n", 0.5 * s.geometry.W);
-  std::fprintf(f, "variable skin string %.17g\n", s.numerics.skin);
-  std::fprintf(f, "variable gx string %.17g\n", g.x);
-  std::fprintf(f, "variable gz string %.17g\n", g.z);
-  std::fclose(f);
+  std::string t = "# written by the chute benchmarks: parameters of " + data.filename().string() + "\n";
+  t += "variable data string " + fs::absolute(data).string() + "\n";
+  const std::pair<const char*, double> values[] = {
+      {"dt", time_step(s)},
+      {"kn", m.kn},
+      {"kt", m.kn * m.kt_over_kn},
+      {"gamman", 2.0 * zeta * std::sqrt(m.kn / kRefPairMeff)},
+      {"gamman_wall", 2.0 * zeta * std::sqrt(m.kn / kRefWallMeff)},
+      {"mu", m.mu_gg},
+      {"mu_wall", m.mu_gw},
+      {"ylo", -0.5 * s.geometry.W},
+      {"yhi", 0.5 * s.geometry.W},
+      {"skin", s.numerics.skin},
+      {"gx", g.x},
+      {"gz", g.z},
+  };
+  for (const auto& [name, v] : values) append(t, "variable %s string %.17g\n", name, v);
+  write_file_atomically(path, t + more);
 }
-
 
 std::int64_t read_dump(const fs::path& path, const std::function<void(const DumpFrame&)>& each) {
   std::ifstream in(path);

@@ -30,14 +30,15 @@ void write_data(const std::filesystem::path& path, const std::string& title, con
 std::optional<Particles> read_data(const std::filesystem::path& path, const std::string& key);
 
 /// LAMMPS variables for the decks: the data file, time step, stiffnesses, damping,
-/// friction, wall positions, skin and gravity at `theta` [deg].
+/// friction, wall positions, skin and gravity at `theta` [deg]; then `more` (further lines
+/// of the caller's). Atomic, like write_data.
 ///
 /// LAMMPS damps with m_eff * gamma_n * v_n and one gamma_n per pair style, so gamma_n is
 /// set for e_n exactly for two grains of diameter 1 (m_eff = 1/2) and gamma_n_wall for a
 /// diameter-1 grain on a wall (m_eff = 1); other pairs get a slightly different e_n,
 /// where our engine has e_n for every pair.
 void write_lammps_params(const std::filesystem::path& path, const std::filesystem::path& data,
-                         const Spec& s, double theta);
+                         const Spec& s, double theta, const std::string& more = "");
 
 /// One frame of a `dump custom ... id type x y z vx vy vz omegax omegay omegaz radius`.
 struct DumpFrame {
