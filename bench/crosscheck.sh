@@ -26,11 +26,7 @@ parse_options "[--spec SPEC.json] [--out DIR] [--build DIR] [--lammps LMP] [--ra
   spec out build lammps ranks -- "$@"
 mkdir -p "$out"
 
-if [ -z "$lammps" ]; then
-  anchor="$root/../shared/anchors/lammps/build.sh"
-  [ -f "$anchor" ] || { echo "no LAMMPS: pass --lammps LMP (GRANULAR package)" >&2; exit 1; }
-  lammps="$(bash "$anchor" | tail -1)"
-fi
+lammps="$(reference_lammps "$lammps" GRANULAR)"
 build_target "$build" chute
 build_target "$build" chute_crosscheck
 chute="$build/client/chute"
@@ -44,10 +40,7 @@ fi
 "$tool" prepare "$out/chute.result.json" "$out/lammps"
 if [ ! -f "$out/lammps.result.json" ]; then
   launch=()
-  if [ "$ranks" -gt 1 ]; then
-    launch=(mpirun -np "$ranks" --bind-to none)
-    [ "$(id -u)" -eq 0 ] && launch=(mpirun --allow-run-as-root -np "$ranks" --bind-to none)
-  fi
+  if [ "$ranks" -gt 1 ]; then mpi_launch launch "$ranks"; fi
   rm -f "$out/lammps/frames.dump"
   /usr/bin/time -f "# LAMMPS run: %e s wall, %U s user" env OMP_NUM_THREADS=1 "${launch[@]}" "$lammps" \
     -log "$out/lammps/log.lammps" -echo none -screen none -in "$root/bench/lammps/in.crosscheck" \

@@ -54,28 +54,12 @@ if [ ${#missing[@]} -gt 0 ]; then
   apt-get update -qq && apt-get install -y -qq "${missing[@]}" >/dev/null
 fi
 
-# the reference LAMMPS: given, or built once from the anchor sources (about 10 minutes)
-if [ -z "$lammps" ]; then
-  anchor="$root/../shared/anchors/lammps/build.sh"
-  if [ ! -f "$anchor" ]; then
-    echo "no reference LAMMPS: pass --lammps LMP (GRANULAR and OPENMP packages), or keep the" >&2
-    echo "anchor sources at $anchor" >&2
-    exit 1
-  fi
-  echo "# building the reference LAMMPS (once; about 10 minutes on two cores) ..." >&2
-  lammps="$(bash "$anchor" | tail -1)"
-fi
-[ -x "$lammps" ] || { echo "--lammps $lammps: not an executable" >&2; exit 1; }
-packages="$("$lammps" -h | sed -n '/^Installed packages:/,/^List of individual style options/p')"
-for pkg in GRANULAR OPENMP; do
-  [[ "$packages" == *"$pkg"* ]] || { echo "--lammps $lammps: built without the $pkg package" >&2; exit 1; }
-done
+lammps="$(reference_lammps "$lammps" GRANULAR OPENMP)"
 
 build_target "$build" chute_throughput
 exe="$build/bench/chute_throughput"
 
-mpi=(mpirun -np 2 --bind-to none)
-if [ "$(id -u)" -eq 0 ]; then mpi=(mpirun --allow-run-as-root -np 2 --bind-to none); fi
+mpi_launch mpi 2
 version_of() { "$1" -h 2>/dev/null | sed -n 's/^Large-scale Atomic\/Molecular Massively Parallel Simulator - //p' | head -1; }
 
 echo "# chute throughput benchmark, $(date -u '+%Y-%m-%d %H:%M UTC')"
