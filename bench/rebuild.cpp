@@ -10,7 +10,6 @@
 #include <algorithm>
 #include <bit>
 #include <chrono>
-#include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <string>
@@ -99,8 +98,7 @@ int main(int argc, char** argv) {
         for (std::size_t i = nl.part_begin[q]; i < nl.part_begin[q + 1]; ++i) {
           for (std::uint32_t k = nl.offset[i]; k < nl.offset[i + 1]; ++k) {
             const std::size_t j = nl.partner[k];
-            double dx = p.x[j] - p.x[i];
-            dx -= box.lx * std::round(dx / box.lx);
+            const double dx = box.wrap_dx(p.x[j] - p.x[i]);
             const double dy = p.y[j] - p.y[i], dz = p.z[j] - p.z[i];
             const double r = p.radius[i] + p.radius[j];
             ++slots;
