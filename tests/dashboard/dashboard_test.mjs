@@ -110,7 +110,8 @@ try {
   await page.waitForSelector("#job-view:not([hidden])[data-statuses]", { timeout: 10000 });
   check(await page.textContent("#job-id") === job.id, `the job page names the job (${Date.now() - submitted} ms after its submission)`);
   const first = await page.getAttribute("#job-view", "data-statuses");
-  check(first === "queued" || first === "running", `the page opened before the job ended (status ${first})`);
+  check(first.split(" ").every((s) => s === "queued" || s === "running"),
+        `the page opened before the job ended (statuses seen ${first})`);
 
   // the charts fill while it runs, and the page follows it to its end without a reload
   await page.waitForSelector('[data-chart="vx"][data-points]', { timeout: 60000 });
@@ -185,7 +186,7 @@ try {
     const svg = await (await fetch(`${url}/v1/campaigns/${camp.id}/figures/${fig.name}.svg`)).text();
     check(fig.bytes === new Blob([svg]).size && fig.w > 0, `figure ${fig.name}: the API's SVG (${fig.bytes} bytes), drawn ${fig.w} px wide`);
   }
-  check(figs.length === 6, "six figures are shown");
+  check(figs.length === 8, "eight figures are shown");
   await page.screenshot({ path: path.join(artefacts, "campaign.png"), fullPage: true });
   await listShowsCompletedAndLinks(page, "campaign", camp.id, "state");
   check(problems.length === 0, `no console errors (${problems.join("; ") || "none"})`);
