@@ -11,6 +11,7 @@
 #include <thread>
 
 #include "chute/analysis/campaign.hpp"
+#include "chute/analysis/campaign_report.hpp"
 #include "remote_client.hpp"
 
 namespace chute::cli {
@@ -27,19 +28,37 @@ const char* kCampaignUsage =
     "       chute campaign status ID\n"
     "       chute campaign table ID [--csv]\n"
     "       chute campaign fits ID\n"
-    "       chute campaign report ID -o DIR\n"
+    "       chute campaign report ID -o DIR        (through the server)\n"
+    "       chute campaign report --table TABLE.json -o DIR   (offline, from a report's table.json)\n"
+    "       chute campaign rerun ID [--where PATH=VALUE]... [--member JOB]... [--set PATH=VALUE]...\n"
+    "                             re-run chosen members at other numerics; --set defaults to\n"
+    "                             numerics.model=explicit, the paper's numerics for an auto campaign\n"
     "       chute campaign cancel|resume ID\n"
     "  every command takes --server URL (default $CHUTE_SERVER or http://127.0.0.1:8080)\n"
     "  and --token-file FILE (default: the token in $CHUTE_TOKEN, if set)\n";
 
-const char* kFigures[] = {"phase_diagram", "l_over_W", "h_over_W", "q_star_collapse", "theta_1", "q_star_vs_h_over_W"};
-
 struct Call {
   std::string sub;
   std::vector<std::string> positional;
-  std::string server, token, out_dir;
+  std::string server, token, out_dir, table_file;
+  std::vector<std::string> where, members, set;  // PATH=VALUE, job ids, PATH=VALUE
   bool wait = false, csv = false;
 };
+
+// PATH=VALUE into {path: value}; the value as JSON when it parses, else as a string.
+bool parse_assignments(const std::vector<std::string>& items, const char* option, json& out) {
+  for (const std::string& a : items) {
+    const auto eq = a.find('=');
+    if (eq == std::string::npos || eq == 0) {
+      std::fprintf(stderr, "chute campaign rerun: %s wants PATH=VALUE, got '%s'\n", option, a.c_str());
+      return false;
+    }
+    const std::string text = a.substr(eq + 1);
+    json v = json::parse(text, nullptr, false);
+    out[a.substr(0, eq)] = v.is_discarded() ? json(text) : v;
+  }
+  return true;
+}
 
 std::string fmt(const json& v, int prec = 4) {
   if (!v.is_number()) return "-";
@@ -122,27 +141,51 @@ void print_fits(const json& f) {
   }
 }
 
-// The markdown page of `report`: every coefficient beside the paper's, then the figures.
-std::string report_markdown(const json& view, const json& fits) {
-  std::ostringstream o;
-  o << "# Campaign " << view.value("name", "") << " (" << view.value("id", "") << ")\n\n"
-    << "State: " << view.value("state", "") << ", " << view.value("members", 0) << " members ("
-    << view.value("finished", 0) << " finished). Regimes split at theta_c = " << fmt(fits["theta_c"]) << " deg.\n\n"
-    << "| fit | coefficient | fitted | uncertainty | paper | (fitted - paper)/uncertainty | members used | note |\n"
-    << "|---|---|---|---|---|---|---|---|\n";
-  for (const json& x : fits["fits"]) {
-    for (const json& c : x["coefficients"]) {
-      o << "| " << x["name"].get<std::string>() << " | " << c["name"].get<std::string>() << " | "
-        << fmt(c["value"]) << " | " << fmt(c["uncertainty"], 2) << " | " << fmt(c["paper"]) << " | "
-        << fmt(c.value("deviation_sigma", json(nullptr)), 2) << " | " << x["used"].size() << " | "
-        << (x["ok"].get<bool>() ? c["paper_note"].get<std::string>() : "not fitted: " + x.value("reason", std::string()))
-        << " |\n";
-    }
+// table.json, table.csv, fits.json, report.md and every figure into `dir`.
+int write_report(const json& table, const json& fits, const std::string& out_dir) {
+  std::error_code ec;
+  const std::filesystem::path dir(out_dir);
+  std::filesystem::create_directories(dir, ec);
+  bool ok = !ec && write_file(dir / "table.json", table.dump(1)) &&
+            write_file(dir / "table.csv", analysis::table_csv(table)) && write_file(dir / "fits.json", fits.dump(1)) &&
+            write_file(dir / "report.md", analysis::report_markdown(table, fits));
+  for (const std::string& f : analysis::figure_names()) {
+    ok = ok && write_file(dir / (f + ".svg"), *analysis::figure_svg(table, fits, f));
   }
-  o << "\nThe laws and their estimators are in docs/campaigns.md; table.csv holds every member, fits.json "
-       "every fit with its covariance, residuals and exclusions.\n\n";
-  for (const char* f : kFigures) o << "![" << f << "](" << f << ".svg)\n\n";
-  return o.str();
+  if (!ok) {
+    std::fprintf(stderr, "chute campaign report: cannot write into %s\n", out_dir.c_str());
+    return kIo;
+  }
+  std::printf("%s\n", (dir / "report.md").string().c_str());
+  return kOk;
+}
+
+// report --table: the same pages from a table.json alone, no server.
+int offline_report(const Call& c) {
+  std::ifstream in(c.table_file);
+  if (!in) {
+    std::fprintf(stderr, "chute campaign report: cannot read %s\n", c.table_file.c_str());
+    return kIo;
+  }
+  std::stringstream text;
+  text << in.rdbuf();
+  json table;
+  try {
+    table = json::parse(text.str());
+  } catch (const json::parse_error& e) {
+    std::fprintf(stderr, "chute campaign report: %s is not JSON: %s\n", c.table_file.c_str(), e.what());
+    return kRefused;
+  }
+  if (!table.is_object() || !table.contains("rows") || !table["rows"].is_array()) {
+    std::fprintf(stderr, "chute campaign report: %s is not a campaign table (no rows)\n", c.table_file.c_str());
+    return kRefused;
+  }
+  try {
+    return write_report(table, analysis::fits_document(table, table.value("state", "") == "completed"), c.out_dir);
+  } catch (const json::exception& e) {
+    std::fprintf(stderr, "chute campaign report: %s is not a campaign table: %s\n", c.table_file.c_str(), e.what());
+    return kRefused;
+  }
 }
 
 int run(const Call& c, ApiClient& api) {
@@ -231,26 +274,27 @@ int run(const Call& c, ApiClient& api) {
     return kOk;
   }
   if (c.sub == "report") {
-    json view, fits;
-    if (int rc = check(api.get("/v1/campaigns/" + id()), "report", &view)) return rc;
+    json table, fits;
+    if (int rc = check(api.get("/v1/campaigns/" + id() + "/table"), "report", &table)) return rc;
     if (int rc = check(api.get("/v1/campaigns/" + id() + "/fits"), "report", &fits)) return rc;
-    const HttpReply table = api.get("/v1/campaigns/" + id() + "/table?format=csv");
-    if (int rc = check(table, "report", nullptr)) return rc;
-    std::error_code ec;
-    const std::filesystem::path dir(c.out_dir);
-    std::filesystem::create_directories(dir, ec);
-    bool ok = !ec && write_file(dir / "table.csv", table.body) && write_file(dir / "fits.json", fits.dump(1)) &&
-              write_file(dir / "report.md", report_markdown(view, fits));
-    for (const char* f : kFigures) {
-      const HttpReply svg = api.get("/v1/campaigns/" + id() + "/figures/" + f + ".svg");
-      if (int rc = check(svg, "report", nullptr)) return rc;
-      ok = ok && write_file(dir / (std::string(f) + ".svg"), svg.body);
+    return write_report(table, fits, c.out_dir);
+  }
+  if (c.sub == "rerun") {
+    json body = json::object(), where = json::object(), set = json::object();
+    if (!parse_assignments(c.where, "--where", where) || !parse_assignments(c.set, "--set", set)) return kUsage;
+    if (!where.empty()) body["where"] = where;
+    if (!c.members.empty()) body["members"] = c.members;
+    if (!set.empty()) body["set"] = set;
+    if (int rc = check(api.post("/v1/campaigns/" + id() + "/rerun", body.dump(), "application/json"), "rerun", &j)) {
+      return rc;
     }
-    if (!ok) {
-      std::fprintf(stderr, "chute campaign report: cannot write into %s\n", c.out_dir.c_str());
-      return kIo;
+    for (const json& r : j["reruns"]) {
+      std::printf("%s\n", r.value("job", "").c_str());
+      std::fprintf(stderr, "%s %s, a re-run of %s\n", r.value("created", false) ? "submitted" : "already there:",
+                   r.value("job", "").c_str(), r.value("rerun_of", "").c_str());
     }
-    std::printf("%s\n", (dir / "report.md").string().c_str());
+    const json e = j.value("estimate", json(nullptr));
+    if (e.is_object()) std::fprintf(stderr, "estimated CPU time at most %s s\n", fmt(e["cpu_s_total"], 3).c_str());
     return kOk;
   }
   std::fprintf(stderr, "chute campaign: unknown command '%s'\n%s", c.sub.c_str(), kCampaignUsage);
@@ -270,13 +314,18 @@ int cmd_campaign(const std::vector<std::string>& args) {
   c.token = default_token();
   for (std::size_t i = 1; i < args.size(); ++i) {
     const std::string& a = args[i];
-    const bool takes = a == "--server" || a == "--token-file" || a == "-o";
+    const bool takes = a == "--server" || a == "--token-file" || a == "-o" || a == "--table" || a == "--where" ||
+                       a == "--member" || a == "--set";
     if (takes && i + 1 >= args.size()) {
       std::fprintf(stderr, "chute campaign: %s needs a value\n%s", a.c_str(), kCampaignUsage);
       return kUsage;
     }
     if (a == "--server") c.server = args[++i];
     else if (a == "-o") c.out_dir = args[++i];
+    else if (a == "--table") c.table_file = args[++i];
+    else if (a == "--where") c.where.push_back(args[++i]);
+    else if (a == "--member") c.members.push_back(args[++i]);
+    else if (a == "--set") c.set.push_back(args[++i]);
     else if (a == "--token-file") {
       std::ifstream in(args[++i]);
       if (!in || !std::getline(in, c.token)) {
@@ -290,6 +339,13 @@ int cmd_campaign(const std::vector<std::string>& args) {
       std::fprintf(stderr, "chute campaign: unexpected argument '%s'\n%s", a.c_str(), kCampaignUsage);
       return kUsage;
     }
+  }
+  if (c.sub == "report" && !c.table_file.empty()) {
+    if (!c.positional.empty() || c.out_dir.empty()) {
+      std::fprintf(stderr, "%s", kCampaignUsage);
+      return kUsage;
+    }
+    return offline_report(c);
   }
   if (c.positional.size() != 1 || (c.sub == "report" && c.out_dir.empty())) {
     std::fprintf(stderr, "%s", kCampaignUsage);

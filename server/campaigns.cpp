@@ -9,7 +9,7 @@
 #include <ctime>
 #include <sstream>
 
-#include "chute/analysis/svg_chart.hpp"
+#include "chute/analysis/campaign_report.hpp"
 #include "chute/spec/spec_json.hpp"
 #include "server/http_errors.hpp"
 #include "server/job_json.hpp"
@@ -73,7 +73,9 @@ void apply_event(Campaign& c, const Event& e) {
     c.estimate = d.value("estimate", json(nullptr));
     c.created_at = e.time;
   } else if (e.type == kMemberAdded) {
-    c.members.push_back({d.at("job"), d.at("axes"), d.value("adaptive", false)});
+    c.members.push_back({d.at("job"), d.at("axes"), d.value("adaptive", false), d.value("rerun_of", std::string()),
+                         d.value("set", json::object())});
+    c.completed = false;  // a member added to a completed campaign (a re-run) reopens it
   } else if (e.type == kMemberFinished) {
     c.finished[d.at("job")] = d.at("status");
     if (c.completed) c.completed = false;  // a resumed member ended again
@@ -86,49 +88,6 @@ void apply_event(Campaign& c, const Event& e) {
     c.cancelled = false;
     c.completed = false;
   }
-}
-
-json coefficient_json(const analysis::Coefficient& k) {
-  const auto num = [](double v) { return std::isfinite(v) ? json(v) : json(nullptr); };
-  json j = {{"name", k.name}, {"value", num(k.value)}, {"uncertainty", num(k.uncertainty)},
-            {"paper", k.paper ? json(*k.paper) : json(nullptr)}, {"paper_note", k.paper_note}};
-  if (k.paper && std::isfinite(k.value) && std::isfinite(k.uncertainty) && k.uncertainty > 0) {
-    j["deviation_sigma"] = (k.value - *k.paper) / k.uncertainty;
-  }
-  return j;
-}
-
-json fit_json(const analysis::CrossFit& f) {
-  const auto num = [](double v) { return std::isfinite(v) ? json(v) : json(nullptr); };
-  json coeffs = json::array(), cov = json::array(), pts = json::array(), excl = json::array();
-  for (const auto& k : f.coefficients) coeffs.push_back(coefficient_json(k));
-  for (const auto& row : f.covariance) {
-    json r = json::array();
-    for (double v : row) r.push_back(num(v));
-    cov.push_back(r);
-  }
-  for (const auto& p : f.points) {
-    pts.push_back({{"members", p.members}, {"x", num(p.x)}, {"y", num(p.y)}, {"sigma", num(p.sigma)},
-                   {"fitted", num(p.fitted)}, {"residual", num(p.y - p.fitted)}});
-  }
-  for (const auto& e : f.excluded) excl.push_back({{"member", e.member}, {"reason", e.reason}});
-  json j = {{"name", f.name},         {"law", f.law},   {"ok", f.ok},       {"coefficients", coeffs},
-            {"covariance", cov},      {"chi2", f.chi2}, {"dof", f.dof},     {"uncertainty_scale", f.scale},
-            {"x", f.x_label},         {"y", f.y_label}, {"points", pts},    {"used", f.used},
-            {"excluded", excl}};
-  if (!f.ok) j["reason"] = f.reason;
-  return j;
-}
-
-std::string csv_cell(const json& v) {
-  if (v.is_null()) return "";
-  std::string s = v.is_string() ? v.get<std::string>() : v.dump();
-  if (s.find_first_of(",\"\n") != std::string::npos) {
-    std::string q = "\"";
-    for (char ch : s) q += ch == '"' ? std::string("\"\"") : std::string(1, ch);
-    return q + "\"";
-  }
-  return s;
 }
 
 }  // namespace
@@ -296,6 +255,7 @@ void CampaignService::step_locked(Campaign& c) {
     for (const auto& group : campaign::bisect_groups(c.spec)) {
       std::vector<campaign::AngleOutcome> outcomes;
       for (const CampaignMember& m : c.members) {
+        if (!m.rerun_of.empty()) continue;  // a re-run says nothing new of the flow's phase here
         bool in = true;
         for (const auto& [path, value] : group) in = in && m.axes.value(path, json(nullptr)) == value;
         if (!in) continue;
@@ -318,7 +278,7 @@ void CampaignService::step_locked(Campaign& c) {
     }
   }
   if (all_done && !c.completed && !c.members.empty()) {
-    const std::vector<analysis::CrossFit> f = analysis::cross_fits(records(rows(c)));
+    const std::vector<analysis::CrossFit> f = analysis::cross_fits(analysis::records_from_table(table_locked(c)));
     json summary = json::object();
     for (const auto& x : f) {
       json k = json::object();
@@ -361,28 +321,6 @@ std::vector<CampaignService::Row> CampaignService::rows(const Campaign& c) const
       }
     }
     out.push_back(std::move(r));
-  }
-  return out;
-}
-
-std::vector<analysis::MemberRecord> CampaignService::records(const std::vector<Row>& rows) const {
-  std::vector<analysis::MemberRecord> out;
-  for (const Row& r : rows) {
-    if (!r.job) continue;
-    analysis::MemberRecord m;
-    m.id = r.member.job;
-    m.W = r.spec["geometry"]["W"];
-    m.theta = r.spec["protocol"]["theta"];
-    m.seed = r.spec["seed"];
-    m.status = to_string(r.job->job.status);
-    if (r.scalars.is_object()) {
-      for (const auto& [name, s] : r.scalars.items()) {
-        if (!s.is_object() || !s.value("value", json(nullptr)).is_number()) continue;
-        const json u = s.value("uncertainty", json(nullptr));
-        m.scalars[name] = {s["value"].get<double>(), u.is_number() ? u.get<double>() : std::nan("")};
-      }
-    }
-    out.push_back(std::move(m));
   }
   return out;
 }
@@ -469,7 +407,10 @@ std::pair<std::int64_t, std::string> CampaignService::version_and_end(const std:
 
 json CampaignService::table(const std::string& id) const {
   std::lock_guard lock(mu_);
-  const Campaign& c = find_locked(id);
+  return table_locked(find_locked(id));
+}
+
+json CampaignService::table_locked(const Campaign& c) const {
   json out = json::array();
   std::vector<std::string> axes;
   for (const auto& a : c.spec.axes) axes.push_back(a.path);
@@ -480,7 +421,10 @@ json CampaignService::table(const std::string& id) const {
     json row = {{"job", r.member.job},
                 {"adaptive", r.member.adaptive},
                 {"W", campaign::value_at(r.spec, "geometry.W")},
-                {"theta", campaign::value_at(r.spec, "protocol.theta")}};
+                {"theta", campaign::value_at(r.spec, "protocol.theta")},
+                {"seed", campaign::value_at(r.spec, "seed")},
+                {"rerun_of", r.member.rerun_of.empty() ? json(nullptr) : json(r.member.rerun_of)},
+                {"set", r.member.set}};
     json ax = json::object();
     for (const std::string& a : axes) ax[a] = campaign::value_at(r.spec, a);
     row["axes"] = ax;
@@ -501,171 +445,96 @@ json CampaignService::table(const std::string& id) const {
     row["scalars"] = sc;
     out.push_back(row);
   }
-  return {{"campaign", c.id}, {"axes", axes}, {"rows", out}};
+  const std::string state = c.completed ? "completed" : c.cancelled ? "cancelled" : "running";
+  return {{"campaign", c.id}, {"name", c.spec.name}, {"state", state}, {"axes", axes}, {"rows", out}};
 }
 
-std::string CampaignService::table_csv(const std::string& id) const {
-  const json t = table(id);
-  std::set<std::string> names;
-  for (const json& r : t["rows"]) {
-    for (const auto& [name, v] : r["scalars"].items()) names.insert(name);
-  }
-  std::ostringstream o;
-  o << "job,status,phase";
-  for (const json& a : t["axes"]) o << "," << csv_cell(a);
-  for (const std::string& n : names) o << "," << n << "," << n << "_uncertainty";
-  o << "\n";
-  for (const json& r : t["rows"]) {
-    o << csv_cell(r["job"]) << "," << csv_cell(r["status"]) << "," << csv_cell(r["phase"]);
-    for (const json& a : t["axes"]) o << "," << csv_cell(r["axes"][a.get<std::string>()]);
-    for (const std::string& n : names) {
-      const json v = r["scalars"].value(n, json::object());
-      o << "," << csv_cell(v.value("value", json(nullptr))) << "," << csv_cell(v.value("uncertainty", json(nullptr)));
-    }
-    o << "\n";
-  }
-  return o.str();
-}
+std::string CampaignService::table_csv(const std::string& id) const { return analysis::table_csv(table(id)); }
 
 json CampaignService::fits(const std::string& id) const {
   std::lock_guard lock(mu_);
   const Campaign& c = find_locked(id);
-  const std::vector<analysis::CrossFit> f = analysis::cross_fits(records(rows(c)));
-  json out = json::array();
-  for (const auto& x : f) out.push_back(fit_json(x));
-  return {{"campaign", c.id}, {"complete", c.completed}, {"theta_c", analysis::CrossFitOptions{}.theta_c},
-          {"fits", out}};
+  return analysis::fits_document(table_locked(c), c.completed);
 }
 
 std::string CampaignService::figure(const std::string& id, const std::string& name) const {
-  const json f = fits(id);
-  const json t = table(id);
-  const auto fit = [&](const char* n) {
-    for (const json& x : f["fits"]) {
-      if (x["name"] == n) return x;
-    }
-    return json(nullptr);
-  };
-  const char* palette[] = {"#1f77b4", "#d62728", "#2ca02c", "#9467bd", "#ff7f0e", "#8c564b"};
-  svg::Doc doc(520, 400);
-  const double L = 70, R = 490, T = 40, B = 340;
-  std::vector<double> widths;
-  struct P {
-    double x, y, s, W;
-    std::string mark;
-  };
-  std::vector<P> pts;
-  json curve = json::array();
-  std::string xt, yt, title;
-  bool logy = false, logx = false;
-  const auto from_fit = [&](const json& x) {
-    if (x.is_null()) return;
-    xt = x["x"];
-    yt = x["y"];
-    title = x["law"].get<std::string>().substr(0, 70);
-    for (const json& p : x["points"]) {
-      if (!p["y"].is_number()) continue;
-      double W = 0;
-      for (const json& r : t["rows"]) {
-        if (r["job"] == p["members"][0] && r["W"].is_number()) W = r["W"].get<double>();
-      }
-      pts.push_back({p["x"], p["y"], p["sigma"].is_number() ? p["sigma"].get<double>() : 0.0, W, "o"});
-      if (p["fitted"].is_number()) curve.push_back({p["x"], p["fitted"]});
-    }
-  };
-  if (name == "phase_diagram") {
-    title = "phase diagram: steady (filled), intermittent (ring), jammed (cross)";
-    xt = "W/d";
-    yt = "theta [deg]";
-    for (const json& r : t["rows"]) {
-      if (!r["phase"].is_string()) continue;
-      if (!r["W"].is_number() || !r["theta"].is_number()) continue;
-      pts.push_back({r["W"].get<double>(), r["theta"].get<double>(), 0, 0, r["phase"]});
-    }
-  } else if (name == "l_over_W") {
-    from_fit(fit("l_over_W_vs_tan_theta"));
-  } else if (name == "h_over_W") {
-    from_fit(fit("tan_theta_vs_h_over_W"));
-  } else if (name == "q_star_collapse") {
-    from_fit(fit("Q_star_quadratic"));
-  } else if (name == "theta_1") {
-    from_fit(fit("theta_1_of_W"));
-    curve = json::array();
-  } else if (name == "q_star_vs_h_over_W") {
-    for (const char* n : {"Q_star_power_law_regime_I", "Q_star_power_law_regime_II"}) from_fit(fit(n));
-    curve = json::array();
-    logx = logy = true;
-  } else {
-    throw ServiceError(ErrorKind::not_found, "not_found",
-                       "no figure '" + name +
-                           "' (phase_diagram, l_over_W, h_over_W, q_star_collapse, theta_1, q_star_vs_h_over_W)");
+  json table, fits;
+  {
+    std::lock_guard lock(mu_);
+    const Campaign& c = find_locked(id);
+    table = table_locked(c);
+    fits = analysis::fits_document(table, c.completed);
   }
-  if (pts.empty()) {
-    doc.text(260, 200, "no points yet for " + name, "middle", 14);
-    return doc.str();
+  std::optional<std::string> svg = analysis::figure_svg(table, fits, name);
+  if (!svg) {
+    std::string names;
+    for (const std::string& n : analysis::figure_names()) names += (names.empty() ? "" : ", ") + n;
+    throw ServiceError(ErrorKind::not_found, "not_found", "no figure '" + name.substr(0, 40) + "' (" + names + ")");
   }
-  double x0 = pts[0].x, x1 = x0, y0 = pts[0].y, y1 = y0;
-  for (const P& p : pts) {
-    x0 = std::min(x0, p.x);
-    x1 = std::max(x1, p.x);
-    y0 = std::min(y0, p.y - p.s);
-    y1 = std::max(y1, p.y + p.s);
-    if (std::find(widths.begin(), widths.end(), p.W) == widths.end()) widths.push_back(p.W);
+  return *svg;
+}
+
+json CampaignService::rerun(const std::string& id, const json& body) {
+  if (!body.is_object()) throw SpecError("rerun", "must be a JSON object with where, members and set");
+  for (const auto& [k, v] : body.items()) {
+    if (k != "where" && k != "members" && k != "set") throw SpecError(k, "unknown field (a re-run has where, members, set)");
   }
-  const auto pad = [](double& a, double& b, bool log) {
-    if (log) {
-      a = a > 0 ? a / 1.3 : 1e-3;
-      b = b * 1.3;
-    } else {
-      const double m = std::max(1e-9, 0.08 * (b - a) + 1e-3 * std::fabs(b));
-      a -= m;
-      b += m;
+  const json where = body.value("where", json::object());
+  if (!where.is_object()) throw SpecError("where", "must be an object of dotted spec paths to values");
+  const json picked = body.value("members", json::array());
+  if (!picked.is_array() || !std::all_of(picked.begin(), picked.end(), [](const json& j) { return j.is_string(); })) {
+    throw SpecError("members", "must be a list of job ids");
+  }
+  if (where.empty() && picked.empty()) throw SpecError("where", "say which members to re-run (where, or members)");
+  const json set_doc = body.value("set", json{{"numerics.model", "explicit"}});
+  if (!set_doc.is_object() || set_doc.empty()) throw SpecError("set", "must be a non-empty object of dotted spec paths to values");
+  std::vector<std::pair<std::string, json>> set_pairs;
+  for (const auto& [k, v] : set_doc.items()) set_pairs.emplace_back(k, v);
+
+  std::lock_guard lock(mu_);
+  Campaign& c = campaigns_.at(find_locked(id).id);
+  if (c.cancelled) throw ServiceError(ErrorKind::conflict, "invalid_transition", "campaign " + id + " is cancelled");
+  // the members chosen, then every re-run built and checked before anything is stored
+  std::vector<const CampaignMember*> chosen;
+  for (const CampaignMember& m : c.members) {
+    if (!m.rerun_of.empty()) continue;
+    const bool listed = std::find(picked.begin(), picked.end(), json(m.job)) != picked.end();
+    bool matches = !where.empty();
+    for (const auto& [path, value] : where.items()) {
+      const json v = m.axes.value(path, json(nullptr));
+      matches = matches && (v == value || (v.is_number() && value.is_number() && v.get<double>() == value.get<double>()));
     }
-  };
-  pad(x0, x1, logx);
-  pad(y0, y1, logy);
-  const svg::Axis ax{x0, x1, logx, L, R}, ay{y0, y1, logy, B, T};
-  doc.frame(ax, ay, xt, yt, title);
-  std::vector<std::pair<double, double>> line;
-  for (const json& c : curve) line.push_back({ax.map(c[0]), ay.map(c[1])});
-  std::sort(line.begin(), line.end());
-  doc.polyline(line, "#444", 1.5, "5,3");
-  if (name == "phase_diagram") {  // the theta_1 brackets, and the dashed theta_1(W) through their middles
-    std::vector<std::pair<double, double>> mids;
-    const json t1 = fit("theta_1_of_W");
-    for (const json& p : t1.is_null() ? json::array() : t1["points"]) {
-      const double W = p["x"], mid = p["y"], half = p["sigma"];
-      if (!ax.inside(W)) continue;
-      doc.line(ax.map(W) + 8, ay.map(mid - half), ax.map(W) + 8, ay.map(mid + half), "#1f77b4", 2);
-      mids.push_back({ax.map(W) + 8, ay.map(mid)});
-    }
-    std::sort(mids.begin(), mids.end());
-    doc.polyline(mids, "#1f77b4", 1.5, "5,3");
+    if (listed || matches) chosen.push_back(&m);
   }
-  std::sort(widths.begin(), widths.end());
-  for (const P& p : pts) {
-    if (!ax.inside(p.x) || !ay.inside(p.y)) continue;
-    const std::size_t k = std::find(widths.begin(), widths.end(), p.W) - widths.begin();
-    const std::string col = palette[k % 6];
-    const double px = ax.map(p.x), py = ay.map(p.y);
-    if (p.s > 0 && ay.inside(p.y - p.s) && ay.inside(p.y + p.s)) doc.line(px, ay.map(p.y - p.s), px, ay.map(p.y + p.s), col);
-    if (p.mark == "sfd" || p.mark == "o") {
-      doc.circle(px, py, 4, p.mark == "sfd" ? "#2ca02c" : col);
-    } else if (p.mark == "intermittent") {
-      doc.circle(px, py, 5, "#ff7f0e");
-      doc.circle(px, py, 3, "white");
-    } else {
-      doc.line(px - 4, py - 4, px + 4, py + 4, "#d62728", 2);
-      doc.line(px - 4, py + 4, px + 4, py - 4, "#d62728", 2);
+  for (const json& j : picked) {
+    if (std::none_of(c.members.begin(), c.members.end(), [&](const CampaignMember& m) { return m.job == j && m.rerun_of.empty(); })) {
+      throw SpecError("members", "no member " + j.get<std::string>().substr(0, 40) + " in campaign " + id);
     }
   }
-  if (name != "phase_diagram" && name != "theta_1") {
-    for (std::size_t k = 0; k < widths.size(); ++k) {
-      doc.circle(R - 60, T + 14 + 16 * k, 4, palette[k % 6]);
-      doc.text(R - 50, T + 18 + 16 * k, "W = " + svg::fmt(widths[k]), "start", 11);
+  if (chosen.empty()) throw SpecError("where", "selects no member of campaign " + id);
+  std::vector<campaign::Member> reruns;
+  for (const CampaignMember* m : chosen) {
+    std::vector<std::pair<std::string, json>> axes;
+    for (const auto& [path, value] : m->axes.items()) axes.emplace_back(path, value);
+    campaign::Member r = campaign::make_rerun(c.spec, axes, set_pairs);
+    if (sha256_hex(spec_to_json(r.spec)).substr(0, 16) == m->job) {
+      throw SpecError("set", "changes nothing: the re-run of " + m->job + " would be the member itself");
     }
+    jobs_.check_submittable(r.spec);
+    reruns.push_back(std::move(r));
   }
-  return doc.str();
+  json added = json::array();
+  for (std::size_t k = 0; k < reruns.size(); ++k) {
+    const SubmitOutcome out = jobs_.submit(reruns[k].spec, c.spec.priority);
+    const std::string job = out.job.job.id;
+    added.push_back({{"job", job}, {"rerun_of", chosen[k]->job}, {"created", out.created}});
+    const bool known = std::any_of(c.members.begin(), c.members.end(), [&](const CampaignMember& x) { return x.job == job; });
+    if (known) continue;
+    append_locked(c, {{kMemberAdded, json{{"job", job}, {"axes", chosen[k]->axes}, {"adaptive", false},
+                                          {"created", out.created}, {"rerun_of", chosen[k]->job}, {"set", set_doc}}
+                                         .dump()}});
+  }
+  return {{"reruns", added}, {"estimate", estimate(reruns)}, {"campaign", view_locked(c)}};
 }
 
 json CampaignService::cancel(const std::string& id) {
@@ -756,6 +625,15 @@ void install_campaign_routes(httplib::Server& svr, CampaignService& cs) {
   svr.Get(id + "/figures/([A-Za-z0-9_]+)\\.svg", handle([&cs](const Request& q, Response& r) {
             send(r, 200, cs.figure(campaign_id(q), q.matches[2]), "image/svg+xml");
           }));
+  svr.Post(id + "/rerun", handle([&cs](const Request& q, Response& r) {
+             json body;
+             try {
+               body = json::parse(q.body);
+             } catch (const json::parse_error& e) {
+               throw ServiceError(ErrorKind::invalid, "malformed_json", std::string("the body is not JSON: ") + e.what());
+             }
+             send(r, 201, cs.rerun(campaign_id(q), body).dump());
+           }));
   svr.Post(id + "/cancel", handle([&cs](const Request& q, Response& r) { send(r, 202, cs.cancel(campaign_id(q)).dump()); }));
   svr.Post(id + "/resume", handle([&cs](const Request& q, Response& r) { send(r, 202, cs.resume(campaign_id(q)).dump()); }));
 }

@@ -371,6 +371,7 @@ void install_method_refusals(httplib::Server& svr, bool campaigns) {
                            {c + "/fits", {"GET"}},
                            {c + "/figures/[A-Za-z0-9_]+\\.svg", {"GET"}},
                            {c + "/events", {"GET"}},
+                           {c + "/rerun", {"POST"}},
                            {c + "/cancel", {"POST"}},
                            {c + "/resume", {"POST"}}});
   }

@@ -277,6 +277,21 @@ class Client:
         with self._request("GET", path) as r:
             return r.read()
 
+    def campaign_rerun(self, campaign_id, where=None, members=None, set=None):
+        """Re-runs chosen members at other numerics: where (dotted path -> value of the members'
+        axes), members (job ids), set (dotted path -> value on each spec; the server's default
+        is {"numerics.model": "explicit"}, the paper's numerics). Returns {"reruns": [{job,
+        rerun_of, created}], "estimate", "campaign"}; the comparisons are in campaign_fits()."""
+        body = {}
+        if where:
+            body["where"] = where
+        if members:
+            body["members"] = list(members)
+        if set:
+            body["set"] = set
+        return self._json("POST", self._campaign_path(campaign_id) + "/rerun",
+                          body=json.dumps(body).encode())
+
     def campaign_cancel(self, campaign_id):
         """Cancels every queued or running member; returns the campaign."""
         return self._json("POST", self._campaign_path(campaign_id) + "/cancel", body=b"")

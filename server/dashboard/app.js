@@ -321,7 +321,7 @@
   // ---- a campaign's page: members by status, the fits, the figures; refreshed at each of
   // its events (the stream ends once the campaign is completed or cancelled)
 
-  const FIGURES = ["phase_diagram", "l_over_W", "h_over_W", "q_star_collapse", "theta_1", "q_star_vs_h_over_W"];
+  const FIGURES = ["phase_diagram", "l_over_W", "h_over_W", "q_star_collapse", "theta_1", "q_star_vs_h_over_W", "kappa", "lambda_vs_h"];
 
   function campaignView(id) {
     const controller = new AbortController();

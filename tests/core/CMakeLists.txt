@@ -45,6 +45,7 @@ chute_add_test(measure_no_allocation_tests measure_no_allocation_test.cpp)
 chute_add_test(campaign_tests
   campaign_spec_test.cpp
   campaign_cross_fits_test.cpp
+  campaign_report_test.cpp
 )
 target_link_libraries(campaign_tests PRIVATE nlohmann_json::nlohmann_json)
 target_compile_definitions(campaign_tests PRIVATE CHUTE_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

@@ -9,6 +9,7 @@
 #include <map>
 
 #include "e2e/daemon.hpp"
+#include "chute/analysis/campaign_report.hpp"
 #include "server/campaigns.hpp"
 #include "server/events.hpp"
 #include "server/sqlite_store.hpp"
@@ -192,6 +193,79 @@ TEST(CampaignDaemon, CancelAndResumeActOnEveryMember) {
   EXPECT_GE(stored(data, "", "resume_requested"), 2u);
 }
 
+TEST(CampaignDaemon, ReRunsChosenMembersAtOtherNumericsAndComparesThemOutsideTheFits) {
+  TempDaemon d;
+  auto c = d.client();
+  const json created =
+      post_json(c, "/v1/campaigns", campaign_doc("rerun", {{"protocol.theta", {45, 55}}, {"seed", {1}}}).dump(), 201);
+  const std::string id = created["id"];
+  ASSERT_EQ(wait_campaign(c, id, "completed")["state"], "completed") << d.log();
+  const std::string base = "/v1/campaigns/" + id;
+  const json set = {{"material.kn", 1.5e4}, {"numerics.max_steps", 20000}};
+  const json body = {{"where", {{"protocol.theta", 45}}}, {"set", set}};
+  const json r = post_json(c, base + "/rerun", body.dump(), 201);
+  ASSERT_EQ(r["reruns"].size(), 1u) << r.dump();
+  EXPECT_TRUE(r["reruns"][0]["created"].get<bool>());
+  EXPECT_GT(r["estimate"]["cpu_s_total"].get<double>(), 0.0);
+  const std::string rerun = r["reruns"][0]["job"], of = r["reruns"][0]["rerun_of"];
+  EXPECT_EQ(r["campaign"]["state"], "running");  // a completed campaign reopens for its re-run
+  const json done = wait_campaign(c, id, "completed");
+  ASSERT_EQ(done["state"], "completed") << done.dump() << d.log();
+  EXPECT_EQ(done["members"], 3);
+
+  // the table marks the re-run; the fits leave it out and compare it with its member
+  const json table = get_json(c, base + "/table");
+  int reruns = 0;
+  for (const json& row : table["rows"]) {
+    if (row["job"] == rerun) {
+      ++reruns;
+      EXPECT_EQ(row["rerun_of"], of);
+      EXPECT_EQ(row["set"], set);
+      EXPECT_DOUBLE_EQ(row["theta"].get<double>(), 45.0);
+    } else {
+      EXPECT_TRUE(row["rerun_of"].is_null());
+    }
+  }
+  EXPECT_EQ(reruns, 1);
+  const json fits = get_json(c, base + "/fits");
+  for (const json& f : fits["fits"]) {
+    EXPECT_EQ(std::count(f["used"].begin(), f["used"].end(), json(rerun)), 0) << f["name"];
+  }
+  ASSERT_EQ(fits["reruns"].size(), 1u);
+  const json& cmp = fits["reruns"][0];
+  EXPECT_EQ(cmp["rerun_of"], of);
+  EXPECT_EQ(cmp["status"], "completed");
+  ASSERT_TRUE(cmp["scalars"].contains("Q_star")) << cmp.dump();
+  EXPECT_TRUE(cmp["scalars"]["Q_star"]["original"].is_number());
+  EXPECT_TRUE(cmp["scalars"]["Q_star"]["rerun"].is_number());
+  // the re-run is its own job with the new stiffness
+  const json job = get_json(c, "/v1/jobs/" + rerun);
+  EXPECT_DOUBLE_EQ(job["spec"]["material"]["kn"].get<double>(), 1.5e4) << job.dump();
+
+  // the same request again: nothing new
+  const std::filesystem::path data = d.data_dir();
+  const std::string stream = chute::server::CampaignService::stream_of(id);
+  const std::size_t added = stored(data, stream, "member_added");
+  const json again = post_json(c, base + "/rerun", body.dump(), 201);
+  EXPECT_FALSE(again["reruns"][0]["created"].get<bool>());
+  EXPECT_EQ(stored(data, stream, "member_added"), added);
+  // refusals name the field, and store nothing
+  const auto refused = [&](const json& b, const std::string& field) {
+    auto res = c.Post(base + "/rerun", b.dump(), "application/json");
+    ASSERT_TRUE(res);
+    EXPECT_EQ(res->status, 400) << b.dump() << " " << res->body;
+    EXPECT_EQ(json::parse(res->body)["error"]["field"], field) << res->body;
+  };
+  refused({{"where", {{"protocol.theta", 47}}}}, "where");
+  refused({{"where", {{"protocol.theta", 45}}}, {"set", {{"material.kn", -1}}}}, "set.material.kn");
+  refused({{"where", {{"protocol.theta", 45}}}, {"set", {{"protocol.theta", 45}}}}, "set");
+  refused({{"members", {"0123456789abcdef"}}}, "members");
+  refused({{"everything", true}}, "everything");
+  refused(json::object(), "where");
+  EXPECT_EQ(stored(data, stream, "member_added"), added);
+  EXPECT_EQ(c.Post("/v1/campaigns/0123456789abcdef/rerun", body.dump(), "application/json")->status, 404);
+}
+
 TEST(CampaignClient, SubmitWaitStatusTableFitsAndReport) {
   TempDaemon d;
   const auto chute = [&](std::vector<std::string> args) {
@@ -220,9 +294,34 @@ TEST(CampaignClient, SubmitWaitStatusTableFitsAndReport) {
   const auto out = d.folder() / "report";
   f = chute({"report", id, "-o", out.string()});
   ASSERT_EQ(f.exit_code, 0) << f.err;
-  for (const char* name : {"report.md", "table.csv", "fits.json", "phase_diagram.svg", "l_over_W.svg"}) {
+  for (const char* name : {"report.md", "table.csv", "table.json", "fits.json", "phase_diagram.svg", "l_over_W.svg",
+                           "kappa.svg", "lambda_vs_h.svg"}) {
     EXPECT_TRUE(std::filesystem::is_regular_file(out / name)) << name;
   }
+  // offline, from the report's own table.json: the same files, byte for byte
+  const auto redrawn = d.folder() / "redrawn";
+  f = chute({"report", "--table", (out / "table.json").string(), "-o", redrawn.string()});
+  ASSERT_EQ(f.exit_code, 0) << f.err;
+  const auto slurp = [](const std::filesystem::path& p) {
+    std::ifstream in(p, std::ios::binary);
+    return std::string((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  };
+  std::size_t compared = 0;
+  for (const auto& e : std::filesystem::directory_iterator(out)) {
+    EXPECT_EQ(slurp(e.path()), slurp(redrawn / e.path().filename())) << e.path().filename();
+    ++compared;
+  }
+  EXPECT_EQ(compared, 4u + chute::analysis::figure_names().size());
+  // a file that is no table is refused
+  f = chute({"report", "--table", (out / "report.md").string(), "-o", redrawn.string()});
+  EXPECT_EQ(f.exit_code, 3) << f.err;
+  // a re-run from the command line
+  f = chute({"rerun", id, "--where", "seed=2", "--set", "material.kn=1.5e4", "--set", "numerics.max_steps=20000"});
+  ASSERT_EQ(f.exit_code, 0) << f.err;
+  EXPECT_EQ(f.out.size(), 17u) << f.out;
+  EXPECT_NE(f.err.find("a re-run of"), std::string::npos) << f.err;
+  f = chute({"rerun", id, "--where", "seed"});
+  EXPECT_EQ(f.exit_code, 2) << f.err;
   std::ifstream md(out / "report.md");
   const std::string text((std::istreambuf_iterator<char>(md)), std::istreambuf_iterator<char>());
   EXPECT_NE(text.find("| l_over_W_vs_tan_theta | mu_b_l |"), std::string::npos) << text;

@@ -285,7 +285,8 @@ def walk_campaigns(tmp_path_factory, api):
         status, headers, body = capi.call("GET", k(cid, "/table"), query={"format": "csv"})
         assert status == 200 and headers["content-type"].startswith("text/csv")
         assert len(body.decode().strip().splitlines()) == 3  # the header and one row per member
-        for name in ("phase_diagram", "l_over_W", "h_over_W", "q_star_collapse", "theta_1", "q_star_vs_h_over_W"):
+        for name in ("phase_diagram", "l_over_W", "h_over_W", "q_star_collapse", "theta_1", "q_star_vs_h_over_W",
+                     "kappa", "lambda_vs_h"):
             status, _, body = capi.call("GET", k(cid, f"/figures/{name}.svg"))
             assert status == 200 and body.lstrip().startswith(b"<")
         assert capi.call("GET", k(cid, "/fits"))[0] == 200
@@ -294,13 +295,25 @@ def walk_campaigns(tmp_path_factory, api):
         assert capi.call("GET", k(unknown, "/events"), query={"stream": 1})[0] == 404
         assert capi.call("GET", k(cid, "/events"), query={"after": -1})[0] == 400
         assert capi.call("GET", k(cid, "/events"), query={"stream": 1}, headers={"Last-Event-ID": "x"})[0] == 400
+        rerun = {"where": {"seed": 1}, "set": {"material.kn": 1.5e4}}
+        assert capi.call("POST", k(cid, "/rerun"), json.dumps(rerun).encode())[0] == 201
+        assert capi.call("POST", k(cid, "/rerun"), b"{}")[0] == 400
+        assert capi.call("POST", k(unknown, "/rerun"), json.dumps(rerun).encode())[0] == 404
+        deadline = time.monotonic() + 120
+        while json.loads(capi.call("GET", k(cid))[2])["state"] != "completed":  # the re-run ends
+            assert time.monotonic() < deadline, "the re-run did not complete in 120 s"
+            time.sleep(0.2)
+        status, _, body = capi.call("GET", k(cid, "/fits"))
+        assert status == 200 and len(json.loads(body)["reruns"]) == 1
         assert capi.call("POST", k(cid, "/cancel"))[0] == 409
         assert capi.call("POST", k(cid, "/resume"))[0] == 202
         # a second campaign, cancelled while its members wait or run
         status, _, body = capi.call("POST", "/v1/campaigns", json.dumps(
             {"name": "endless", "base": endless_spec(1), "axes": {"seed": [1, 2]}}).encode())
         assert status == 201
-        assert capi.call("POST", k(json.loads(body)["id"], "/cancel"))[0] == 202
+        endless = json.loads(body)["id"]
+        assert capi.call("POST", k(endless, "/cancel"))[0] == 202
+        assert capi.call("POST", k(endless, "/rerun"), json.dumps(rerun).encode())[0] == 409  # cancelled
         api.seen |= capi.seen
     finally:
         d.stop()

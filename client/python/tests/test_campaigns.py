@@ -57,6 +57,19 @@ def test_a_tiny_campaign_runs_to_its_end_with_a_row_per_member(client, tmp_path)
         client.campaign_cancel(c["id"])
     assert e.value.status == 409
 
+    # seed 2 again at a stiffer contact: a re-run outside the fits, compared with its member
+    r = client.campaign_rerun(c["id"], where={"seed": 2}, set={"material.kn": 1.5e4})
+    assert len(r["reruns"]) == 1 and r["reruns"][0]["created"] is True
+    assert r["reruns"][0]["rerun_of"] in members
+    done = client.campaign_wait(c["id"], timeout=120, poll_s=0.2)
+    assert done["state"] == "completed" and done["members"] == 3
+    fits = client.campaign_fits(c["id"])
+    assert [x["job"] for x in fits["reruns"]] == [r["reruns"][0]["job"]]
+    assert all(r["reruns"][0]["job"] not in f["used"] for f in fits["fits"])
+    with pytest.raises(ChuteError) as e:
+        client.campaign_rerun(c["id"], where={"seed": 7})
+    assert e.value.status == 400 and e.value.field == "where"
+
 
 def test_a_cancelled_campaign_resumes_its_members(client):
     c = client.campaign_submit({"name": "client-endless", "base": endless_spec(1), "axes": {"seed": [7, 8]}})

@@ -119,6 +119,30 @@ Member make_member(const CampaignSpec& c, const std::vector<std::pair<std::strin
   }
 }
 
+Member make_rerun(const CampaignSpec& c, const std::vector<std::pair<std::string, json>>& axes,
+                  const std::vector<std::pair<std::string, json>>& set) {
+  if (set.empty()) throw SpecError("set", "names no field to change");
+  json doc = c.base;
+  for (const auto& [path, value] : axes) set_path(doc, path, value);
+  for (const auto& [path, value] : set) {
+    const std::vector<std::string> keys = split_path(path);
+    if (keys.empty() || std::find(keys.begin(), keys.end(), "") != keys.end()) {
+      throw SpecError("set." + path, "must be a dotted path into the job spec");
+    }
+    set_path(doc, path, value);
+  }
+  try {
+    return Member{axes, from_json_value(doc)};
+  } catch (const SpecError& e) {
+    for (const auto& [path, value] : set) {
+      if (e.field() == path || e.field().rfind(path + ".", 0) == 0) {
+        throw SpecError("set." + e.field(), "value " + show(value) + " refused: " + e.reason());
+      }
+    }
+    throw SpecError("set", "the re-run is refused: " + e.field() + ": " + e.reason());
+  }
+}
+
 CampaignSpec parse_campaign(const json& doc) {
   if (!doc.is_object()) throw SpecError("campaign", "must be a JSON object");
   for (const auto& [k, v] : doc.items()) {

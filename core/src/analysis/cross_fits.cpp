@@ -25,8 +25,6 @@ std::string num(double v) {
   return s.str();
 }
 
-std::string where(const MemberRecord& m) { return m.id + " (W = " + num(m.W) + ", theta = " + num(m.theta) + ")"; }
-
 // A member's number by name: the result's scalars, or one of the derived quantities.
 Measured measured(const MemberRecord& m, const std::string& name) {
   const auto get = [&](const char* k) {
@@ -41,6 +39,11 @@ Measured measured(const MemberRecord& m, const std::string& name) {
   }
   if (name == "V_max_over_W32") return scaled(get("V_max"), std::pow(m.W, -1.5));
   if (name == "Q_star_over_W52") return scaled(get("Q_star"), std::pow(m.W, -2.5));
+  if (name == "h_over_lambda") {  // the two taken as independent
+    const Measured h = get("h"), lambda = get("lambda");
+    const double r = h.value / lambda.value;
+    return {r, std::fabs(r) * std::hypot(h.uncertainty / h.value, lambda.uncertainty / lambda.value)};
+  }
   return get(name.c_str());
 }
 
@@ -56,6 +59,20 @@ std::vector<const MemberRecord*> steady(const std::vector<MemberRecord>& members
     }
   }
   return out;
+}
+
+// The steady members at theta >= theta_min; the others are excluded with the reason.
+std::vector<const MemberRecord*> steady_from(const std::vector<MemberRecord>& members, double theta_min,
+                                             std::vector<Exclusion>& excluded) {
+  std::vector<const MemberRecord*> use;
+  for (const MemberRecord* m : steady(members, excluded)) {
+    if (m->theta < theta_min) {
+      excluded.push_back({m->id, "theta = " + num(m->theta) + " is below theta_c = " + num(theta_min)});
+    } else {
+      use.push_back(m);
+    }
+  }
+  return use;
 }
 
 std::vector<std::vector<double>> propagate(const std::vector<std::vector<double>>& J,
@@ -110,15 +127,7 @@ CrossFit friction_fit(const std::vector<MemberRecord>& members, const std::strin
   f.law = law;
   f.x_label = "tan theta";
   f.y_label = scalar == "h_over_W" ? "h/W" : "l/W";
-  std::vector<const MemberRecord*> use;
-  for (const MemberRecord* m : steady(members, f.excluded)) {
-    if (m->theta < theta_min) {
-      f.excluded.push_back({m->id, "theta = " + num(m->theta) + " is below theta_c = " + num(theta_min)});
-    } else {
-      use.push_back(m);
-    }
-  }
-  const std::vector<MergedPoint> pts = merge_seeds(use, scalar, f.excluded);
+  const std::vector<MergedPoint> pts = merge_seeds(steady_from(members, theta_min, f.excluded), scalar, f.excluded);
   std::vector<double> x, y, s;
   for (const MergedPoint& p : pts) {
     x.push_back(tan_deg(p.theta));
@@ -446,6 +455,40 @@ CrossFit fit_power_law(const std::vector<MemberRecord>& members, const std::stri
   return f;
 }
 
+CrossFit fit_constant(const std::vector<MemberRecord>& members, const std::string& name, const std::string& law,
+                      const std::string& scalar, const std::string& coefficient, std::optional<double> paper,
+                      const std::string& note, double theta_min) {
+  CrossFit f;
+  f.name = name;
+  f.law = law;
+  f.x_label = "tan theta";
+  f.y_label = scalar;
+  const std::vector<MergedPoint> pts = merge_seeds(steady_from(members, theta_min, f.excluded), scalar, f.excluded);
+  std::vector<std::vector<double>> rows;
+  std::vector<double> y, s;
+  for (const MergedPoint& p : pts) {
+    rows.push_back({1.0});
+    y.push_back(p.value.value);
+    s.push_back(p.value.uncertainty);
+  }
+  f.coefficients = {{coefficient, kNaNd, kNaNd, paper, note}};
+  const LinearFit lf = weighted_least_squares(rows, y, s);
+  take_fit(f, lf);
+  for (std::size_t i = 0; i < pts.size(); ++i) {
+    f.points.push_back({pts[i].members, tan_deg(pts[i].theta), y[i], s[i], lf.ok ? y[i] - lf.residuals[i] : kNaNd});
+    for (const std::string& id : pts[i].members) f.used.push_back(id);
+  }
+  if (!lf.ok) {
+    f.reason = lf.reason;
+    return f;
+  }
+  f.coefficients[0].value = lf.p[0];
+  f.coefficients[0].uncertainty = std::sqrt(lf.cov[0][0]);
+  f.covariance = lf.cov;
+  f.ok = true;
+  return f;
+}
+
 CrossFit theta_1_of_W(const std::vector<MemberRecord>& members) {
   CrossFit f;
   f.name = "theta_1_of_W";
@@ -516,6 +559,10 @@ std::vector<CrossFit> cross_fits(const std::vector<MemberRecord>& members, const
       {"l_over_W_vs_h_over_W_regime_II", "l_over_W", "h_over_W", true, std::nullopt, 1.0, false},
   };
   for (const Law& l : laws) out.push_back(fit_power_law(members, l.name, l.y, l.x, l.two, l.a, l.b, l.fit_W, o));
+  out.push_back(fit_constant(members, "kappa_regime_II", "kappa = gamma-dot d/sqrt(g W) at z = 0, constant for theta >= theta_c",
+                             "kappa", "kappa", 0.4, "section 4.4 (flux densities): kappa about 0.4, consistent with fig. 10b", o.theta_c));
+  out.push_back(fit_constant(members, "h_over_lambda", "h = s lambda: the creep decay length lambda proportional to h",
+                             "h_over_lambda", "s", 6.0, "section 4.3 and fig. 11c: slope about 6, in both regimes", -90.0));
   out.push_back(theta_1_of_W(members));
   return out;
 }

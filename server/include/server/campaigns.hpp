@@ -4,7 +4,8 @@
 // nothing new), and its own events live in the same store, in the stream "campaign-<id>":
 //
 //   campaign_created   spec (canonical campaign document), members (grid size), estimate
-//   member_added       job, axes (path -> value), adaptive (bool: added by the bisection), created
+//   member_added       job, axes (path -> value), adaptive (bool: added by the bisection), created,
+//                      and for a re-run: rerun_of (job), set (path -> value)
 //   member_finished    job, status
 //   fit_published      fits (name -> {ok, coefficients: name -> [value, uncertainty]})
 //   campaign_completed members, by_status
@@ -38,6 +39,8 @@ struct CampaignMember {
   std::string job;
   nlohmann::json axes = nlohmann::json::object();  ///< path -> value
   bool adaptive = false;
+  std::string rerun_of;                              ///< the member this re-runs at other numerics, or empty
+  nlohmann::json set = nlohmann::json::object();     ///< of a re-run: path -> value set on the member's spec
 };
 
 /// A campaign as folded from its stream.
@@ -79,12 +82,18 @@ class CampaignService {
   nlohmann::json table(const std::string& id) const;
   std::string table_csv(const std::string& id) const;
   nlohmann::json fits(const std::string& id) const;
-  /// names: phase_diagram, l_over_W, h_over_W, q_star_collapse, theta_1
+  /// names: analysis::figure_names(); ServiceError not_found for another
   std::string figure(const std::string& id, const std::string& name) const;
   /// The campaign's stored events after version `after`. Throws ServiceError not_found.
   std::vector<Event> events(const std::string& id, std::int64_t after, std::size_t limit) const;
   /// The stream's version, and the state once completed or cancelled (empty while running).
   std::pair<std::int64_t, std::string> version_and_end(const std::string& id) const;
+  /// Re-runs chosen members at other numerics (docs/campaigns.md, "Re-runs"):
+  /// {"where": {path: value}, "members": [job], "set": {path: value}}, "set" defaulting to
+  /// {"numerics.model": "explicit"} (the paper's numerics for an auto campaign). Each re-run
+  /// is a job of its own, kept out of the cross-run fits and compared with its member.
+  /// SpecError naming the field; ServiceError not_found. Returns the re-runs and the view.
+  nlohmann::json rerun(const std::string& id, const nlohmann::json& body);
   nlohmann::json cancel(const std::string& id);
   nlohmann::json resume(const std::string& id);
   /// One pass of the watcher (the thread calls it every poll_s).
@@ -99,7 +108,7 @@ class CampaignService {
   void step_locked(Campaign& c);
   const Campaign& find_locked(const std::string& id) const;
   std::vector<Row> rows(const Campaign& c) const;
-  std::vector<analysis::MemberRecord> records(const std::vector<Row>& rows) const;
+  nlohmann::json table_locked(const Campaign& c) const;
   nlohmann::json view_locked(const Campaign& c) const;
   nlohmann::json estimate(const std::vector<campaign::Member>& members) const;
 

@@ -66,6 +66,12 @@ nlohmann::json to_json(const CampaignSpec& c);
 std::vector<Member> expand(const CampaignSpec& c);
 /// The member with `axes` set on the base spec; throws SpecError naming "axes.<path>".
 Member make_member(const CampaignSpec& c, const std::vector<std::pair<std::string, nlohmann::json>>& axes);
+/// A re-run of the member with `axes`: those on the base spec, then `set` (dotted path ->
+/// value) on top, e.g. {"numerics.model": "explicit"}, which gives an auto campaign's member
+/// the paper's numerics (k_n, dt, L_X and skin at their defaults). Throws SpecError naming
+/// "set.<path>", or "set" for a refusal that no path of `set` names.
+Member make_rerun(const CampaignSpec& c, const std::vector<std::pair<std::string, nlohmann::json>>& axes,
+                  const std::vector<std::pair<std::string, nlohmann::json>>& set);
 /// The groups of the bisection: every combination of the axes other than the bisected one
 /// and the seed, with the seed at its first value. Empty without bisect.
 std::vector<std::vector<std::pair<std::string, nlohmann::json>>> bisect_groups(const CampaignSpec& c);

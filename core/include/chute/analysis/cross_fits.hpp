@@ -103,7 +103,8 @@ std::vector<MergedPoint> merge_seeds(const std::vector<const MemberRecord*>& mem
 /// Every cross-run fit of the paper that the members allow (each present, ok or with its
 /// reason): l/W vs tan theta above theta_c (mu_b,l, mu_w,l), h/W vs tan theta (mu_b,h,
 /// mu_w,h), (h/W)_min, the quadratic Q* law with the (W/d)^5/2 collapse, the W exponents of
-/// Q*, V_max and gamma-dot, the regime I and II exponents of Table 1, and theta_1(W).
+/// Q*, V_max and gamma-dot, the regime I and II exponents of Table 1, kappa above theta_c,
+/// the slope of h against lambda, and theta_1(W).
 std::vector<CrossFit> cross_fits(const std::vector<MemberRecord>& members, const CrossFitOptions& options = {});
 
 // The individual fits (cross_fits calls them).
@@ -119,6 +120,12 @@ CrossFit fit_w_exponent(const std::vector<MemberRecord>& members, const std::str
 CrossFit fit_power_law(const std::vector<MemberRecord>& members, const std::string& name, const std::string& y,
                        const std::string& x, bool regime_two, std::optional<double> paper_a, std::optional<double> paper_b,
                        bool fit_W, const CrossFitOptions& o);
+/// A constant y over the steady members at theta >= theta_min (seeds merged): the weighted
+/// mean, with chi^2/dof saying whether the members are consistent with one value. y is a
+/// scalar name or a built-in (as for fit_power_law, and "h_over_lambda").
+CrossFit fit_constant(const std::vector<MemberRecord>& members, const std::string& name, const std::string& law,
+                      const std::string& scalar, const std::string& coefficient, std::optional<double> paper,
+                      const std::string& note, double theta_min);
 /// theta_1 per W: the bracket between the highest angle without steady flow and the lowest with it.
 CrossFit theta_1_of_W(const std::vector<MemberRecord>& members);
 
