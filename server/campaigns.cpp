@@ -154,7 +154,10 @@ void CampaignService::append_locked(Campaign& c, const std::vector<NewEvent>& ev
 }
 
 void CampaignService::add_member_locked(Campaign& c, const campaign::Member& m, bool adaptive) {
-  const SubmitOutcome out = jobs_.submit(m.spec, c.spec.priority);
+  // the bisection's angles go before the rest of the grid (each waits for the one before it),
+  // never above single jobs
+  const int priority = adaptive && c.spec.priority < 0 ? c.spec.priority + 1 : c.spec.priority;
+  const SubmitOutcome out = jobs_.submit(m.spec, priority);
   const json axes = axes_json(m.axes);
   const bool known = std::any_of(c.members.begin(), c.members.end(),
                                  [&](const CampaignMember& x) { return x.job == out.job.job.id; });

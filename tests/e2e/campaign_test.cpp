@@ -68,6 +68,8 @@ void check_after_restart(httplib::Client& c, Daemon& d, const std::string& id, c
       ++adaptive;
       EXPECT_DOUBLE_EQ(row["axes"]["protocol.theta"].get<double>(), 44.0);
       EXPECT_EQ(row["axes"]["seed"], 1);
+      // queued ahead of the rest of the grid (priority -1), not above single jobs
+      EXPECT_EQ(get_json(c, "/v1/jobs/" + row["job"].get<std::string>())["priority"], 0);
     }
     if (row["status"] == "completed") {
       EXPECT_TRUE(row["scalars"]["Q_star"]["value"].is_number()) << row.dump();
