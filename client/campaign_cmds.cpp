@@ -30,7 +30,7 @@ const char* kCampaignUsage =
     "       chute campaign fits ID\n"
     "       chute campaign report ID -o DIR        (through the server)\n"
     "       chute campaign report --table TABLE.json -o DIR   (offline, from a report's table.json)\n"
-    "       chute campaign rerun ID [--where PATH=VALUE]... [--member JOB]... [--set PATH=VALUE]...\n"
+    "       chute campaign rerun ID [--where PATH=VALUE]... [--member JOB]... [--set PATH=VALUE]... [--priority N]\n"
     "                             re-run chosen members at other numerics; --set defaults to\n"
     "                             numerics.model=explicit, the paper's numerics for an auto campaign\n"
     "       chute campaign cancel|resume ID\n"
@@ -42,6 +42,7 @@ struct Call {
   std::vector<std::string> positional;
   std::string server, token, out_dir, table_file;
   std::vector<std::string> where, members, set;  // PATH=VALUE, job ids, PATH=VALUE
+  std::string priority;
   bool wait = false, csv = false;
 };
 
@@ -285,6 +286,14 @@ int run(const Call& c, ApiClient& api) {
     if (!where.empty()) body["where"] = where;
     if (!c.members.empty()) body["members"] = c.members;
     if (!set.empty()) body["set"] = set;
+    if (!c.priority.empty()) {
+      const json p = json::parse(c.priority, nullptr, false);
+      if (!p.is_number_integer()) {
+        std::fprintf(stderr, "chute campaign rerun: --priority wants an integer, got '%s'\n", c.priority.c_str());
+        return kUsage;
+      }
+      body["priority"] = p;
+    }
     if (int rc = check(api.post("/v1/campaigns/" + id() + "/rerun", body.dump(), "application/json"), "rerun", &j)) {
       return rc;
     }
@@ -315,7 +324,7 @@ int cmd_campaign(const std::vector<std::string>& args) {
   for (std::size_t i = 1; i < args.size(); ++i) {
     const std::string& a = args[i];
     const bool takes = a == "--server" || a == "--token-file" || a == "-o" || a == "--table" || a == "--where" ||
-                       a == "--member" || a == "--set";
+                       a == "--member" || a == "--set" || a == "--priority";
     if (takes && i + 1 >= args.size()) {
       std::fprintf(stderr, "chute campaign: %s needs a value\n%s", a.c_str(), kCampaignUsage);
       return kUsage;
@@ -326,6 +335,7 @@ int cmd_campaign(const std::vector<std::string>& args) {
     else if (a == "--where") c.where.push_back(args[++i]);
     else if (a == "--member") c.members.push_back(args[++i]);
     else if (a == "--set") c.set.push_back(args[++i]);
+    else if (a == "--priority") c.priority = args[++i];
     else if (a == "--token-file") {
       std::ifstream in(args[++i]);
       if (!in || !std::getline(in, c.token)) {

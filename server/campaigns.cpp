@@ -480,7 +480,21 @@ std::string CampaignService::figure(const std::string& id, const std::string& na
 json CampaignService::rerun(const std::string& id, const json& body) {
   if (!body.is_object()) throw SpecError("rerun", "must be a JSON object with where, members and set");
   for (const auto& [k, v] : body.items()) {
-    if (k != "where" && k != "members" && k != "set") throw SpecError(k, "unknown field (a re-run has where, members, set)");
+    if (k != "where" && k != "members" && k != "set" && k != "priority") {
+      throw SpecError(k, "unknown field (a re-run has where, members, set, priority)");
+    }
+  }
+  int priority = 0;
+  {
+    std::lock_guard lock(mu_);
+    priority = find_locked(id).spec.priority;
+  }
+  if (body.contains("priority")) {
+    const json& p = body["priority"];
+    if (!p.is_number_integer() || p.get<long long>() < -1000000 || p.get<long long>() > 1000000) {
+      throw SpecError("priority", "must be an integer in [-1000000, 1000000] (higher runs first)");
+    }
+    priority = p.get<int>();
   }
   const json where = body.value("where", json::object());
   if (!where.is_object()) throw SpecError("where", "must be an object of dotted spec paths to values");
@@ -528,7 +542,7 @@ json CampaignService::rerun(const std::string& id, const json& body) {
   }
   json added = json::array();
   for (std::size_t k = 0; k < reruns.size(); ++k) {
-    const SubmitOutcome out = jobs_.submit(reruns[k].spec, c.spec.priority);
+    const SubmitOutcome out = jobs_.submit(reruns[k].spec, priority);
     const std::string job = out.job.job.id;
     added.push_back({{"job", job}, {"rerun_of", chosen[k]->job}, {"created", out.created}});
     const bool known = std::any_of(c.members.begin(), c.members.end(), [&](const CampaignMember& x) { return x.job == job; });

@@ -277,10 +277,11 @@ class Client:
         with self._request("GET", path) as r:
             return r.read()
 
-    def campaign_rerun(self, campaign_id, where=None, members=None, set=None):
+    def campaign_rerun(self, campaign_id, where=None, members=None, set=None, priority=None):
         """Re-runs chosen members at other numerics: where (dotted path -> value of the members'
         axes), members (job ids), set (dotted path -> value on each spec; the server's default
-        is {"numerics.model": "explicit"}, the paper's numerics). Returns {"reruns": [{job,
+        is {"numerics.model": "explicit"}, the paper's numerics), priority (default the
+        campaign's). Returns {"reruns": [{job,
         rerun_of, created}], "estimate", "campaign"}; the comparisons are in campaign_fits()."""
         body = {}
         if where:
@@ -289,6 +290,8 @@ class Client:
             body["members"] = list(members)
         if set:
             body["set"] = set
+        if priority is not None:
+            body["priority"] = priority
         return self._json("POST", self._campaign_path(campaign_id) + "/rerun",
                           body=json.dumps(body).encode())
 

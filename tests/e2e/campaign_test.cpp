@@ -263,6 +263,7 @@ TEST(CampaignDaemon, ReRunsChosenMembersAtOtherNumericsAndComparesThemOutsideThe
   refused({{"where", {{"protocol.theta", 45}}}, {"set", {{"protocol.theta", 45}}}}, "set");
   refused({{"members", {"0123456789abcdef"}}}, "members");
   refused({{"everything", true}}, "everything");
+  refused({{"where", {{"protocol.theta", 45}}}, {"priority", "high"}}, "priority");
   refused(json::object(), "where");
   EXPECT_EQ(stored(data, stream, "member_added"), added);
   EXPECT_EQ(c.Post("/v1/campaigns/0123456789abcdef/rerun", body.dump(), "application/json")->status, 404);
@@ -318,9 +319,12 @@ TEST(CampaignClient, SubmitWaitStatusTableFitsAndReport) {
   f = chute({"report", "--table", (out / "report.md").string(), "-o", redrawn.string()});
   EXPECT_EQ(f.exit_code, 3) << f.err;
   // a re-run from the command line
-  f = chute({"rerun", id, "--where", "seed=2", "--set", "material.kn=1.5e4", "--set", "numerics.max_steps=20000"});
+  f = chute({"rerun", id, "--where", "seed=2", "--set", "material.kn=1.5e4", "--set", "numerics.max_steps=20000",
+             "--priority", "3"});
   ASSERT_EQ(f.exit_code, 0) << f.err;
   EXPECT_EQ(f.out.size(), 17u) << f.out;
+  auto api = d.client();
+  EXPECT_EQ(get_json(api, "/v1/jobs/" + f.out.substr(0, 16))["priority"], 3);
   EXPECT_NE(f.err.find("a re-run of"), std::string::npos) << f.err;
   f = chute({"rerun", id, "--where", "seed"});
   EXPECT_EQ(f.exit_code, 2) << f.err;
