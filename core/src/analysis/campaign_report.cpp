@@ -264,9 +264,11 @@ std::optional<std::string> figure_svg(const json& table, const json& fits, const
     from_fit(fit_named(fits, "Q_star_quadratic"));
   } else if (name == "theta_1") {
     from_fit(fit_named(fits, "theta_1_of_W"));
+    title = "theta_1(W): the lowest steady angle and the highest without, bracketed";
     curve.clear();
   } else if (name == "q_star_vs_h_over_W") {
     for (const char* n : {"Q_star_power_law_regime_I", "Q_star_power_law_regime_II"}) from_fit(fit_named(fits, n));
+    title = "Q* against h/W, log-log (Table 1: exponents 7/2 in regime I, 2 in II)";
     curve.clear();
     logx = logy = true;
   } else if (name == "kappa") {
@@ -314,12 +316,17 @@ std::optional<std::string> figure_svg(const json& table, const json& fits, const
       a = a > 0 ? a / 1.3 : 1e-3;
       b = b * 1.3;
     } else {
-      const double m = std::max(1e-9, 0.08 * (b - a) + 1e-3 * std::fabs(b));
+      const double m = b - a > 1e-3 * std::fabs(b) ? 0.08 * (b - a) : std::max(1e-9, 0.05 * std::fabs(b));
       a -= m;
       b += m;
     }
   };
-  pad(x0, x1, logx);
+  if (name == "phase_diagram" || name == "theta_1") {  // W from 0, so that one width is no squeezed axis
+    x0 = 0;
+    x1 = 1.15 * x1 + 1;
+  } else {
+    pad(x0, x1, logx);
+  }
   pad(y0, y1, logy);
   const svg::Axis ax{x0, x1, logx, L, R}, ay{y0, y1, logy, B, T};
   doc.frame(ax, ay, svg::xml_escape(xt), svg::xml_escape(yt), svg::xml_escape(title));
@@ -361,9 +368,11 @@ std::optional<std::string> figure_svg(const json& table, const json& fits, const
     }
   }
   if (name != "phase_diagram" && name != "theta_1") {
+    // the legend where the points are not: top left, but for kappa (high at small tan theta)
+    const double lx = name == "kappa" ? R - 60 : L + 12;
     for (std::size_t k = 0; k < widths.size(); ++k) {
-      doc.circle(R - 60, T + 14 + 16 * k, 4, palette[k % 6]);
-      doc.text(R - 50, T + 18 + 16 * k, "W = " + svg::fmt(widths[k]), "start", 11);
+      doc.circle(lx, T + 14 + 16 * k, 4, palette[k % 6]);
+      doc.text(lx + 10, T + 18 + 16 * k, "W = " + svg::fmt(widths[k]), "start", 11);
     }
   }
   return doc.str();

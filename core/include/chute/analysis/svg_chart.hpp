@@ -55,9 +55,13 @@ struct Axis {
     std::vector<double> t;
     const double a = std::min(lo, hi), b = std::max(lo, hi);
     if (log) {
+      // decades; 1, 2 and 5 times them where the axis spans less than two decades
+      const bool fine = b < 100 * a;
       for (int e = static_cast<int>(std::floor(std::log10(a))); e <= static_cast<int>(std::ceil(std::log10(b))); ++e) {
-        const double v = std::pow(10.0, e);
-        if (v >= a * (1 - 1e-9) && v <= b * (1 + 1e-9)) t.push_back(v);
+        for (double m : {1.0, 2.0, 5.0}) {
+          const double v = m * std::pow(10.0, e);
+          if ((m == 1.0 || fine) && v >= a * (1 - 1e-9) && v <= b * (1 + 1e-9)) t.push_back(v);
+        }
       }
       return t;
     }
@@ -126,7 +130,7 @@ class Doc {
  private:
   static std::string tick_label(double v, bool log) {
     if (!log) return fmt(v, 3);
-    const int e = static_cast<int>(std::lround(std::log10(v)));
+    const int e = static_cast<int>(std::floor(std::log10(v) + 1e-9));
     if (e >= -2 && e <= 3) return fmt(v, 3);
     return "1e" + std::to_string(e);
   }
