@@ -247,8 +247,12 @@ int cmd_inspect(const std::vector<std::string>& args) {
               s.particles.n_frozen);
   std::printf("  contacts  %zu grain-grain in contact, %zu list pairs, %zu sidewall springs\n", s.touching,
               s.contacts.partner.size(), wall);
+  std::size_t points = 0;
+  for (const auto& [name, column] : s.series.arrays) {
+    if (name == "t") points = column.size();
+  }
   std::printf("  engine    %d thread(s), dt = %.6g, %llu neighbour builds, %zu series points\n", s.threads, s.dt,
-              static_cast<unsigned long long>(s.contacts.builds), s.series.size());
+              static_cast<unsigned long long>(s.contacts.builds), points);
   std::int64_t samples = 0;
   for (const auto& [name, value] : s.sampler.counters) {
     if (name == "samples") samples = value;

@@ -401,7 +401,13 @@ def read_checkpoint(path):
             v = f[p][()]
             return v.decode() if isinstance(v, bytes) else v.item() if hasattr(v, "item") else v
 
-        steady = scalar("state/steady_time")
+        # schema 2 keeps the series and the steady time under /sampler, schema 1 under /state
+        if "sampler/steady" in f:
+            steady = float(f["sampler/steady/steady_time"][0])
+            series = f["sampler/series"]
+        else:
+            steady = scalar("state/steady_time")
+            series = f["state/series"]
         return {
             "grains": grains,
             "box_edges": frames["box"]["edges"] if "box" in frames else None,
@@ -411,7 +417,7 @@ def read_checkpoint(path):
             "status": scalar("state/status"),
             "steady_time": None if steady < 0 else steady,
             "threads": scalar("state/threads"),
-            "series": {k: v[()] for k, v in f["state/series"].items()},
+            "series": {k: v[()] for k, v in series.items()},
             "spec": json.loads(scalar("spec/json")),
             "attrs": {k: (v.decode() if isinstance(v, bytes) else v) for k, v in f.attrs.items()},
         }

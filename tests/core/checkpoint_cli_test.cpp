@@ -248,3 +248,26 @@ TEST(CheckpointCli, RunSummaryPrintsTheResultsWarnings) {
   const std::string text = slurp(dir / "run.log");
   EXPECT_NE(text.find("  warning: " + r.at("warnings")[0].get<std::string>()), std::string::npos) << text;
 }
+
+// Files of schema 1 (before the diagnostic series and the steady detector kept their state
+// under /sampler) are read and continued: resumed by today's chute from a checkpoint of the
+// transient and one of the sampling phase, written by chute at 8ac84c7, the run ends with the
+// result that chute gave uninterrupted, and its new checkpoints are of today's schema.
+TEST(CheckpointCli, ASchemaOneCheckpointResumesToTheResultOfItsUninterruptedRun) {
+  const fs::path data = fs::path(CHUTE_SOURCE_DIR) / "tests/core/data/schema1";
+  const nlohmann::json expected = result_without_timing(data / "uninterrupted.result.json");
+  for (const char* file : {"ckpt-00000000000000002514.h5", "ckpt-00000000000000003773.h5"}) {
+    const fs::path dir = scratch_dir(std::string("schema1-") + file);
+    fs::copy_file(data / file, dir / file);
+    fs::copy_file(data / "spec.json", dir / "spec.json");
+    const chute::Checkpoint ck = chute::read_checkpoint(dir / file);
+    ASSERT_EQ(ck.schema, 1) << file;
+    const fs::path res = dir / "res.json";
+    ASSERT_EQ(run_cli({"resume", dir.string(), "-o", res.string(), "--quiet"}, dir / "resume.log"), 0)
+        << slurp(dir / "resume.log");
+    EXPECT_EQ(result_without_timing(res), expected) << file;
+    const chute::FoundCheckpoint last = chute::find_latest_checkpoint(dir);
+    EXPECT_NE(last.path.filename(), file);
+    EXPECT_EQ(last.checkpoint.schema, chute::kCheckpointSchema) << file;
+  }
+}

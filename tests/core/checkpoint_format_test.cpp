@@ -151,8 +151,8 @@ TEST(CheckpointFile, HoldsTheH5mdGroupsAndTheChuteGroups) {
   const hid_t f = H5Fopen(w.file.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT);
   ASSERT_GE(f, 0);
   for (const char* g : {"/h5md", "/h5md/author", "/h5md/creator", "/particles", "/particles/grains",
-                        "/particles/grains/box", "/contacts", "/contacts/wall", "/state", "/state/series", "/sampler",
-                        "/sampler/probe", "/sampler/profiles", "/spec"}) {
+                        "/particles/grains/box", "/contacts", "/contacts/wall", "/state", "/sampler", "/sampler/probe",
+                        "/sampler/profiles", "/sampler/series", "/sampler/steady", "/spec"}) {
     const hid_t group = H5Gopen2(f, g, H5P_DEFAULT);
     ASSERT_GE(group, 0) << g << " is not a group";
     H5Gclose(group);
@@ -435,14 +435,18 @@ bool has_dataset(const fs::path& f, const char* path) {
 TEST(CheckpointFile, AWatchedBedKeepsItsSeriesThroughTheFile) {
   const Written w = small_checkpoint();
   ASSERT_TRUE(w.spec.protocol.watch_bed);
-  EXPECT_TRUE(has_dataset(w.file, "/state/series/z0"));
-  EXPECT_TRUE(has_dataset(w.file, "/state/series/nu_creep"));
+  EXPECT_TRUE(has_dataset(w.file, "/sampler/series/z0"));
+  EXPECT_TRUE(has_dataset(w.file, "/sampler/series/nu_creep"));
   std::size_t measured = 0;
-  for (const SeriesPoint& p : w.state.series) measured += std::isfinite(p.z0) ? 1 : 0;
+  for (double z0 : column(w.state.series, "z0")) measured += z0 >= 0 ? 1 : 0;
   EXPECT_GT(measured, 0u);
   const Checkpoint ck = read_checkpoint(w.file);
-  ASSERT_EQ(ck.state.series.size(), w.state.series.size());
-  EXPECT_EQ(std::memcmp(ck.state.series.data(), w.state.series.data(), w.state.series.size() * sizeof(SeriesPoint)), 0);
+  expect_identical(ck.state.series, w.state.series);
+  // and into a run: the points carry z0 where it was measured, NaN where not
+  const auto run = ck.make_run();
+  std::size_t back = 0;
+  for (const SeriesPoint& p : run->series()) back += std::isfinite(p.z0) ? 1 : 0;
+  EXPECT_EQ(back, measured);
 }
 
 // A spec without the bed watch (every spec stored before it existed reads back so) writes no
@@ -456,17 +460,17 @@ TEST(CheckpointFile, ACheckpointWithoutTheBedWatchHasNoBedSeriesAndReadsBackUnwa
   run.execute();
   const fs::path file = scratch_dir() / "unwatched.h5";
   write_checkpoint(run, file);
-  EXPECT_FALSE(has_dataset(file, "/state/series/z0"));
-  EXPECT_FALSE(has_dataset(file, "/state/series/nu_creep"));
+  EXPECT_FALSE(has_dataset(file, "/sampler/series/z0"));
+  EXPECT_FALSE(has_dataset(file, "/sampler/series/nu_creep"));
   const Checkpoint ck = read_checkpoint(file);
   EXPECT_FALSE(ck.spec.protocol.watch_bed);
-  ASSERT_FALSE(ck.state.series.empty());
-  for (const SeriesPoint& p : ck.state.series) {
+  EXPECT_EQ(ck.spec_json.find("watch_bed"), std::string::npos) << ck.spec_json;
+  auto resumed = ck.make_run();
+  ASSERT_FALSE(resumed->series().empty());
+  for (const SeriesPoint& p : resumed->series()) {
     EXPECT_TRUE(std::isnan(p.z0));
     EXPECT_TRUE(std::isnan(p.nu_creep));
   }
-  EXPECT_EQ(ck.spec_json.find("watch_bed"), std::string::npos) << ck.spec_json;
-  auto resumed = ck.make_run();
   EXPECT_EQ(resumed->steady_detector().quantities().size(), steady::protocol_quantities().size());
 }
 
@@ -475,7 +479,7 @@ TEST(CheckpointFile, AWatchedBedWithoutItsSeriesIsRefused) {
   const Written w = small_checkpoint();
   {
     Edit e(w.file);
-    H5Ldelete(e.file(), "/state/series/nu_creep", H5P_DEFAULT);
+    H5Ldelete(e.file(), "/sampler/series/nu_creep", H5P_DEFAULT);
   }
-  expect_refused(w.file, CheckpointCheck::missing, "/state/series/nu_creep");
+  expect_refused(w.file, CheckpointCheck::missing, "/sampler/series/nu_creep");
 }

@@ -85,6 +85,25 @@ bool same_bits(const T& a, const T& b) {
 }
 
 /// Every array and scalar of two run states, compared as raw bytes (wall-clock time excepted).
+/// An observer's state: same name, same arrays bit for bit, same counters.
+inline void expect_identical(const ObserverState& a, const ObserverState& b) {
+  EXPECT_EQ(a.name, b.name);
+  ASSERT_EQ(a.arrays.size(), b.arrays.size()) << a.name;
+  for (std::size_t k = 0; k < a.arrays.size(); ++k) {
+    EXPECT_EQ(a.arrays[k].first, b.arrays[k].first);
+    EXPECT_TRUE(same_bytes(a.arrays[k].second, b.arrays[k].second)) << a.name << " " << a.arrays[k].first;
+  }
+  EXPECT_EQ(a.counters, b.counters) << a.name;
+}
+
+/// The column `name` of an observer's state (the diagnostic series: t, ke_per_grain, ...).
+inline const std::vector<double>& column(const ObserverState& s, const std::string& name) {
+  for (const auto& [n, data] : s.arrays) {
+    if (n == name) return data;
+  }
+  throw std::runtime_error("no column " + name + " in " + s.name);
+}
+
 inline void expect_identical(const RunState& a, const RunState& b) {
   const Particles& p = a.particles;
   const Particles& q = b.particles;
@@ -125,19 +144,11 @@ inline void expect_identical(const RunState& a, const RunState& b) {
   EXPECT_EQ(a.phase, b.phase);
   EXPECT_EQ(a.status, b.status);
   EXPECT_EQ(a.phase_start_step, b.phase_start_step);
-  ASSERT_EQ(a.series.size(), b.series.size());
-  EXPECT_EQ(std::memcmp(a.series.data(), b.series.data(), a.series.size() * sizeof(SeriesPoint)), 0) << "series";
-  EXPECT_TRUE(same_bits(a.steady_time, b.steady_time));
+  expect_identical(a.series, b.series);
+  expect_identical(a.steady, b.steady);
   EXPECT_EQ(a.steps_run, b.steps_run);
   EXPECT_EQ(a.rng, b.rng);
-  EXPECT_EQ(a.sampler.name, b.sampler.name);
-  ASSERT_EQ(a.sampler.arrays.size(), b.sampler.arrays.size());
-  for (std::size_t k = 0; k < a.sampler.arrays.size(); ++k) {
-    EXPECT_EQ(a.sampler.arrays[k].first, b.sampler.arrays[k].first);
-    EXPECT_TRUE(same_bytes(a.sampler.arrays[k].second, b.sampler.arrays[k].second))
-        << "sampler " << a.sampler.arrays[k].first;
-  }
-  EXPECT_EQ(a.sampler.counters, b.sampler.counters);
+  expect_identical(a.sampler, b.sampler);
 }
 
 /// Sets `flag` once the run has passed `step` (checked at every progress report; call

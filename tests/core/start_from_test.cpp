@@ -67,7 +67,11 @@ std::unique_ptr<chute::Run> executed_from_settled(const Spec& s) {
 }  // namespace
 
 TEST(StartFrom, RampedStiffnessKeepsTheBedInPlaceWhereAJumpLaunchesIt) {
-  const double ke_settled = settled_state().series.back().ke_per_grain;
+  double ke_settled = 0;
+  for (const auto& [name, data] : settled_state().series.arrays) {
+    if (name == "ke_per_grain") ke_settled = data.back();
+  }
+  ASSERT_GT(ke_settled, 0.0);
   const Continued ramped = continue_stiffer(2e5, 1.0, 3.0);
   const Continued jumped = continue_stiffer(2e5, 0.0, 3.0);
   EXPECT_EQ(ramped.status, Status::capped);

@@ -140,6 +140,19 @@ def test_the_downloaded_checkpoint_reads_back_with_h5py(client, tmp_path):
     assert numpy.all(g["radius"] > 0)
     assert numpy.all((g["position"][:, 0] >= 0) & (g["position"][:, 0] < ck["box_edges"][0]))
     assert math.isclose(ck["time"], newest["t"], rel_tol=1e-12)
+    assert len(ck["series"]["t"]) == len(ck["series"]["ke_per_grain"]) > 0
+    assert ck["attrs"]["chute_schema_version"] == 2
+
+
+def test_a_schema_one_checkpoint_reads_back_with_its_series_and_steady_time():
+    pytest.importorskip("h5py")
+    data = REPO / "tests/core/data/schema1"
+    sampling = read_checkpoint(data / "ckpt-00000000000000003773.h5")
+    assert sampling["attrs"]["chute_schema_version"] == 1 and sampling["phase"] == "sampling"
+    assert sampling["steady_time"] is not None and sampling["steady_time"] > 0
+    assert len(sampling["series"]["t"]) == len(sampling["series"]["z0"]) > 0
+    transient = read_checkpoint(data / "ckpt-00000000000000002514.h5")
+    assert transient["phase"] == "transient" and transient["steady_time"] is None
 
 
 def test_the_example_script_plots_the_profiles_of_a_job(client, tmp_path):

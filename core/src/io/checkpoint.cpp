@@ -315,7 +315,7 @@ bool valid_name(const std::string& s) {
 
 // the Run's profile sampler first, then the further observers
 std::vector<const ObserverState*> observer_sections(const RunState& s, const std::vector<ObserverState>& further) {
-  std::vector<const ObserverState*> out{&s.sampler};
+  std::vector<const ObserverState*> out{&s.sampler, &s.series, &s.steady};
   for (const ObserverState& sec : further) out.push_back(&sec);
   return out;
 }
@@ -394,7 +394,6 @@ void write_contents(hid_t file, Writer& w, const RunState& s, const Spec& spec,
     const Status st = s.status == Status::interrupted ? Status::running : s.status;
     w.string("/state/status", to_string(st));
     w.scalar<std::uint64_t>("/state/phase_start_step", s.phase_start_step);
-    w.scalar("/state/steady_time", s.steady_time);
     w.scalar<std::uint64_t>("/state/steps_run", s.steps_run);
     w.scalar("/state/wall_s", s.wall_s);
     w.vector("/state/rng_state", std::vector<std::uint64_t>(s.rng.begin(), s.rng.end()));
@@ -404,30 +403,9 @@ void write_contents(hid_t file, Writer& w, const RunState& s, const Spec& spec,
     w.scalar("/state/dt", s.dt);
     w.scalar("/state/engine_dt", s.engine_dt);
     w.scalar("/state/kn", s.kn);
-    const std::size_t m = s.series.size();
-    std::vector<double> t(m), ke(m), out(m), nc(m);
-    for (std::size_t k = 0; k < m; ++k) {
-      t[k] = s.series[k].t;
-      ke[k] = s.series[k].ke_per_grain;
-      out[k] = s.series[k].outflow;
-      nc[k] = s.series[k].contacts_per_grain;
-    }
-    w.vector("/state/series/t", t);
-    w.vector("/state/series/ke_per_grain", ke);
-    w.vector("/state/series/outflow_mass", out);
-    w.vector("/state/series/contacts_per_grain", nc);
-    if (spec.protocol.watch_bed) {  // the bed's columns, -1 where not measured
-      std::vector<double> z0(m), nu(m);
-      for (std::size_t k = 0; k < m; ++k) {
-        z0[k] = std::isfinite(s.series[k].z0) ? s.series[k].z0 : -1.0;
-        nu[k] = std::isfinite(s.series[k].nu_creep) ? s.series[k].nu_creep : -1.0;
-      }
-      w.vector("/state/series/z0", z0);
-      w.vector("/state/series/nu_creep", nu);
-    }
   }
 
-  // observers: the Run's profile sampler, then the further ones
+  // observers: the Run's profile sampler, diagnostic series and steady detector, then the further ones
   w.group("/sampler");
   for (const ObserverState* sec : observer_sections(s, sections)) {
     const std::string base = "/sampler/" + sec->name + "/";
@@ -692,6 +670,20 @@ bool read_string_attr(hid_t obj, const char* name, std::string& out) {
   return true;
 }
 
+// The diagnostic series' columns: every one there, of one length, the bed's when the spec
+// watches it (Reader::fail names the first that is not).
+void check_series(Reader& r, const ObserverState& series, bool watch_bed) {
+  std::vector<std::string> need = {"t", "ke_per_grain", "outflow_mass", "contacts_per_grain"};
+  if (watch_bed) need.insert(need.end(), {"z0", "nu_creep"});
+  std::size_t m = 0;
+  for (const std::string& name : need) {
+    const auto it = std::find_if(series.arrays.begin(), series.arrays.end(), [&](const auto& a) { return a.first == name; });
+    if (it == series.arrays.end()) r.fail(CheckpointCheck::missing, "no /sampler/series/" + name);
+    if (name == "t") m = it->second.size();
+    if (it->second.size() != m) r.fail(CheckpointCheck::inconsistent, "/sampler/series/" + name + " differs in length from t");
+  }
+}
+
 void read_contents(Reader& r, hid_t file, Checkpoint& ck, std::optional<std::uint64_t> expected) {
   using C = CheckpointCheck;
   constexpr hsize_t kAny = Reader::kAny;
@@ -810,7 +802,6 @@ void read_contents(Reader& r, hid_t file, Checkpoint& ck, std::optional<std::uin
   s.status = *st;
   s.phase_start_step = r.scalar<std::uint64_t>("/state/phase_start_step");
   if (s.phase_start_step > s.step) r.fail(C::inconsistent, "the phase starts after the current step");
-  s.steady_time = r.scalar<double>("/state/steady_time");
   s.steps_run = r.scalar<std::uint64_t>("/state/steps_run");
   s.wall_s = r.scalar<double>("/state/wall_s");
   const std::vector<std::uint64_t> rng = r.read<std::uint64_t>("/state/rng_state", {4});
@@ -822,22 +813,26 @@ void read_contents(Reader& r, hid_t file, Checkpoint& ck, std::optional<std::uin
   s.kn = r.scalar<double>("/state/kn");
   if (s.dt != time_step(ck.spec)) r.fail(C::inconsistent, "/state/dt differs from the time step its spec gives on this machine");
   if (!(s.engine_dt > 0) || !(s.kn > 0)) r.fail(C::inconsistent, "engine time step and stiffness must be > 0");
-  const std::vector<double> t = r.read<double>("/state/series/t", {kAny});
-  const std::size_t m = t.size();
-  const std::vector<double> ke = r.read<double>("/state/series/ke_per_grain", {m});
-  const std::vector<double> out = r.read<double>("/state/series/outflow_mass", {m});
-  const std::vector<double> nc = r.read<double>("/state/series/contacts_per_grain", {m});
-  s.series.resize(m);
-  for (std::size_t k = 0; k < m; ++k) s.series[k] = SeriesPoint{t[k], ke[k], out[k], nc[k]};
-  // the bed's columns: there when the spec watches the bed (a spec stored before the watch
-  // existed reads back with it off, and its file has none)
-  if (ck.spec.protocol.watch_bed || r.exists("/state/series/z0")) {
-    const std::vector<double> z0 = r.read<double>("/state/series/z0", {m});
-    const std::vector<double> nu = r.read<double>("/state/series/nu_creep", {m});
-    for (std::size_t k = 0; k < m; ++k) {
-      s.series[k].z0 = z0[k] >= 0 ? z0[k] : std::numeric_limits<double>::quiet_NaN();
-      s.series[k].nu_creep = nu[k] >= 0 ? nu[k] : std::numeric_limits<double>::quiet_NaN();
+  if (ck.schema == 1) {
+    // schema 1 kept the series and the detector's time in /state; its transient began at the
+    // phase start (the only phase that reads it)
+    const std::vector<double> t = r.read<double>("/state/series/t", {kAny});
+    const hsize_t m = t.size();
+    s.series.name = "series";
+    s.series.arrays = {{"contacts_per_grain", r.read<double>("/state/series/contacts_per_grain", {m})},
+                       {"ke_per_grain", r.read<double>("/state/series/ke_per_grain", {m})},
+                       {"outflow_mass", r.read<double>("/state/series/outflow_mass", {m})},
+                       {"t", t}};
+    // the bed's columns: there when the spec watches the bed (a spec stored before the watch
+    // existed reads back with it off, and its file has none)
+    if (ck.spec.protocol.watch_bed || r.exists("/state/series/z0")) {
+      s.series.arrays.emplace_back("nu_creep", r.read<double>("/state/series/nu_creep", {m}));
+      s.series.arrays.emplace_back("z0", r.read<double>("/state/series/z0", {m}));
+      std::sort(s.series.arrays.begin(), s.series.arrays.end());
     }
+    s.steady.name = "steady";
+    s.steady.arrays = {{"steady_time", {r.scalar<double>("/state/steady_time")}}};
+    s.steady.counters = {{"transient_start", static_cast<std::int64_t>(s.phase_start_step)}};
   }
 
   ck.sections = r.sections();
@@ -846,6 +841,17 @@ void read_contents(Reader& r, hid_t file, Checkpoint& ck, std::optional<std::uin
   if (profiles == ck.sections.end()) r.fail(C::missing, "no group /sampler/profiles (the profile sampler)");
   s.sampler = std::move(*profiles);
   ck.sections.erase(profiles);
+  if (ck.schema >= 2) {  // the Run's own observers, from schema 2 on
+    for (ObserverState* own : {&s.series, &s.steady}) {
+      const std::string name = own == &s.series ? "series" : "steady";
+      const auto it = std::find_if(ck.sections.begin(), ck.sections.end(),
+                                   [&](const ObserverState& d) { return d.name == name; });
+      if (it == ck.sections.end()) r.fail(C::missing, "no group /sampler/" + name);
+      *own = std::move(*it);
+      ck.sections.erase(it);
+    }
+  }
+  check_series(r, s.series, ck.spec.protocol.watch_bed);
 
   // the digest over every checksum
   std::string digest;

@@ -60,14 +60,15 @@ Run::Run(Spec spec)
     : spec_((validate(spec), std::move(spec))),
       dt_(time_step(spec_)),
       guard_(spec_, dt_),
-      series_(dt_, spec_.protocol.t_start + spec_.protocol.t_transient_max + spec_.protocol.t_sample,
-              spec_.protocol.watch_bed ? std::optional(measure::BedProbe::for_spec(spec_)) : std::nullopt),
-      steady_(spec_.protocol, series_, dt_) {
+      series_(std::make_unique<DiagnosticSeries>(
+          dt_, spec_.protocol.t_start + spec_.protocol.t_transient_max + spec_.protocol.t_sample,
+          spec_.protocol.watch_bed ? std::optional(measure::BedProbe::for_spec(spec_)) : std::nullopt)),
+      steady_(std::make_unique<SteadyStateDetector>(spec_.protocol, *series_, dt_)) {
   ChuteScene scene = build_chute(spec_);
   rng_state_ = scene.rng_state;
   sim_ = std::make_unique<Simulation>(std::move(scene.particles), engine_params(spec_, scene.box));
   sampler_ = std::make_unique<measure::ProfileSampler>(measure::sampler_config(spec_));
-  observers_ = {&guard_, &series_, &steady_, sampler_.get()};
+  observers_ = {&guard_, series_.get(), steady_.get(), sampler_.get()};
 }
 
 Run::~Run() = default;
@@ -78,7 +79,7 @@ Run::~Run() = default;
 bool Run::health_check() {
   const Particles& p = sim_->particles();
   char buf[256];
-  if (!std::isfinite(series_.points().back().ke_per_grain)) {
+  if (!std::isfinite(series_->points().back().ke_per_grain)) {
     std::snprintf(buf, sizeof buf, "kinetic energy is not finite at t = %.4f (step %llu): the integration blew up",
                   sim_->time(), static_cast<unsigned long long>(sim_->step_count()));
     diagnostic_ = buf;
@@ -119,7 +120,7 @@ void Run::enter(Phase p) {
 }
 
 void Run::record_series() {
-  const SeriesPoint& pt = series_.record(*sim_);
+  const SeriesPoint& pt = series_->record(*sim_);
   for (auto* o : observers_) o->on_series(pt);
 }
 
@@ -129,10 +130,10 @@ void Run::record_series() {
 // steady while it still drifts slowly fails it, and its block uncertainties, which measure
 // the scatter about the period's mean, do not include the drift.
 std::string Run::sampling_drift() const {
-  const double steady_time = steady_.steady_time();
+  const double steady_time = steady_->steady_time();
   if (steady_time < 0) return {};
   const auto& pr = spec_.protocol;
-  const std::vector<SeriesPoint>& series = series_.points();
+  const std::vector<SeriesPoint>& series = series_->points();
   std::size_t first = 0;
   while (first < series.size() && series[first].t < steady_time - 0.5 * dt_) ++first;
   const std::size_t end = series.size();
@@ -167,19 +168,19 @@ nlohmann::json Run::bed_age() const {
   using nlohmann::json;
   json a = {{"unit", "sqrt(d/g)"}, {"since_start", nullptr}, {"since_drift", nullptr}, {"drift_at", nullptr},
             {"reason", nullptr}};
-  const double steady_time = steady_.steady_time();
+  const double steady_time = steady_->steady_time();
   if (steady_time < 0) {
     a["reason"] = "the flow was not found steady: no sampling period began";
     return a;
   }
   a["since_start"] = steady_time;
   char why[256];
-  if (!series_.watches_bed()) {
+  if (!series_->watches_bed()) {
     a["reason"] = "protocol.watch_bed is false: the bed was not measured";
     return a;
   }
   const std::vector<steady::Quantity> bed = steady::bed_quantities(spec_.protocol);
-  const double at = steady::last_drift(series_.points(), bed, steady_.per_window(), 0.0, steady_time + 0.5 * dt_,
+  const double at = steady::last_drift(series_->points(), bed, steady_->per_window(), 0.0, steady_time + 0.5 * dt_,
                                        spec_.protocol.steady_tol);
   if (std::isnan(at)) {
     std::snprintf(why, sizeof why,
@@ -197,9 +198,9 @@ nlohmann::json Run::bed_age() const {
 // The bed over the sampling period, on its two halves: the mean z0 and creeping-zone nu
 // each within their tolerances (a half without a measured point is not compared).
 std::string Run::sampling_bed_drift() const {
-  const double steady_time = steady_.steady_time();
-  if (steady_time < 0 || !series_.watches_bed()) return {};
-  const std::vector<SeriesPoint>& series = series_.points();
+  const double steady_time = steady_->steady_time();
+  if (steady_time < 0 || !series_->watches_bed()) return {};
+  const std::vector<SeriesPoint>& series = series_->points();
   std::size_t first = 0;
   while (first < series.size() && series[first].t < steady_time - 0.5 * dt_) ++first;
   const std::size_t end = series.size();
@@ -257,9 +258,9 @@ Progress Run::progress(double steps_per_s) const {
   p.fraction = p.t_target > 0 ? std::clamp(p.t / p.t_target, 0.0, 1.0) : 1.0;
   p.steps_per_s = steps_per_s;
   p.eta_s = steps_per_s > 0 ? (p.t_target - p.t) / dt_ / steps_per_s : -1;
-  if (!series_.points().empty()) {
-    p.ke_per_grain = series_.points().back().ke_per_grain;
-    p.q_star = series_.q_star(spec_.geometry.W);
+  if (!series_->points().empty()) {
+    p.ke_per_grain = series_->points().back().ke_per_grain;
+    p.q_star = series_->q_star(spec_.geometry.W);
   }
   return p;
 }
@@ -301,14 +302,14 @@ bool Run::after_steps(std::uint64_t every) {
       return false;
     }
   }
-  if (series_.due(step)) {
+  if (series_->due(step)) {
     record_series();
     if (!health_check()) {
       status_ = Status::failed;
       return false;
     }
     if (phase_ == Phase::transient) {
-      const Status verdict = steady_.decide(*sim_);
+      const Status verdict = steady_->decide(*sim_);
       if (verdict != Status::running && verdict != Status::steady) {
         status_ = verdict;
         enter(Phase::done);
@@ -338,7 +339,7 @@ Status Run::execute(const std::atomic<bool>* stop) {
   const std::uint64_t every = static_cast<std::uint64_t>(spec_.sampling.every);
 
   if (status_ == Status::interrupted) status_ = Status::running;
-  if (sim_->step_count() == 0 && series_.points().empty()) {
+  if (sim_->step_count() == 0 && series_->points().empty()) {
     record_series();
     enter(Phase::spinup);
   }
@@ -410,18 +411,18 @@ nlohmann::json Run::result() const {
   json t = json::array(), ke = json::array(), out = json::array(), nc = json::array();
   json z0 = json::array(), nu_creep = json::array();
   const auto finite_or_null = [](double v) { return std::isfinite(v) ? json(v) : json(nullptr); };
-  for (const auto& s : series_.points()) {
+  for (const auto& s : series_->points()) {
     t.push_back(s.t);
     ke.push_back(s.ke_per_grain);
     out.push_back(s.outflow);
     nc.push_back(s.contacts_per_grain);
-    if (series_.watches_bed()) {
+    if (series_->watches_bed()) {
       z0.push_back(finite_or_null(s.z0));
       nu_creep.push_back(finite_or_null(s.nu_creep));
     }
   }
   j["series"] = {{"t", t}, {"ke_per_grain", ke}, {"outflow_mass", out}, {"contacts_per_grain", nc}};
-  if (series_.watches_bed()) {
+  if (series_->watches_bed()) {
     j["series"]["z0"] = z0;
     j["series"]["nu_creep"] = nu_creep;
   }

@@ -4,6 +4,7 @@
 #include <cmath>
 #include <cstdio>
 #include <limits>
+#include <stdexcept>
 
 #include "chute/engine/material.hpp"
 #include "chute/engine/simulation.hpp"
@@ -142,8 +143,47 @@ std::string EnergyGuard::check(const Simulation& sim) {
 DiagnosticSeries::DiagnosticSeries(double dt, double t_total, std::optional<measure::BedProbe> bed)
     : dt_(dt),
       every_(std::max<std::uint64_t>(1, static_cast<std::uint64_t>(std::llround(0.5 / dt)))),
+      capacity_(static_cast<std::size_t>(t_total / (static_cast<double>(every_) * dt)) + 16),
       bed_(std::move(bed)) {
-  points_.reserve(static_cast<std::size_t>(t_total / interval()) + 16);
+  points_.reserve(capacity_);
+}
+
+std::vector<StateArray> DiagnosticSeries::state_arrays() {
+  const std::size_t m = points_.size();
+  for (std::vector<double>* c : {&t_, &ke_, &out_, &nc_, &z0_, &nu_}) c->resize(m);
+  for (std::size_t k = 0; k < m; ++k) {
+    const SeriesPoint& p = points_[k];
+    t_[k] = p.t;
+    ke_[k] = p.ke_per_grain;
+    out_[k] = p.outflow;
+    nc_[k] = p.contacts_per_grain;
+    z0_[k] = std::isfinite(p.z0) ? p.z0 : -1.0;  // -1: not measured
+    nu_[k] = std::isfinite(p.nu_creep) ? p.nu_creep : -1.0;
+  }
+  std::vector<StateArray> a = {{"t", &t_}, {"ke_per_grain", &ke_}, {"outflow_mass", &out_}, {"contacts_per_grain", &nc_}};
+  if (bed_) {
+    a.push_back({"z0", &z0_});
+    a.push_back({"nu_creep", &nu_});
+  }
+  return a;
+}
+
+void DiagnosticSeries::restored() {
+  const std::size_t m = t_.size();
+  for (const std::vector<double>* c : {&ke_, &out_, &nc_}) {
+    if (c->size() != m) throw std::runtime_error("the series' columns have different lengths");
+  }
+  if (bed_ && (z0_.size() != m || nu_.size() != m)) throw std::runtime_error("the bed's columns differ in length from t");
+  points_.clear();
+  points_.reserve(std::max(capacity_, m));
+  for (std::size_t k = 0; k < m; ++k) {
+    SeriesPoint p{t_[k], ke_[k], out_[k], nc_[k]};
+    if (bed_) {
+      p.z0 = z0_[k] >= 0 ? z0_[k] : std::numeric_limits<double>::quiet_NaN();
+      p.nu_creep = nu_[k] >= 0 ? nu_[k] : std::numeric_limits<double>::quiet_NaN();
+    }
+    points_.push_back(p);
+  }
 }
 
 const SeriesPoint& DiagnosticSeries::record(const Simulation& sim) {
@@ -181,6 +221,23 @@ SteadyStateDetector::SteadyStateDetector(const ProtocolSpec& protocol, const Dia
 
 void SteadyStateDetector::on_phase(Phase p, const Simulation& sim) {
   if (p == Phase::transient) start_step_ = sim.step_count();
+}
+
+std::vector<StateArray> SteadyStateDetector::state_arrays() {
+  time_state_.assign(1, steady_time_);
+  return {{"steady_time", &time_state_}};
+}
+
+std::vector<StateInt> SteadyStateDetector::state_counters() {
+  start_state_ = static_cast<std::int64_t>(start_step_);
+  return {{"transient_start", &start_state_}};
+}
+
+void SteadyStateDetector::restored() {
+  if (time_state_.size() != 1) throw std::runtime_error("steady_time must hold one value");
+  if (start_state_ < 0) throw std::runtime_error("transient_start is negative");
+  steady_time_ = time_state_[0];
+  start_step_ = static_cast<std::uint64_t>(start_state_);
 }
 
 Status SteadyStateDetector::decide(const Simulation& sim) {

@@ -59,12 +59,12 @@ RunState Run::export_state() const {
   s.phase = phase_;
   s.status = status_;
   s.phase_start_step = phase_start_step_;
-  s.series = series_.points();
-  s.steady_time = steady_.steady_time();
   s.steps_run = steps_run_;
   s.wall_s = wall_s_;
   s.rng = rng_state_;
   s.sampler = save_state("profiles", *sampler_);
+  s.series = save_state("series", *series_);
+  s.steady = save_state("steady", *steady_);
   return s;
 }
 
@@ -81,14 +81,14 @@ void Run::import_state(const RunState& s) {
   phase_ = s.phase;
   status_ = s.status;
   phase_start_step_ = s.phase_start_step;
-  series_.restore(s.series);
-  steady_.restore(s.steady_time, s.phase_start_step);
   guard_.rearm();
   steps_run_ = s.steps_run;
   wall_s_ = s.wall_s;
   rng_state_ = s.rng;
 
   try {
+    load_state(s.series, *series_);
+    load_state(s.steady, *steady_);
     load_state(s.sampler, *sampler_);
   } catch (const std::invalid_argument& e) {
     throw std::invalid_argument(std::string("import_state: ") + e.what());
@@ -99,7 +99,7 @@ void Run::start_from(const RunState& s, double ramp_time) {
   Simulation& sim = *sim_;
   const Particles& mine = sim.particles();
   auto refuse = [](const std::string& why) { throw std::invalid_argument("start_from: " + why); };
-  if (sim.step_count() != 0 || !series_.points().empty()) refuse("this run has already started");
+  if (sim.step_count() != 0 || !series_->points().empty()) refuse("this run has already started");
   if (s.particles.n != mine.n || s.particles.n_frozen != mine.n_frozen) {
     refuse("the state holds " + std::to_string(s.particles.n) + " grains (" + std::to_string(s.particles.n_frozen) +
            " in the base), this run's spec " + std::to_string(mine.n) + " (" + std::to_string(mine.n_frozen) + ")");

@@ -25,7 +25,7 @@
 namespace chute {
 
 /// Version of the file layout; a reader refuses files with a larger number.
-inline constexpr int kCheckpointSchema = 1;
+inline constexpr int kCheckpointSchema = 2;
 
 /// FNV-1a, 64 bit, over `bytes` bytes (offset basis 0xcbf29ce484222325, prime 0x100000001b3).
 std::uint64_t fnv1a64(const void* data, std::size_t bytes);

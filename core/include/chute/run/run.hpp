@@ -47,15 +47,15 @@ class Run {
   Phase phase() const { return phase_; }
   Status status() const { return status_; }
   double dt() const { return dt_; }
-  double diag_interval() const { return series_.interval(); }
-  const std::vector<SeriesPoint>& series() const { return series_.points(); }
-  double steady_time() const { return steady_.steady_time(); }
+  double diag_interval() const { return series_->interval(); }
+  const std::vector<SeriesPoint>& series() const { return series_->points(); }
+  double steady_time() const { return steady_->steady_time(); }
   double wall_seconds() const { return wall_s_; }
   /// Why the run failed (empty unless status is failed).
   const std::string& diagnostic() const { return diagnostic_; }
 
   /// The steady-state detector of the transient; watch() adds a quantity to its test.
-  SteadyStateDetector& steady_detector() { return steady_; }
+  SteadyStateDetector& steady_detector() { return *steady_; }
   /// The profile sampler of the sampling phase (registered after the protocol's own
   /// observers, before any other).
   const measure::ProfileSampler& sampler() const { return *sampler_; }
@@ -110,8 +110,10 @@ class Run {
   double dt_;
   std::unique_ptr<Simulation> sim_;
   EnergyGuard guard_;
-  DiagnosticSeries series_;
-  SteadyStateDetector steady_;
+  // held by pointer, as the sampler: their state is copied out through Checkpointable from
+  // the const export_state
+  std::unique_ptr<DiagnosticSeries> series_;
+  std::unique_ptr<SteadyStateDetector> steady_;
   std::unique_ptr<measure::ProfileSampler> sampler_;
   std::vector<RunObserver*> observers_;
   Phase phase_ = Phase::spinup;

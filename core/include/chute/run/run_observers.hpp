@@ -120,8 +120,10 @@ class EnergyGuard : public RunObserver {
 /// The diagnostic series, taken every `diag_interval` of simulated time (0.5, at least every
 /// step): kinetic energy per mobile grain, the net mass through the periodic boundary (the
 /// outflow count), contacts per grain and, with a bed probe, z0 and the creeping zone's
-/// volume fraction (NaN without). Checkpointed as /state/series.
-class DiagnosticSeries : public RunObserver {
+/// volume fraction (NaN without). Its state is the series, as columns named t,
+/// ke_per_grain, outflow_mass, contacts_per_grain and, with the probe, z0 and nu_creep (-1
+/// where not measured): /sampler/series of a checkpoint.
+class DiagnosticSeries : public RunObserver, public Checkpointable {
  public:
   /// `t_total`: the protocol's length, for the reservation (no allocation while it runs).
   /// `bed`: the probe of the bed, if it is watched.
@@ -139,11 +141,17 @@ class DiagnosticSeries : public RunObserver {
   /// The outflow rate over the last (up to) 20 intervals, Q/(d sqrt(gd)), for a gap `W`.
   double q_star(double W) const;
 
+  std::vector<StateArray> state_arrays() override;
+  /// The points back from the columns; throws std::runtime_error when their lengths differ.
+  void restored() override;
+
  private:
   double dt_;
   std::uint64_t every_;
+  std::size_t capacity_;
   std::vector<SeriesPoint> points_;
   std::optional<measure::BedProbe> bed_;
+  std::vector<double> t_, ke_, out_, nc_, z0_, nu_;  // the columns of the state, filled on demand
 };
 
 /// The transient's end. Steady: over the last two windows of steady_window, every watched
@@ -151,8 +159,8 @@ class DiagnosticSeries : public RunObserver {
 /// energy per grain below jam_ke; not steady: the transient's budget is spent. With
 /// protocol.watch_bed the bed's quantities are watched too (steady::bed_quantities). It follows
 /// the phases (on_phase) and reads the series it is given; its state is the time the flow
-/// was found steady (checkpointed as /state/steady_time) and the transient's first step.
-class SteadyStateDetector : public RunObserver {
+/// was found steady and the transient's first step (checkpointed as /sampler/steady).
+class SteadyStateDetector : public RunObserver, public Checkpointable {
  public:
   SteadyStateDetector(const ProtocolSpec& protocol, const DiagnosticSeries& series, double dt);
   /// Watches `q` too (the protocol's quantities are watched from the start).
@@ -172,8 +180,14 @@ class SteadyStateDetector : public RunObserver {
     steady_time_ = steady_time;
     start_step_ = transient_start;
   }
+  /// Its state: steady_time (one value) and the counter transient_start: /sampler/steady.
+  std::vector<StateArray> state_arrays() override;
+  std::vector<StateInt> state_counters() override;
+  void restored() override;
 
  private:
+  std::vector<double> time_state_;
+  std::int64_t start_state_ = 0;
   ProtocolSpec pr_;
   const DiagnosticSeries& series_;
   double dt_;

@@ -24,12 +24,12 @@ struct RunState : EngineState {
   Phase phase = Phase::spinup;
   Status status = Status::running;
   std::uint64_t phase_start_step = 0;
-  std::vector<SeriesPoint> series;
-  double steady_time = -1;   ///< [sqrt(d/g)], -1 while not steady
   std::uint64_t steps_run = 0;
   double wall_s = 0;         ///< wall-clock time spent executing so far [s]
   std::array<std::uint64_t, 4> rng{};  ///< random generator state after building the scene
   ObserverState sampler;     ///< the Run's profile sampler, named "profiles"
+  ObserverState series;      ///< the diagnostic series, named "series" (DiagnosticSeries)
+  ObserverState steady;      ///< the steady-state detector, named "steady"
 };
 
 }  // namespace chute
