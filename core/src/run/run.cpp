@@ -294,11 +294,24 @@ std::uint64_t Run::stretch(std::uint64_t cap, std::uint64_t every) const {
 bool Run::after_steps(std::uint64_t every) {
   const std::uint64_t step = sim_->step_count();
   const std::uint64_t in_phase = step - phase_start_step_;
+  // what the judging observers report at this boundary
+  struct Reports final : RunControl {
+    std::optional<Status> end;
+    std::string why;
+    bool sampling = false;
+    void finish(Status status, std::string reason) override {
+      if (end) return;
+      end = status;
+      why = std::move(reason);
+    }
+    void begin_sampling() override { sampling = true; }
+  } reports;
   if (guard_.due(step)) {
-    if (std::string why = guard_.check(*sim_); !why.empty()) {
-      diagnostic_ = std::move(why);
+    guard_.check(*sim_, reports);
+    if (reports.end) {
+      diagnostic_ = std::move(reports.why);
       record_series();
-      status_ = Status::failed;
+      status_ = *reports.end;
       return false;
     }
   }
@@ -309,13 +322,13 @@ bool Run::after_steps(std::uint64_t every) {
       return false;
     }
     if (phase_ == Phase::transient) {
-      const Status verdict = steady_->decide(*sim_);
-      if (verdict != Status::running && verdict != Status::steady) {
-        status_ = verdict;
+      steady_->decide(*sim_, reports);
+      if (reports.end) {
+        status_ = *reports.end;
         enter(Phase::done);
         return false;
       }
-      if (verdict == Status::steady) enter(Phase::sampling);
+      if (reports.sampling) enter(Phase::sampling);
     }
   }
   if (phase_ == Phase::sampling && in_phase % every == 0) {

@@ -116,13 +116,13 @@ EnergyGuard::EnergyGuard(const Spec& spec, double dt)
     : every_(std::clamp<std::uint64_t>(static_cast<std::uint64_t>(kGuardTime / dt), 1, kGuardMaxSteps)),
       dt_over_tc_(spec.numerics.dt_over_tc) {}
 
-std::string EnergyGuard::check(const Simulation& sim) {
+void EnergyGuard::check(const Simulation& sim, RunControl& run) {
   const double ke = ke_per_mobile_grain(sim);
   const double before = last_ke_;
   last_ke_ = ke;
   const bool blown = !std::isfinite(ke);
   const bool growing = before > 0 && ke > kGuardFloor && ke > kGuardGrowth * before;
-  if (!blown && !growing) return {};
+  if (!blown && !growing) return;
   const Simulation::OverlapStats ov = sim.overlaps();
   char buf[400];
   std::snprintf(buf, sizeof buf,
@@ -135,7 +135,7 @@ std::string EnergyGuard::check(const Simulation& sim) {
     std::snprintf(buf, sizeof buf, " (%.3g -> %.3g mgd per grain)", before, ke);
     why += buf;
   }
-  return why;
+  run.finish(Status::failed, std::move(why));
 }
 
 // ---- diagnostic series ---------------------------------------------------------------
@@ -240,12 +240,16 @@ void SteadyStateDetector::restored() {
   start_step_ = static_cast<std::uint64_t>(start_state_);
 }
 
-Status SteadyStateDetector::decide(const Simulation& sim) {
+void SteadyStateDetector::decide(const Simulation& sim, RunControl& run) {
   const double t_in = sim.time() - start_step_ * dt_;
   const std::size_t points_in = static_cast<std::size_t>((sim.step_count() - start_step_) / series_.every());
   const Status v = steady::verdict(series_.points(), quantities_, per_window_, points_in, t_in, pr_, dt_);
-  if (v == Status::steady) steady_time_ = sim.time();
-  return v;
+  if (v == Status::steady) {
+    steady_time_ = sim.time();
+    run.begin_sampling();
+  } else if (v != Status::running) {
+    run.finish(v);
+  }
 }
 
 }  // namespace chute

@@ -73,6 +73,19 @@ class RunObserver {
   virtual void on_end(Status, const Simulation&) {}
 };
 
+/// What an observer that judges the run reports to it; the Run implements it and acts once
+/// the observer returns (the protocol's own observers, chute/run/run_observers.hpp, report
+/// through it at the boundaries they asked for).
+class RunControl {
+ public:
+  virtual ~RunControl() = default;
+  /// The run ends at this boundary with `status`; `why` is the result's diagnostic. The
+  /// first report of a boundary stands.
+  virtual void finish(Status status, std::string why = {}) = 0;
+  /// The transient is over: the flow is steady and sampling begins.
+  virtual void begin_sampling() = 0;
+};
+
 // ---- observer state ------------------------------------------------------------------
 
 /// A named array of an observer's state, by reference; restoring resizes it to the stored

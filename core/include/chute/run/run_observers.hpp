@@ -106,9 +106,9 @@ class EnergyGuard : public RunObserver {
   EnergyGuard(const Spec& spec, double dt);
   std::uint64_t next_boundary(std::uint64_t step) const override { return step + every_ - step % every_; }
   bool due(std::uint64_t step) const { return step % every_ == 0; }
-  /// Empty, or why the integration is unstable: the cause, the step, the deepest pair and a
-  /// time step to try.
-  std::string check(const Simulation& sim);
+  /// Reports a failed run to `run` when the integration is unstable, saying why: the cause,
+  /// the step, the deepest pair and a time step to try.
+  void check(const Simulation& sim, RunControl& run);
   void rearm() { last_ke_ = -1; }
 
  private:
@@ -168,9 +168,9 @@ class SteadyStateDetector : public RunObserver, public Checkpointable {
   const std::vector<steady::Quantity>& quantities() const { return quantities_; }
 
   void on_phase(Phase p, const Simulation& sim) override;
-  /// At a diagnostic point of the transient: Status::running (go on), steady, jammed or
-  /// not_steady.
-  Status decide(const Simulation& sim);
+  /// At a diagnostic point of the transient: reports to `run` a steady flow (begin_sampling),
+  /// a jammed pile or a spent budget (finish with jammed or not_steady); nothing: go on.
+  void decide(const Simulation& sim, RunControl& run);
   /// The time the flow was found steady [sqrt(d/g)]; -1 while not.
   double steady_time() const { return steady_time_; }
   /// The step at which the transient began.
