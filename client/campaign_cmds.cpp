@@ -111,8 +111,9 @@ bool write_file(const std::filesystem::path& p, const std::string& text) {
 void print_status(const json& v) {
   std::printf("campaign %s (%s): %s\n", v.value("id", "").c_str(), v.value("name", "").c_str(),
               v.value("state", "").c_str());
-  std::printf("members %d (grid %d, adaptive %d), finished %d, progress %.0f%%, eta %s s\n", v.value("members", 0),
-              v.value("grid_members", 0), v.value("adaptive_members", 0), v.value("finished", 0),
+  std::printf("members %d (grid %d, adaptive %d, re-runs %d), finished %d, progress %.0f%%, eta %s s\n",
+              v.value("members", 0), v.value("grid_members", 0), v.value("adaptive_members", 0), v.value("reruns", 0),
+              v.value("finished", 0),
               100 * v.value("progress", 0.0), fmt(v.value("eta_s", json(nullptr)), 3).c_str());
   const json by_status = v.value("members_by_status", json::object());
   for (const auto& [status, jobs] : by_status.items()) {

@@ -367,6 +367,8 @@ json CampaignService::view_locked(const Campaign& c) const {
           {"grid_members", c.planned},
           {"adaptive_members", std::count_if(c.members.begin(), c.members.end(),
                                              [](const CampaignMember& m) { return m.adaptive; })},
+          {"reruns", std::count_if(c.members.begin(), c.members.end(),
+                                   [](const CampaignMember& m) { return !m.rerun_of.empty(); })},
           {"finished", done},
           {"running", workers_busy},
           {"progress", n ? fraction / static_cast<double>(n) : 0.0},

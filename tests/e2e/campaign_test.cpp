@@ -214,6 +214,8 @@ TEST(CampaignDaemon, ReRunsChosenMembersAtOtherNumericsAndComparesThemOutsideThe
   const json done = wait_campaign(c, id, "completed");
   ASSERT_EQ(done["state"], "completed") << done.dump() << d.log();
   EXPECT_EQ(done["members"], 3);
+  EXPECT_EQ(done["reruns"], 1);
+  EXPECT_EQ(done["grid_members"], 2);
 
   // the table marks the re-run; the fits leave it out and compare it with its member
   const json table = get_json(c, base + "/table");
