@@ -252,7 +252,8 @@ TEST(CheckpointCli, RunSummaryPrintsTheResultsWarnings) {
 // Files of schema 1 (before the diagnostic series and the steady detector kept their state
 // under /sampler) are read and continued: resumed by today's chute from a checkpoint of the
 // transient and one of the sampling phase, written by chute at 8ac84c7, the run ends with the
-// result that chute gave uninterrupted, and its new checkpoints are of today's schema.
+// result that chute gave uninterrupted (its scalars; one added since, chi_Txx_gammadot, is
+// left out of the comparison), and its new checkpoints are of today's schema.
 TEST(CheckpointCli, ASchemaOneCheckpointResumesToTheResultOfItsUninterruptedRun) {
   const fs::path data = fs::path(CHUTE_SOURCE_DIR) / "tests/core/data/schema1";
   const nlohmann::json expected = result_without_timing(data / "uninterrupted.result.json");
@@ -265,7 +266,15 @@ TEST(CheckpointCli, ASchemaOneCheckpointResumesToTheResultOfItsUninterruptedRun)
     const fs::path res = dir / "res.json";
     ASSERT_EQ(run_cli({"resume", dir.string(), "-o", res.string(), "--quiet"}, dir / "resume.log"), 0)
         << slurp(dir / "resume.log");
-    EXPECT_EQ(result_without_timing(res), expected) << file;
+    // the same result, but for scalars added since (they are new, not different)
+    nlohmann::json got = result_without_timing(res);
+    std::vector<std::string> added;
+    for (const auto& [name, v] : got["scalars"].items()) {
+      if (!expected["scalars"].contains(name)) added.push_back(name);
+    }
+    for (const std::string& name : added) got["scalars"].erase(name);
+    EXPECT_LE(added.size(), 1u) << "scalars new since the fixture: revisit the fixture";
+    EXPECT_EQ(got, expected) << file;
     const chute::FoundCheckpoint last = chute::find_latest_checkpoint(dir);
     EXPECT_NE(last.path.filename(), file);
     EXPECT_EQ(last.checkpoint.schema, chute::kCheckpointSchema) << file;

@@ -418,3 +418,33 @@ TEST(Fits, CreepFitRecoversDecayLength) {
 }
 
 }  // namespace
+
+// T_xx = c gamma-dot^chi on an exponential velocity profile (the creeping zone's shape): the
+// slope of ln T_xx against ln gamma-dot gives chi back, within its reported error with noise;
+// slabs outside the band, and where gamma-dot or T_xx is not positive, are left out.
+TEST(Fits, TemperatureExponentRecoversChiFromTheProfiles) {
+  std::vector<double> z, vx, txx;
+  std::mt19937_64 rng(5);
+  std::normal_distribution<double> noise(0.0, 0.05);
+  for (double zz = -20; zz <= 10; zz += 1) {
+    z.push_back(zz);
+    vx.push_back(3.0 * std::exp(zz / 2.5));  // gamma-dot = vx / 2.5
+    const double g = vx.back() / 2.5;
+    txx.push_back(0.7 * std::pow(g, 1.5) * std::exp(noise(rng)));
+  }
+  const chute::analysis::Scalar chi = chute::analysis::fit_temperature_exponent(z, vx, txx, -17, 0);
+  ASSERT_TRUE(chi.ok()) << chi.reason;
+  EXPECT_NEAR(chi.value, 1.5, 3 * chi.uncertainty);
+  EXPECT_GT(chi.uncertainty, 0.0);
+  EXPECT_LT(chi.uncertainty, 0.05);
+  // the band matters: above z = 0 the temperature follows another law, which is not fitted
+  for (std::size_t k = 0; k < z.size(); ++k) {
+    if (z[k] > 0.5) txx[k] = 1e3;
+  }
+  EXPECT_NEAR(chute::analysis::fit_temperature_exponent(z, vx, txx, -17, 0).value, chi.value, 1e-12);
+  // negative strain rates and empty temperatures are skipped; too few slabs say why
+  std::vector<double> flat(z.size(), 1.0);
+  const chute::analysis::Scalar none = chute::analysis::fit_temperature_exponent(z, flat, txx, -17, 0);
+  EXPECT_FALSE(none.ok());
+  EXPECT_FALSE(none.reason.empty());
+}

@@ -113,8 +113,8 @@ constexpr std::uint64_t kEngineSteps = 4000;
 
 // Committed values (see the header for when and how to change them).
 const Golden kGolden[] = {
-    {1, "abe0efcfc7b0de50", "ee05591d24372918", "9d1583f795b06d8c"},
-    {2, "74f072ad13a36f0d", "888ca6f1b0817e7b", "7b8d79ec61ebb2e7"},
+    {1, "abe0efcfc7b0de50", "ee05591d24372918", "d0d1b0c3099d20d4"},
+    {2, "74f072ad13a36f0d", "888ca6f1b0817e7b", "efafff342a474787"},
 };
 
 }  // namespace

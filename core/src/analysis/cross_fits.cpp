@@ -563,6 +563,9 @@ std::vector<CrossFit> cross_fits(const std::vector<MemberRecord>& members, const
                              "kappa", "kappa", 0.4, "section 4.4 (flux densities): kappa about 0.4, consistent with fig. 10b", o.theta_c));
   out.push_back(fit_constant(members, "h_over_lambda", "h = s lambda: the creep decay length lambda proportional to h",
                              "h_over_lambda", "s", 6.0, "section 4.3 and fig. 11c: slope about 6, in both regimes", -90.0));
+  out.push_back(fit_constant(members, "chi_Txx_gammadot", "T_xx ~ gamma-dot^chi over each member's depth (fig. 15)",
+                             "chi_Txx_gammadot", "chi", 1.5,
+                             "section 4.6 and fig. 15: about 1.5 over the whole curve, independent of theta and W", -90.0));
   out.push_back(theta_1_of_W(members));
   return out;
 }

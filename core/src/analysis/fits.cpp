@@ -87,6 +87,48 @@ double cosh_shape(double eta, double q) {
 
 }  // namespace
 
+Scalar fit_temperature_exponent(const std::vector<double>& z, const std::vector<double>& vx,
+                                const std::vector<double>& Txx, double z_lo, double z_hi) {
+  Scalar out;
+  out.unit = "1";
+  std::vector<double> x, y;
+  for (std::size_t k = 1; k + 1 < z.size() && k + 1 < vx.size() && k < Txx.size(); ++k) {
+    if (z[k] < z_lo || z[k] > z_hi) continue;
+    const double g = (vx[k + 1] - vx[k - 1]) / (z[k + 1] - z[k - 1]);
+    if (!(g > 0) || !(Txx[k] > 0) || !std::isfinite(g) || !std::isfinite(Txx[k])) continue;
+    x.push_back(std::log(g));
+    y.push_back(std::log(Txx[k]));
+  }
+  const std::size_t n = x.size();
+  if (n < 4) {
+    out.reason = "fewer than 4 slabs with a positive strain rate and temperature in the band";
+    return out;
+  }
+  double mx = 0, my = 0;
+  for (std::size_t i = 0; i < n; ++i) {
+    mx += x[i] / n;
+    my += y[i] / n;
+  }
+  double sxx = 0, sxy = 0;
+  for (std::size_t i = 0; i < n; ++i) {
+    sxx += (x[i] - mx) * (x[i] - mx);
+    sxy += (x[i] - mx) * (y[i] - my);
+  }
+  if (!(sxx > 0)) {
+    out.reason = "the strain rate is the same in every slab of the band";
+    return out;
+  }
+  const double slope = sxy / sxx;
+  double rss = 0;
+  for (std::size_t i = 0; i < n; ++i) {
+    const double r = y[i] - my - slope * (x[i] - mx);
+    rss += r * r;
+  }
+  out.value = slope;
+  out.uncertainty = std::sqrt(rss / static_cast<double>(n - 2) / sxx);
+  return out;
+}
+
 double block_standard_error(const std::vector<double>& a) {
   double s = 0;
   int n = 0;

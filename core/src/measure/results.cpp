@@ -364,6 +364,16 @@ json profiles_json_value(const ProfileSampler& sampler, const Spec& spec, bool p
     sc["Txx_over_Tyy_flow_slab"] = t_ratio(d.Txx_slab, d.Tyy_slab, z0 - 0.5 * l, z0 + 0.5 * l, "flowing zone");
     sc["Txx_over_Tyy_creep_slab"] = t_ratio(d.Txx_slab, d.Tyy_slab, base_top, z0 - l, "creeping zone");
     sc["Txx_over_Tyy_surface_slab"] = t_ratio(d.Txx_slab, d.Tyy_slab, z0 + 0.5 * l, z0 + l, "dilute zone");
+    // T_xx ~ gamma-dot^chi (fig. 15) from 3 d above the floor to the top of the flowing zone
+    // (z0 + l/2): the whole curve but the gaseous zone, the paper's ~1.5
+    an::Scalar chi;
+    chi.unit = "1";
+    if (fs.tanh.ok && have) {
+      chi = an::fit_temperature_exponent(d.z, d.vx, d.Txx_slab, base_top, z0 + 0.5 * l);
+    } else {
+      chi.reason = have ? "volume-fraction fit failed: " + fs.tanh.reason : none;
+    }
+    sc["chi_Txx_gammadot"] = scalar_json(chi);
   }
   {
     json rg;

@@ -198,6 +198,15 @@ struct WallLayer {
 /// points nearest y = 0), measured from the wall plane; the mean over the two walls.
 WallLayer fit_wall_layer(const std::vector<double>& y, const std::vector<double>& nu, double W);
 
+/// The exponent chi of T_xx ~ gamma-dot^chi (the paper's fig. 15) over the slabs with
+/// z_lo <= z <= z_hi: gamma-dot = dv_x/dz by central differences, then the least-squares
+/// slope of ln T_xx against ln gamma-dot over the slabs where both are positive and finite.
+/// The uncertainty is the slope's standard error from the scatter about the line (the
+/// temperatures are accumulated over the whole period only, so there is no block estimate);
+/// fewer than 4 usable slabs give NaN with the reason.
+Scalar fit_temperature_exponent(const std::vector<double>& z, const std::vector<double>& vx,
+                                const std::vector<double>& Txx, double z_lo, double z_hi);
+
 /// v at height zq by linear interpolation between the finite entries around it (NaN outside).
 double interpolate(const std::vector<double>& z, const std::vector<double>& v, double zq);
 
