@@ -119,3 +119,24 @@ TEST(Outcome, UnstableIntegrationFailsWithinAFewSteps) {
   EXPECT_NE(why.find("grains"), std::string::npos) << why;
   EXPECT_NE(why.find("numerics.dt_over_tc"), std::string::npos) << why;
 }
+
+// The auto numerics were checked at 45 to 60 deg and found off at 35 (docs/speed-accuracy.md):
+// a run on them below 45 deg says so in its warnings; one above, or one whose stiffness the
+// spec sets (explicit values win over the model), does not.
+TEST(Outcome, AutoNumericsBelowTheAnglesTheyWereCheckedAtWarn) {
+  const auto warned = [](double theta, const char* material) {
+    Spec spec = parse_spec(std::string(R"({"geometry": {"W": 3, "N": 600}, "material": )") + material +
+                           R"(, "protocol": {"theta": )" + std::to_string(theta) +
+                           R"(, "t_start": 0.5, "t_transient_max": 2, "t_sample": 0.5, "steady_window": 0.5},
+                               "numerics": {"model": "auto", "threads": 1, "max_steps": 200}})");
+    chute::Run run(spec);
+    run.execute();
+    for (const std::string& w : run.warnings()) {
+      if (w.find("numerics.model auto") != std::string::npos) return true;
+    }
+    return false;
+  };
+  EXPECT_TRUE(warned(35, "{}"));
+  EXPECT_FALSE(warned(50, "{}"));
+  EXPECT_FALSE(warned(35, R"({"kn": 2e5})"));
+}

@@ -54,6 +54,7 @@ std::optional<Status> status_from(std::string_view name) {
 namespace {
 constexpr double kUnstableOverlap = 0.5;  ///< deepest grain–grain overlap a run may reach [d]
 constexpr double kSoftOverlap = 0.01;     ///< mean overlap above which volume fractions are biased [d]
+constexpr double kAutoLowestMeasuredTheta = 45.0;  ///< lowest angle the auto numerics were checked at [deg]
 }  // namespace
 
 Run::Run(Spec spec)
@@ -236,6 +237,18 @@ std::vector<std::string> Run::warnings_for(const Simulation::OverlapStats& ov) c
   }
   if (std::string drift = sampling_drift(); !drift.empty()) out.push_back(std::move(drift));
   if (std::string drift = sampling_bed_drift(); !drift.empty()) out.push_back(std::move(drift));
+  // the auto model's accuracy is measured at 45 to 60 deg; below, it was found off
+  // (docs/speed-accuracy.md, "Where the auto model fails")
+  if (spec_.numerics.model == "auto" && spec_.protocol.theta < kAutoLowestMeasuredTheta &&
+      spec_.material.kn == auto_numerics(spec_.numerics.tolerance).kn) {
+    char w[400];
+    std::snprintf(w, sizeof w,
+                  "numerics.model auto chose k_n = %.3g; its accuracy is measured at 45 to 60 deg only, and at W = 5, "
+                  "35 deg it gave Q* 23 %% and V_max 33 %% above the paper's stiffness (docs/speed-accuracy.md): "
+                  "re-run this angle with material.kn = 5.6e6 before trusting Q*, V_max and l here",
+                  spec_.material.kn);
+    out.push_back(w);
+  }
   return out;
 }
 
