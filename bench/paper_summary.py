@@ -61,6 +61,20 @@ def main():
         print(f"| {fmt(w)} | {sum(c.values())} | " + ", ".join(f"{k} {v}" for k, v in sorted(c.items())) + " |")
     print()
 
+    # the phase diagram as a grid: theta down, W across
+    mark = {"completed": "steady", "jammed": "jammed", "not_steady": "intermittent"}
+    cells = {}
+    for r in rows:
+        if r.get("rerun_of"):
+            continue
+        cells[(r["theta"], r["W"])] = mark.get(r["status"], r["status"])
+    widths = sorted({w for _, w in cells})
+    print("| theta \\ W/d | " + " | ".join(fmt(w) for w in widths) + " |")
+    print("|---|" + "---|" * len(widths))
+    for theta in sorted({t for t, _ in cells}):
+        print(f"| {fmt(theta, 4)} | " + " | ".join(cells.get((theta, w), "") for w in widths) + " |")
+    print()
+
     # CPU time from the committed results
     cpu = collections.defaultdict(float)
     n = collections.Counter()
