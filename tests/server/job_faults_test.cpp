@@ -340,6 +340,10 @@ TEST(JobFaults, AnUnwritableJobDirectoryIsRetriedThenLeavesTheJobResumable) {
 // Item: a failure of the run itself (here a spec that cannot run: its directory holds
 // another spec's checkpoints) is not retried, and a job whose directory breaks while it
 // runs is suspended and continues from its checkpoint once the directory works again.
+// The run itself goes on while its checkpoints fail (health says degraded); it is
+// suspended when it reaches its end and cannot write its result. How long that takes
+// depends on the build (a sanitizer build runs many times slower), so the test waits for
+// the suspension itself before it mends the directory.
 TEST(JobFaults, ADirectoryThatBreaksWhileTheJobRunsSuspendsItAndItContinuesLater) {
   ServiceOnDisk on_disk([](ServiceOptions& o) {
     o.infra_retries = 1000;
@@ -355,8 +359,18 @@ TEST(JobFaults, ADirectoryThatBreaksWhileTheJobRunsSuspendsItAndItContinuesLater
   testing::internal::CaptureStderr();
   BrokenDirectory broken(jd, dir.path() / "away");
   ASSERT_TRUE(wait_for([&] { return svc.health().degraded; }));
+  if (!wait_for([&] { return count(store, id, ev::kSuspended) >= 1; }, 120)) {
+    const std::string log = testing::internal::GetCapturedStderr();
+    broken.mend();
+    FAIL() << "no suspended event while the directory was broken; job " << to_string(status_of(svc, id)) << "\n"
+           << log;
+  }
+  // retried with the directory still broken (a retry every 0.2 s): never failed for it
+  const std::int64_t events = store.stream_version(id);
+  ASSERT_TRUE(wait_for([&] { return svc.get(id)->job.status == JobStatus::queued; }));
   std::this_thread::sleep_for(std::chrono::milliseconds(500));
   EXPECT_NE(status_of(svc, id), JobStatus::failed);
+  EXPECT_EQ(store.stream_version(id), events) << "a retry that cannot open the directory stores nothing";
   broken.mend();
   const bool ended = wait_for([&] { return is_final(status_of(svc, id)); }, 120);
   const std::string log = testing::internal::GetCapturedStderr();
