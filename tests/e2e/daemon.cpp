@@ -9,6 +9,8 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <gtest/gtest.h>
+
 #include <chrono>
 #include <fstream>
 #include <regex>
@@ -72,6 +74,20 @@ std::optional<int> reap(pid_t pid, double timeout_s) {
   }
 }
 
+// The first sanitizer report in a child's output, with what follows it (a stack), or "".
+// A sanitizer build's child may print one and go on (a leak at exit, a killed process):
+// the test that started it fails on it whatever the exit code.
+std::string sanitizer_report(const std::string& text) {
+  std::size_t at = std::string::npos;
+  for (const char* mark : {"ERROR: AddressSanitizer", "ERROR: LeakSanitizer", "WARNING: ThreadSanitizer",
+                           ": runtime error: "}) {
+    at = std::min(at, text.find(mark));
+  }
+  if (at == std::string::npos) return "";
+  const std::size_t line = text.rfind('\n', at);
+  return text.substr(line == std::string::npos ? 0 : line + 1, 6000);
+}
+
 }  // namespace
 
 Finished run_program(const std::string& program, const std::vector<std::string>& args, double timeout_s) {
@@ -88,6 +104,9 @@ Finished run_program(const std::string& program, const std::vector<std::string>&
   Finished f{code.value_or(-SIGKILL), slurp(out), slurp(err)};
   std::filesystem::remove(out);
   std::filesystem::remove(err);
+  if (const std::string report = sanitizer_report(f.err); !report.empty()) {
+    ADD_FAILURE() << program << ": sanitizer report:\n" << report;
+  }
   return f;
 }
 
@@ -138,6 +157,11 @@ int Daemon::stop(int sig, double timeout_s) {
     code = reap(pid_, 10);
   }
   pid_ = -1;
+  const std::string text = log();
+  if (const std::string report = sanitizer_report(text.substr(std::min(scanned_, text.size()))); !report.empty()) {
+    ADD_FAILURE() << "chuted: sanitizer report:\n" << report;
+  }
+  scanned_ = text.size();
   return code.value_or(-SIGKILL);
 }
 

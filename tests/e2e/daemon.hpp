@@ -20,7 +20,8 @@ struct Finished {
   std::string err;
 };
 
-/// Runs `program args...` to its end (at most `timeout_s`, then SIGKILL) and captures its output.
+/// Runs `program args...` to its end (at most `timeout_s`, then SIGKILL) and captures its output;
+/// a sanitizer report on its stderr fails the test.
 Finished run_program(const std::string& program, const std::vector<std::string>& args, double timeout_s = 60);
 
 /// chuted on data_dir, started: the constructor returns once it listens (on a free port) and
@@ -34,7 +35,8 @@ class Daemon {
 
   /// Starts chuted again after stop() and waits until it listens; throws with its log if it does not.
   void start();
-  /// Sends `sig` and waits for the exit; returns the exit code (-N for a signal).
+  /// Sends `sig` and waits for the exit; returns the exit code (-N for a signal). A sanitizer
+  /// report in the log since the last stop() fails the test.
   int stop(int sig = SIGTERM, double timeout_s = 30);
   /// SIGKILL, as a crash.
   void kill9() { stop(SIGKILL); }
@@ -52,6 +54,7 @@ class Daemon {
   std::filesystem::path log_file_;
   pid_t pid_ = -1;
   int port_ = 0;
+  std::size_t scanned_ = 0;  ///< how much of the log stop() has searched for sanitizer reports
 };
 
 /// A Daemon on a fresh temporary folder of its own (the data directory is folder()/data), removed
