@@ -90,24 +90,43 @@ std::string sanitizer_report(const std::string& text) {
 
 }  // namespace
 
-Finished run_program(const std::string& program, const std::vector<std::string>& args, double timeout_s) {
+Program::Program(std::string program, const std::vector<std::string>& args) : program_(std::move(program)) {
   char tmpl[] = "/tmp/chute-e2e-out-XXXXXX";
   const int fd = mkstemp(tmpl);
   close(fd);
-  const std::filesystem::path out = tmpl, err = std::string(tmpl) + ".err";
-  const pid_t pid = spawn(program, args, out, err);
-  std::optional<int> code = reap(pid, timeout_s);
-  if (!code) {
-    kill(pid, SIGKILL);
-    code = reap(pid, 10);
+  out_ = tmpl;
+  err_ = std::string(tmpl) + ".err";
+  pid_ = spawn(program_, args, out_, err_);
+}
+
+Program::~Program() {
+  if (pid_ > 0) {
+    kill(pid_, SIGKILL);
+    reap(pid_, 10);
   }
-  Finished f{code.value_or(-SIGKILL), slurp(out), slurp(err)};
-  std::filesystem::remove(out);
-  std::filesystem::remove(err);
+  std::error_code ec;
+  std::filesystem::remove(out_, ec);
+  std::filesystem::remove(err_, ec);
+}
+
+std::string Program::err() const { return slurp(err_); }
+
+Finished Program::wait(double timeout_s) {
+  std::optional<int> code = reap(pid_, timeout_s);
+  if (!code) {
+    kill(pid_, SIGKILL);
+    code = reap(pid_, 10);
+  }
+  pid_ = -1;
+  Finished f{code.value_or(-SIGKILL), slurp(out_), slurp(err_)};
   if (const std::string report = sanitizer_report(f.err); !report.empty()) {
-    ADD_FAILURE() << program << ": sanitizer report:\n" << report;
+    ADD_FAILURE() << program_ << ": sanitizer report:\n" << report;
   }
   return f;
+}
+
+Finished run_program(const std::string& program, const std::vector<std::string>& args, double timeout_s) {
+  return Program(program, args).wait(timeout_s);
 }
 
 Daemon::Daemon(std::filesystem::path data_dir, std::vector<std::string> extra_args)

@@ -20,6 +20,27 @@ struct Finished {
   std::string err;
 };
 
+/// `program args...` started in the background, its output captured; SIGKILLed at
+/// destruction if still running.
+class Program {
+ public:
+  Program(std::string program, const std::vector<std::string>& args);
+  ~Program();
+  Program(const Program&) = delete;
+  Program& operator=(const Program&) = delete;
+
+  /// Its stderr so far.
+  std::string err() const;
+  /// Waits for its end (at most `timeout_s`, then SIGKILL); a sanitizer report on its stderr
+  /// fails the test.
+  Finished wait(double timeout_s = 60);
+
+ private:
+  std::string program_;
+  std::filesystem::path out_, err_;
+  pid_t pid_ = -1;
+};
+
 /// Runs `program args...` to its end (at most `timeout_s`, then SIGKILL) and captures its output;
 /// a sanitizer report on its stderr fails the test.
 Finished run_program(const std::string& program, const std::vector<std::string>& args, double timeout_s = 60);

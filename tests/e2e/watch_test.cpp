@@ -3,7 +3,6 @@
 #include <gtest/gtest.h>
 
 #include <chrono>
-#include <thread>
 
 #include "e2e/daemon.hpp"
 
@@ -16,15 +15,14 @@ TEST(Watch, FollowsTheLiveEventsAndEndsWhenTheJobEndsNotAtTheNextPoll) {
   // the one worker is busy, so the watched job is still queued when watch begins
   const std::string blocker = chute::e2e::post_json(c, "/v1/jobs", chute::e2e::endless_spec(30), 201)["id"];
   const std::string id = chute::e2e::post_json(c, "/v1/jobs", chute::e2e::steady_spec(31), 201)["id"];
-  chute::e2e::Finished w;
-  std::thread watcher([&] {
-    // polling every 60 s would see the end only after a minute; the job takes a few seconds
-    w = chute::e2e::run_program(CHUTE_BIN, {"watch", id, "--interval", "60", "--server", d.url()}, 120);
-  });
-  std::this_thread::sleep_for(std::chrono::milliseconds(300));
+  // polling every 60 s would see the end only after a minute; the job takes a few seconds
+  chute::e2e::Program watcher(CHUTE_BIN, {"watch", id, "--interval", "60", "--server", d.url()});
+  // the blocker runs until watch has shown the job queued, however long watch takes to start
+  ASSERT_TRUE(wait_for([&] { return watcher.err().find(id + ": queued") != std::string::npos; }, 60))
+      << watcher.err();
   const auto t0 = std::chrono::steady_clock::now();
   chute::e2e::post_json(c, "/v1/jobs/" + blocker + "/cancel", "", 202);
-  watcher.join();
+  const chute::e2e::Finished w = watcher.wait(120);
   const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   ASSERT_EQ(w.exit_code, 0) << w.err;
   EXPECT_LT(wall, 45.0) << w.err;
