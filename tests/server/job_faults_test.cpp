@@ -98,7 +98,8 @@ std::size_t count(EventStore& store, const std::string& id, const std::string& t
 JobStatus status_of(JobService& s, const std::string& id) { return s.get(id)->job.status; }
 
 // A job service on a fresh data folder, with its event store there, one worker and fast
-// retries (options changed by `tune` first), started.
+// retries (options changed by `tune` first), started. Tests name its parts with
+// references, not a structured binding: clang 14 cannot capture one in a lambda.
 struct ServiceOnDisk {
   chute::test::TempDir dir;
   SqliteEventStore store;
@@ -350,7 +351,9 @@ TEST(JobFaults, ADirectoryThatBreaksWhileTheJobRunsSuspendsItAndItContinuesLater
     o.retry_backoff_s = 0.2;
     o.retry_backoff_max_s = 0.2;
   });
-  auto& [dir, store, svc] = on_disk;
+  auto& dir = on_disk.dir;
+  auto& store = on_disk.store;
+  auto& svc = on_disk.svc;
   chute::Spec spec = tiny(6, 6000);
   spec.checkpoint.every_t = 0.3;
   const std::string id = svc.submit(spec, 0).job.job.id;
@@ -386,7 +389,9 @@ TEST(JobFaults, ADirectoryThatBreaksWhileTheJobRunsSuspendsItAndItContinuesLater
 // Item: cancelling while the job's directory cannot be written ends cancelled, not failed.
 TEST(JobFaults, CancellingWhileTheDirectoryIsUnwritableEndsCancelled) {
   ServiceOnDisk on_disk;
-  auto& [dir, store, svc] = on_disk;
+  auto& dir = on_disk.dir;
+  auto& store = on_disk.store;
+  auto& svc = on_disk.svc;
   chute::Spec spec = endless(7);
   spec.checkpoint.every_t = 0.3;
   const std::string id = svc.submit(spec, 0).job.job.id;
@@ -412,7 +417,9 @@ TEST(JobFaults, CancellingWhileTheDirectoryIsUnwritableEndsCancelled) {
 // directory, once each, and every set-aside file keeps its own name.
 TEST(JobFaults, AfterRejectedCheckpointsTheListMatchesTheDirectoryAndSetAsideFilesAreKept) {
   ServiceOnDisk on_disk;
-  auto& [dir, store, svc] = on_disk;
+  auto& dir = on_disk.dir;
+  auto& store = on_disk.store;
+  auto& svc = on_disk.svc;
   chute::Spec spec = endless(8);
   spec.checkpoint.every_t = 0.5;  // about 600 steps between checkpoints
   spec.checkpoint.keep = 3;
