@@ -21,7 +21,9 @@ target_include_directories(chute_sync_cost PRIVATE ${PROJECT_SOURCE_DIR}/core/sr
 add_executable(chute_soak soak.cpp ${PROJECT_SOURCE_DIR}/tests/e2e/daemon.cpp)
 target_include_directories(chute_soak PRIVATE ${PROJECT_SOURCE_DIR}/tests)
 target_link_libraries(chute_soak PRIVATE httplib::httplib nlohmann_json::nlohmann_json Threads::Threads)
-target_compile_definitions(chute_soak PRIVATE CHUTED_BIN="$<TARGET_FILE:chuted>" CHUTE_BIN="$<TARGET_FILE:chute>")
+# the e2e harness prints a child's sanitizer report where it has no test to fail
+target_compile_definitions(chute_soak PRIVATE CHUTED_BIN="$<TARGET_FILE:chuted>" CHUTE_BIN="$<TARGET_FILE:chute>"
+                           CHUTE_E2E_WITHOUT_GTEST)
 add_dependencies(chute_soak chuted chute)
 
 # chute_rebuild: the cost of one neighbour-list build on a checkpoint's grains.

@@ -9,9 +9,12 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#ifndef CHUTE_E2E_WITHOUT_GTEST
 #include <gtest/gtest.h>
+#endif
 
 #include <chrono>
+#include <cstdio>
 #include <fstream>
 #include <regex>
 #include <sstream>
@@ -88,6 +91,18 @@ std::string sanitizer_report(const std::string& text) {
   return text.substr(line == std::string::npos ? 0 : line + 1, 6000);
 }
 
+// Fails the running test with the report of `who`; a program without tests (the soak,
+// built with CHUTE_E2E_WITHOUT_GTEST) prints it.
+void fail_on_report(const std::string& who, const std::string& text) {
+  const std::string report = sanitizer_report(text);
+  if (report.empty()) return;
+#ifdef CHUTE_E2E_WITHOUT_GTEST
+  std::fprintf(stderr, "%s: sanitizer report:\n%s\n", who.c_str(), report.c_str());
+#else
+  ADD_FAILURE() << who << ": sanitizer report:\n" << report;
+#endif
+}
+
 }  // namespace
 
 Program::Program(std::string program, const std::vector<std::string>& args) : program_(std::move(program)) {
@@ -119,9 +134,7 @@ Finished Program::wait(double timeout_s) {
   }
   pid_ = -1;
   Finished f{code.value_or(-SIGKILL), slurp(out_), slurp(err_)};
-  if (const std::string report = sanitizer_report(f.err); !report.empty()) {
-    ADD_FAILURE() << program_ << ": sanitizer report:\n" << report;
-  }
+  fail_on_report(program_, f.err);
   return f;
 }
 
@@ -177,9 +190,7 @@ int Daemon::stop(int sig, double timeout_s) {
   }
   pid_ = -1;
   const std::string text = log();
-  if (const std::string report = sanitizer_report(text.substr(std::min(scanned_, text.size()))); !report.empty()) {
-    ADD_FAILURE() << "chuted: sanitizer report:\n" << report;
-  }
+  fail_on_report("chuted", text.substr(std::min(scanned_, text.size())));
   scanned_ = text.size();
   return code.value_or(-SIGKILL);
 }
