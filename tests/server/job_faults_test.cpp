@@ -390,7 +390,6 @@ TEST(JobFaults, ADirectoryThatBreaksWhileTheJobRunsSuspendsItAndItContinuesLater
 TEST(JobFaults, CancellingWhileTheDirectoryIsUnwritableEndsCancelled) {
   ServiceOnDisk on_disk;
   auto& dir = on_disk.dir;
-  auto& store = on_disk.store;
   auto& svc = on_disk.svc;
   chute::Spec spec = endless(7);
   spec.checkpoint.every_t = 0.3;
@@ -418,7 +417,6 @@ TEST(JobFaults, CancellingWhileTheDirectoryIsUnwritableEndsCancelled) {
 TEST(JobFaults, AfterRejectedCheckpointsTheListMatchesTheDirectoryAndSetAsideFilesAreKept) {
   ServiceOnDisk on_disk;
   auto& dir = on_disk.dir;
-  auto& store = on_disk.store;
   auto& svc = on_disk.svc;
   chute::Spec spec = endless(8);
   spec.checkpoint.every_t = 0.5;  // about 600 steps between checkpoints
