@@ -9,7 +9,12 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#ifndef CHUTE_E2E_WITHOUT_GTEST
+#include <gtest/gtest.h>
+#endif
+
 #include <chrono>
+#include <cstdio>
 #include <fstream>
 #include <regex>
 #include <sstream>
@@ -72,23 +77,69 @@ std::optional<int> reap(pid_t pid, double timeout_s) {
   }
 }
 
+// The first sanitizer report in a child's output, with what follows it (a stack), or "".
+// A sanitizer build's child may print one and go on (a leak at exit, a killed process):
+// the test that started it fails on it whatever the exit code.
+std::string sanitizer_report(const std::string& text) {
+  std::size_t at = std::string::npos;
+  for (const char* mark : {"ERROR: AddressSanitizer", "ERROR: LeakSanitizer", "WARNING: ThreadSanitizer",
+                           ": runtime error: "}) {
+    at = std::min(at, text.find(mark));
+  }
+  if (at == std::string::npos) return "";
+  const std::size_t line = text.rfind('\n', at);
+  return text.substr(line == std::string::npos ? 0 : line + 1, 6000);
+}
+
+// Fails the running test with the report of `who`; a program without tests (the soak,
+// built with CHUTE_E2E_WITHOUT_GTEST) prints it.
+void fail_on_report(const std::string& who, const std::string& text) {
+  const std::string report = sanitizer_report(text);
+  if (report.empty()) return;
+#ifdef CHUTE_E2E_WITHOUT_GTEST
+  std::fprintf(stderr, "%s: sanitizer report:\n%s\n", who.c_str(), report.c_str());
+#else
+  ADD_FAILURE() << who << ": sanitizer report:\n" << report;
+#endif
+}
+
 }  // namespace
 
-Finished run_program(const std::string& program, const std::vector<std::string>& args, double timeout_s) {
+Program::Program(std::string program, const std::vector<std::string>& args) : program_(std::move(program)) {
   char tmpl[] = "/tmp/chute-e2e-out-XXXXXX";
   const int fd = mkstemp(tmpl);
   close(fd);
-  const std::filesystem::path out = tmpl, err = std::string(tmpl) + ".err";
-  const pid_t pid = spawn(program, args, out, err);
-  std::optional<int> code = reap(pid, timeout_s);
-  if (!code) {
-    kill(pid, SIGKILL);
-    code = reap(pid, 10);
+  out_ = tmpl;
+  err_ = std::string(tmpl) + ".err";
+  pid_ = spawn(program_, args, out_, err_);
+}
+
+Program::~Program() {
+  if (pid_ > 0) {
+    kill(pid_, SIGKILL);
+    reap(pid_, 10);
   }
-  Finished f{code.value_or(-SIGKILL), slurp(out), slurp(err)};
-  std::filesystem::remove(out);
-  std::filesystem::remove(err);
+  std::error_code ec;
+  std::filesystem::remove(out_, ec);
+  std::filesystem::remove(err_, ec);
+}
+
+std::string Program::err() const { return slurp(err_); }
+
+Finished Program::wait(double timeout_s) {
+  std::optional<int> code = reap(pid_, timeout_s);
+  if (!code) {
+    kill(pid_, SIGKILL);
+    code = reap(pid_, 10);
+  }
+  pid_ = -1;
+  Finished f{code.value_or(-SIGKILL), slurp(out_), slurp(err_)};
+  fail_on_report(program_, f.err);
   return f;
+}
+
+Finished run_program(const std::string& program, const std::vector<std::string>& args, double timeout_s) {
+  return Program(program, args).wait(timeout_s);
 }
 
 Daemon::Daemon(std::filesystem::path data_dir, std::vector<std::string> extra_args)
@@ -138,6 +189,9 @@ int Daemon::stop(int sig, double timeout_s) {
     code = reap(pid_, 10);
   }
   pid_ = -1;
+  const std::string text = log();
+  fail_on_report("chuted", text.substr(std::min(scanned_, text.size())));
+  scanned_ = text.size();
   return code.value_or(-SIGKILL);
 }
 

@@ -98,7 +98,8 @@ std::size_t count(EventStore& store, const std::string& id, const std::string& t
 JobStatus status_of(JobService& s, const std::string& id) { return s.get(id)->job.status; }
 
 // A job service on a fresh data folder, with its event store there, one worker and fast
-// retries (options changed by `tune` first), started.
+// retries (options changed by `tune` first), started. Tests name its parts with
+// references, not a structured binding: clang 14 cannot capture one in a lambda.
 struct ServiceOnDisk {
   chute::test::TempDir dir;
   SqliteEventStore store;
@@ -340,13 +341,19 @@ TEST(JobFaults, AnUnwritableJobDirectoryIsRetriedThenLeavesTheJobResumable) {
 // Item: a failure of the run itself (here a spec that cannot run: its directory holds
 // another spec's checkpoints) is not retried, and a job whose directory breaks while it
 // runs is suspended and continues from its checkpoint once the directory works again.
+// The run itself goes on while its checkpoints fail (health says degraded); it is
+// suspended when it reaches its end and cannot write its result. How long that takes
+// depends on the build (a sanitizer build runs many times slower), so the test waits for
+// the suspension itself before it mends the directory.
 TEST(JobFaults, ADirectoryThatBreaksWhileTheJobRunsSuspendsItAndItContinuesLater) {
   ServiceOnDisk on_disk([](ServiceOptions& o) {
     o.infra_retries = 1000;
     o.retry_backoff_s = 0.2;
     o.retry_backoff_max_s = 0.2;
   });
-  auto& [dir, store, svc] = on_disk;
+  auto& dir = on_disk.dir;
+  auto& store = on_disk.store;
+  auto& svc = on_disk.svc;
   chute::Spec spec = tiny(6, 6000);
   spec.checkpoint.every_t = 0.3;
   const std::string id = svc.submit(spec, 0).job.job.id;
@@ -355,8 +362,18 @@ TEST(JobFaults, ADirectoryThatBreaksWhileTheJobRunsSuspendsItAndItContinuesLater
   testing::internal::CaptureStderr();
   BrokenDirectory broken(jd, dir.path() / "away");
   ASSERT_TRUE(wait_for([&] { return svc.health().degraded; }));
+  if (!wait_for([&] { return count(store, id, ev::kSuspended) >= 1; }, 120)) {
+    const std::string log = testing::internal::GetCapturedStderr();
+    broken.mend();
+    FAIL() << "no suspended event while the directory was broken; job " << to_string(status_of(svc, id)) << "\n"
+           << log;
+  }
+  // retried with the directory still broken (a retry every 0.2 s): never failed for it
+  const std::int64_t events = store.stream_version(id);
+  ASSERT_TRUE(wait_for([&] { return svc.get(id)->job.status == JobStatus::queued; }));
   std::this_thread::sleep_for(std::chrono::milliseconds(500));
   EXPECT_NE(status_of(svc, id), JobStatus::failed);
+  EXPECT_EQ(store.stream_version(id), events) << "a retry that cannot open the directory stores nothing";
   broken.mend();
   const bool ended = wait_for([&] { return is_final(status_of(svc, id)); }, 120);
   const std::string log = testing::internal::GetCapturedStderr();
@@ -372,7 +389,8 @@ TEST(JobFaults, ADirectoryThatBreaksWhileTheJobRunsSuspendsItAndItContinuesLater
 // Item: cancelling while the job's directory cannot be written ends cancelled, not failed.
 TEST(JobFaults, CancellingWhileTheDirectoryIsUnwritableEndsCancelled) {
   ServiceOnDisk on_disk;
-  auto& [dir, store, svc] = on_disk;
+  auto& dir = on_disk.dir;
+  auto& svc = on_disk.svc;
   chute::Spec spec = endless(7);
   spec.checkpoint.every_t = 0.3;
   const std::string id = svc.submit(spec, 0).job.job.id;
@@ -398,7 +416,8 @@ TEST(JobFaults, CancellingWhileTheDirectoryIsUnwritableEndsCancelled) {
 // directory, once each, and every set-aside file keeps its own name.
 TEST(JobFaults, AfterRejectedCheckpointsTheListMatchesTheDirectoryAndSetAsideFilesAreKept) {
   ServiceOnDisk on_disk;
-  auto& [dir, store, svc] = on_disk;
+  auto& dir = on_disk.dir;
+  auto& svc = on_disk.svc;
   chute::Spec spec = endless(8);
   spec.checkpoint.every_t = 0.5;  // about 600 steps between checkpoints
   spec.checkpoint.keep = 3;
