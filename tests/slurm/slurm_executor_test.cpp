@@ -8,6 +8,7 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <cstdio>
 #include <cstdlib>
 #include <map>
 #include <sstream>
@@ -200,8 +201,10 @@ TEST_F(SlurmExecutor, RequeueMidRunResumesFromCheckpointAndEndsIdentical) {
 TEST_F(SlurmExecutor, TimeLimitSignalCheckpointsThenResumesIdentical) {
   // a minute's limit, signalled 52 s before it: each batch job gets SIGTERM some 8 s in,
   // checkpoints, and the run continues in a new batch job. The run is sized to take about
-  // 30 s on this machine (from a timed local run of 20000 steps): load changes the speed by
-  // less than the 4x that would fit it in the first batch job.
+  // 30 s on this machine (from a timed local run of 20000 steps). When the machine got much
+  // faster after that timing (a test beside it ended) and the run ended within its first
+  // batch job, nothing was tested: the whole scenario runs again at four times the steps, a
+  // run no batch job can finish in 8 s, and then must span several.
   auto sized = [](int steps) {
     json j = json::parse(chute::e2e::checkpointed_spec(13, steps, 2));
     j["protocol"]["t_sample"] = 40000;  // max_steps ends it
@@ -212,42 +215,51 @@ TEST_F(SlurmExecutor, TimeLimitSignalCheckpointsThenResumesIdentical) {
   const auto t0 = std::chrono::steady_clock::now();
   wait_final(lc, submit(lc, sized(20000)), 120);
   const double s_per_20000 = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  const int steps = static_cast<int>(std::clamp(20000 * 30 / s_per_20000, 100000.0, 4000000.0));
-  const std::string spec = sized(steps);
-  const std::string local_id = submit(lc, spec);  // the reference, meanwhile
+  int steps = static_cast<int>(std::clamp(20000 * 30 / s_per_20000, 100000.0, 4000000.0));
+  for (int attempt = 0; attempt < 2; ++attempt, steps *= 4) {
+    const std::string spec = sized(steps);
+    const std::string local_id = submit(lc, spec);  // the reference, meanwhile
 
-  Daemon d(root_ / "slurm", slurm_args({"--slurm-time", "1", "--slurm-signal", "52"}));
-  auto c = d.client();
-  const std::string id = submit(c, spec);
-  ASSERT_EQ(id, local_id);
-  // while its first batch job runs, the job serves provisional profiles, as a local job does
-  // (later, the partial result a signalled batch job leaves would be published anyway)
-  json live;
-  ASSERT_TRUE(wait_for([&] {
-    if (!events(c, id, "suspended").empty()) return true;  // too late to tell
-    const auto r = c.Get("/v1/jobs/" + id + "/profiles");
-    if (!r || r->status != 200 || r->get_header_value("X-Chute-Provisional") != "true") return false;
-    live = json::parse(r->body);
-    return true;
-  }, 60)) << d.log();
-  ASSERT_FALSE(live.is_null()) << "no provisional profiles while the first batch job ran\n" << d.log();
-  EXPECT_EQ(live["job"], id);
-  EXPECT_EQ(live["provisional"], true);
-  EXPECT_TRUE(live.contains("profiles")) << live.dump().substr(0, 400);
-  const json job = wait_final(c, id, 240);
-  ASSERT_EQ(job["status"], "capped") << job.dump() << d.log();
-  const std::vector<std::string> sids = slurm_jobs(c, id);
-  ASSERT_GE(sids.size(), 2u) << "the run (" << steps << " steps) ended within the first batch job\n" << d.log();
-  const std::vector<json> suspended = events(c, id, "suspended");
-  ASSERT_EQ(suspended.size(), sids.size() - 1);
-  EXPECT_NE(suspended[0]["data"]["reason"].get<std::string>().find("Slurm job " + sids[0]), std::string::npos)
-      << suspended[0];
-  const std::vector<json> resumed = events(c, id, "resumed");
-  ASSERT_EQ(resumed.size(), sids.size() - 1);
-  for (const json& r : resumed) EXPECT_TRUE(r["data"]["checkpoint"].is_string()) << r;
-  const json local_job = wait_final(lc, id, 240);
-  ASSERT_EQ(local_job["status"], "capped") << local_job.dump() << local.log();
-  EXPECT_EQ(result_without_timing(profiles(c, id)), result_without_timing(profiles(lc, id)));
+    Daemon d(root_ / ("slurm-" + std::to_string(attempt)), slurm_args({"--slurm-time", "1", "--slurm-signal", "52"}));
+    auto c = d.client();
+    const std::string id = submit(c, spec);
+    ASSERT_EQ(id, local_id);
+    // while its first batch job runs, the job serves provisional profiles, as a local job does
+    // (later, the partial result a signalled batch job leaves would be published anyway)
+    json live;
+    ASSERT_TRUE(wait_for([&] {
+      if (!events(c, id, "suspended").empty()) return true;  // too late to tell
+      const std::string status = get_json(c, "/v1/jobs/" + id)["status"];
+      if (status != "queued" && status != "running") return true;  // ended: told below
+      const auto r = c.Get("/v1/jobs/" + id + "/profiles");
+      if (!r || r->status != 200 || r->get_header_value("X-Chute-Provisional") != "true") return false;
+      live = json::parse(r->body);
+      return true;
+    }, 60)) << d.log();
+    const json job = wait_final(c, id, 240 * (attempt + 1));
+    ASSERT_EQ(job["status"], "capped") << job.dump() << d.log();
+    const std::vector<std::string> sids = slurm_jobs(c, id);
+    if (sids.size() < 2 && attempt == 0) {
+      std::fprintf(stderr, "the run (%d steps) ended within its first batch job: again at %d steps\n", steps, 4 * steps);
+      continue;
+    }
+    ASSERT_GE(sids.size(), 2u) << "the run (" << steps << " steps) ended within the first batch job\n" << d.log();
+    ASSERT_FALSE(live.is_null()) << "no provisional profiles while the first batch job ran\n" << d.log();
+    EXPECT_EQ(live["job"], id);
+    EXPECT_EQ(live["provisional"], true);
+    EXPECT_TRUE(live.contains("profiles")) << live.dump().substr(0, 400);
+    const std::vector<json> suspended = events(c, id, "suspended");
+    ASSERT_EQ(suspended.size(), sids.size() - 1);
+    EXPECT_NE(suspended[0]["data"]["reason"].get<std::string>().find("Slurm job " + sids[0]), std::string::npos)
+        << suspended[0];
+    const std::vector<json> resumed = events(c, id, "resumed");
+    ASSERT_EQ(resumed.size(), sids.size() - 1);
+    for (const json& r : resumed) EXPECT_TRUE(r["data"]["checkpoint"].is_string()) << r;
+    const json local_job = wait_final(lc, id, 240 * (attempt + 1));
+    ASSERT_EQ(local_job["status"], "capped") << local_job.dump() << local.log();
+    EXPECT_EQ(result_without_timing(profiles(c, id)), result_without_timing(profiles(lc, id)));
+    return;
+  }
 }
 
 TEST_F(SlurmExecutor, ChutedKilledWhileBatchJobsRunLosesNone) {
