@@ -61,13 +61,7 @@ bool parse_assignments(const std::vector<std::string>& items, const char* option
   return true;
 }
 
-std::string fmt(const json& v, int prec = 4) {
-  if (!v.is_number()) return "-";
-  std::ostringstream s;
-  s.precision(prec);
-  s << v.get<double>();
-  return s.str();
-}
+std::string fmt(const json& v, int prec = 4) { return analysis::format_number(v, prec); }
 
 // The answer as JSON, or the exit code of the failure (printed).
 int check(const HttpReply& r, const std::string& what, json* out) {
@@ -162,22 +156,28 @@ int write_report(const json& table, const json& fits, const std::string& out_dir
   return kOk;
 }
 
-// report --table: the same pages from a table.json alone, no server.
-int offline_report(const Call& c) {
-  std::ifstream in(c.table_file);
+// The JSON document in `path` into `out`, or the exit code of the failure (printed as `what`'s).
+int read_json_file(const std::string& path, const char* what, json& out) {
+  std::ifstream in(path);
   if (!in) {
-    std::fprintf(stderr, "chute campaign report: cannot read %s\n", c.table_file.c_str());
+    std::fprintf(stderr, "chute campaign %s: cannot read %s\n", what, path.c_str());
     return kIo;
   }
   std::stringstream text;
   text << in.rdbuf();
-  json table;
   try {
-    table = json::parse(text.str());
+    out = json::parse(text.str());
   } catch (const json::parse_error& e) {
-    std::fprintf(stderr, "chute campaign report: %s is not JSON: %s\n", c.table_file.c_str(), e.what());
+    std::fprintf(stderr, "chute campaign %s: %s is not JSON: %s\n", what, path.c_str(), e.what());
     return kRefused;
   }
+  return kOk;
+}
+
+// report --table: the same pages from a table.json alone, no server.
+int offline_report(const Call& c) {
+  json table;
+  if (int rc = read_json_file(c.table_file, "report", table)) return rc;
   if (!table.is_object() || !table.contains("rows") || !table["rows"].is_array()) {
     std::fprintf(stderr, "chute campaign report: %s is not a campaign table (no rows)\n", c.table_file.c_str());
     return kRefused;
@@ -194,20 +194,10 @@ int run(const Call& c, ApiClient& api) {
   const auto id = [&]() { return c.positional.at(0); };
   json j;
   if (c.sub == "submit") {
-    std::ifstream in(c.positional.at(0));
-    if (!in) {
-      std::fprintf(stderr, "chute campaign submit: cannot read %s\n", c.positional[0].c_str());
-      return kIo;
-    }
-    std::stringstream text;
-    text << in.rdbuf();
     json doc;
+    if (int rc = read_json_file(c.positional.at(0), "submit", doc)) return rc;
     try {
-      doc = json::parse(text.str());
       campaign::parse_campaign(doc);  // refuse a bad axis here, naming it, before the server does
-    } catch (const json::parse_error& e) {
-      std::fprintf(stderr, "chute campaign submit: %s is not JSON: %s\n", c.positional[0].c_str(), e.what());
-      return kRefused;
     } catch (const SpecError& e) {
       std::fprintf(stderr, "chute campaign submit: invalid campaign: %s\n", e.what());
       return kRefused;

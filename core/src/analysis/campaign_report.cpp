@@ -17,13 +17,7 @@ namespace {
 
 json num(double v) { return std::isfinite(v) ? json(v) : json(nullptr); }
 
-std::string fmt(const json& v, int prec = 4) {
-  if (!v.is_number()) return "-";
-  std::ostringstream s;
-  s.precision(prec);
-  s << v.get<double>();
-  return s.str();
-}
+std::string fmt(const json& v, int prec = 4) { return format_number(v, prec); }
 
 // The rows of a table document (an empty list when it has none).
 const json& rows_of(const json& table) {
@@ -73,6 +67,14 @@ double scalar_of(const json& row, const char* name, double* sigma = nullptr) {
 double tan_deg(double theta) { return std::tan(theta * 3.14159265358979323846 / 180.0); }
 
 }  // namespace
+
+std::string format_number(const json& v, int precision) {
+  if (!v.is_number()) return "-";
+  std::ostringstream s;
+  s.precision(precision);
+  s << v.get<double>();
+  return s.str();
+}
 
 std::vector<MemberRecord> records_from_table(const json& table) {
   std::vector<MemberRecord> out;

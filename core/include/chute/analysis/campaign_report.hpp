@@ -23,6 +23,9 @@
 
 namespace chute::analysis {
 
+/// A number with `precision` significant digits, "-" for anything else (null, a string).
+std::string format_number(const nlohmann::json& v, int precision = 4);
+
 /// The members the cross-run fits use: every row but the re-runs.
 std::vector<MemberRecord> records_from_table(const nlohmann::json& table);
 
