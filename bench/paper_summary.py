@@ -33,6 +33,7 @@ KEY_FITS = [  # (fit, coefficient, what the paper calls it)
     ("l_over_W_vs_h_over_W_regime_II", "b", "l/W ~ (h/W)^b, regime II (Table 1)"),
     ("kappa_regime_II", "kappa", "kappa = gamma-dot d/sqrt(gW), theta >= theta_c"),
     ("h_over_lambda", "s", "h/lambda (fig. 11c)"),
+    ("chi_Txx_gammadot", "chi", "chi of T_xx ~ gamma-dot^chi (fig. 15)"),
 ]
 
 
