@@ -486,11 +486,9 @@ json CampaignService::rerun(const std::string& id, const json& body) {
       throw SpecError(k, "unknown field (a re-run has where, members, set, priority)");
     }
   }
-  int priority = 0;
-  {
-    std::lock_guard lock(mu_);
-    priority = find_locked(id).spec.priority;
-  }
+  std::lock_guard lock(mu_);
+  Campaign& c = campaigns_.at(find_locked(id).id);
+  int priority = c.spec.priority;
   if (body.contains("priority")) {
     const json& p = body["priority"];
     if (!p.is_number_integer() || p.get<long long>() < -1000000 || p.get<long long>() > 1000000) {
@@ -510,11 +508,10 @@ json CampaignService::rerun(const std::string& id, const json& body) {
   std::vector<std::pair<std::string, json>> set_pairs;
   for (const auto& [k, v] : set_doc.items()) set_pairs.emplace_back(k, v);
 
-  std::lock_guard lock(mu_);
-  Campaign& c = campaigns_.at(find_locked(id).id);
   if (c.cancelled) throw ServiceError(ErrorKind::conflict, "invalid_transition", "campaign " + id + " is cancelled");
   // the members chosen, then every re-run built and checked before anything is stored
-  std::vector<const CampaignMember*> chosen;
+  // copies: adding the re-runs below grows c.members, which would leave pointers dangling
+  std::vector<CampaignMember> chosen;
   for (const CampaignMember& m : c.members) {
     if (!m.rerun_of.empty()) continue;
     const bool listed = std::find(picked.begin(), picked.end(), json(m.job)) != picked.end();
@@ -523,7 +520,7 @@ json CampaignService::rerun(const std::string& id, const json& body) {
       const json v = m.axes.value(path, json(nullptr));
       matches = matches && (v == value || (v.is_number() && value.is_number() && v.get<double>() == value.get<double>()));
     }
-    if (listed || matches) chosen.push_back(&m);
+    if (listed || matches) chosen.push_back(m);
   }
   for (const json& j : picked) {
     if (std::none_of(c.members.begin(), c.members.end(), [&](const CampaignMember& m) { return m.job == j && m.rerun_of.empty(); })) {
@@ -532,12 +529,12 @@ json CampaignService::rerun(const std::string& id, const json& body) {
   }
   if (chosen.empty()) throw SpecError("where", "selects no member of campaign " + id);
   std::vector<campaign::Member> reruns;
-  for (const CampaignMember* m : chosen) {
+  for (const CampaignMember& m : chosen) {
     std::vector<std::pair<std::string, json>> axes;
-    for (const auto& [path, value] : m->axes.items()) axes.emplace_back(path, value);
+    for (const auto& [path, value] : m.axes.items()) axes.emplace_back(path, value);
     campaign::Member r = campaign::make_rerun(c.spec, axes, set_pairs);
-    if (sha256_hex(spec_to_json(r.spec)).substr(0, 16) == m->job) {
-      throw SpecError("set", "changes nothing: the re-run of " + m->job + " would be the member itself");
+    if (JobService::id_of(r.spec) == m.job) {
+      throw SpecError("set", "changes nothing: the re-run of " + m.job + " would be the member itself");
     }
     jobs_.check_submittable(r.spec);
     reruns.push_back(std::move(r));
@@ -546,11 +543,11 @@ json CampaignService::rerun(const std::string& id, const json& body) {
   for (std::size_t k = 0; k < reruns.size(); ++k) {
     const SubmitOutcome out = jobs_.submit(reruns[k].spec, priority);
     const std::string job = out.job.job.id;
-    added.push_back({{"job", job}, {"rerun_of", chosen[k]->job}, {"created", out.created}});
+    added.push_back({{"job", job}, {"rerun_of", chosen[k].job}, {"created", out.created}});
     const bool known = std::any_of(c.members.begin(), c.members.end(), [&](const CampaignMember& x) { return x.job == job; });
     if (known) continue;
-    append_locked(c, {{kMemberAdded, json{{"job", job}, {"axes", chosen[k]->axes}, {"adaptive", false},
-                                          {"created", out.created}, {"rerun_of", chosen[k]->job}, {"set", set_doc}}
+    append_locked(c, {{kMemberAdded, json{{"job", job}, {"axes", chosen[k].axes}, {"adaptive", false},
+                                          {"created", out.created}, {"rerun_of", chosen[k].job}, {"set", set_doc}}
                                          .dump()}});
   }
   return {{"reruns", added}, {"estimate", estimate(reruns)}, {"campaign", view_locked(c)}};

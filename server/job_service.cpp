@@ -315,6 +315,8 @@ void JobService::check_limits(const Spec& spec) const {
   }
 }
 
+std::string JobService::id_of(const Spec& spec) { return sha256_hex(spec_to_json(spec)).substr(0, 16); }
+
 SubmitOutcome JobService::submit(const Spec& spec, int priority) {
   check_limits(spec);
   const std::string canonical = spec_to_json(spec);

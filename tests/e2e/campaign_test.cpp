@@ -269,6 +269,23 @@ TEST(CampaignDaemon, ReRunsChosenMembersAtOtherNumericsAndComparesThemOutsideThe
   refused(json::object(), "where");
   EXPECT_EQ(stored(data, stream, "member_added"), added);
   EXPECT_EQ(c.Post("/v1/campaigns/0123456789abcdef/rerun", body.dump(), "application/json")->status, 404);
+  // two members in one request: each re-run names its own member
+  std::vector<std::string> grid;
+  for (const json& row : table["rows"]) {
+    if (row["rerun_of"].is_null()) grid.push_back(row["job"]);
+  }
+  ASSERT_EQ(grid.size(), 2u);
+  const json both = post_json(c, base + "/rerun",
+                              json{{"members", grid}, {"set", {{"material.kn", 1.2e4}, {"numerics.max_steps", 20000}}}}.dump(),
+                              201);
+  ASSERT_EQ(both["reruns"].size(), 2u) << both.dump();
+  std::vector<std::string> of_both;
+  for (const json& r : both["reruns"]) of_both.push_back(r["rerun_of"]);
+  std::sort(of_both.begin(), of_both.end());
+  std::sort(grid.begin(), grid.end());
+  EXPECT_EQ(of_both, grid);
+  EXPECT_EQ(stored(data, stream, "member_added"), added + 2);
+  ASSERT_EQ(wait_campaign(c, id, "completed")["state"], "completed") << d.log();
 }
 
 TEST(CampaignClient, SubmitWaitStatusTableFitsAndReport) {

@@ -128,6 +128,8 @@ class JobService {
   /// to be resumed at the next start. Returns when every worker has finished.
   void shutdown();
 
+  /// The id a job of `spec` has: the first 16 hex digits of the SHA-256 of its canonical JSON.
+  static std::string id_of(const Spec& spec);
   SubmitOutcome submit(const Spec& spec, int priority);
   /// Throws the ServiceError that submit would for a spec past the limits (campaigns check
   /// every member before creating any).
