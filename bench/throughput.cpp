@@ -413,14 +413,16 @@ void describe(const State& st) {
 }
 
 // FNV-1a over the bits of the whole dynamic state (grains, springs, wall history): equal
-// digests after the same steps mean an engine change kept the trajectory bit for bit
+// digests after the same steps mean an engine change kept the trajectory bit for bit. The
+// springs are hashed pair by pair, those that carry one, so that which other pairs the
+// list holds (its skin, when it was built) does not enter.
 std::uint64_t state_digest(const chute::Simulation& sim) {
   std::uint64_t h = 1469598103934665603ull;
-  auto add = [&h](const auto& a) {
-    for (double v : a) {
-      const auto bits = std::bit_cast<std::uint64_t>(v);
-      for (int b = 0; b < 64; b += 8) h = (h ^ ((bits >> b) & 0xff)) * 1099511628211ull;
-    }
+  auto add_bits = [&h](std::uint64_t bits) {
+    for (int b = 0; b < 64; b += 8) h = (h ^ ((bits >> b) & 0xff)) * 1099511628211ull;
+  };
+  auto add = [&add_bits](const auto& a) {
+    for (double v : a) add_bits(std::bit_cast<std::uint64_t>(v));
   };
   const chute::Particles& p = sim.particles();
   for (const auto* a : {&p.x, &p.y, &p.z, &p.vx, &p.vy, &p.vz, &p.wx, &p.wy, &p.wz, &p.fx, &p.fy, &p.fz, &p.tx,
@@ -428,7 +430,14 @@ std::uint64_t state_digest(const chute::Simulation& sim) {
     add(*a);
   }
   const chute::NeighbourList& nl = sim.neighbours();
-  for (const auto* a : {&nl.xi_x, &nl.xi_y, &nl.xi_z}) add(*a);
+  for (std::size_t i = 0; i + 1 < nl.offset.size(); ++i) {
+    for (std::uint32_t k = nl.offset[i]; k < nl.offset[i + 1]; ++k) {
+      if (nl.xi_x[k] == 0.0 && nl.xi_y[k] == 0.0 && nl.xi_z[k] == 0.0) continue;
+      add_bits(i);
+      add_bits(nl.partner[k]);
+      for (double v : {nl.xi_x[k], nl.xi_y[k], nl.xi_z[k]}) add_bits(std::bit_cast<std::uint64_t>(v));
+    }
+  }
   const chute::WallHistory& w = sim.wall_history();
   for (const auto* a : {&w.lo_x, &w.lo_y, &w.lo_z, &w.hi_x, &w.hi_y, &w.hi_z}) add(*a);
   return h;

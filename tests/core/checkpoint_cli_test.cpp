@@ -274,7 +274,13 @@ TEST(CheckpointCli, ASchemaOneCheckpointResumesToTheResultOfItsUninterruptedRun)
     }
     for (const std::string& name : added) got["scalars"].erase(name);
     EXPECT_LE(added.size(), 1u) << "scalars new since the fixture: revisit the fixture";
-    EXPECT_EQ(got, expected) << file;
+    // the list is rebuilt less often since the shifted rebuild test (the trajectory is the
+    // same, bit for bit): the counts may differ, but never upwards
+    nlohmann::json want = expected;
+    EXPECT_LE(got["performance"]["neighbour_builds"].get<long>(), want["performance"]["neighbour_builds"].get<long>());
+    got["performance"].erase("neighbour_builds");
+    want["performance"].erase("neighbour_builds");
+    EXPECT_EQ(got, want) << file;
     const chute::FoundCheckpoint last = chute::find_latest_checkpoint(dir);
     EXPECT_NE(last.path.filename(), file);
     EXPECT_EQ(last.checkpoint.schema, chute::kCheckpointSchema) << file;

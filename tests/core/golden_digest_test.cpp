@@ -113,8 +113,8 @@ constexpr std::uint64_t kEngineSteps = 4000;
 
 // Committed values (see the header for when and how to change them).
 const Golden kGolden[] = {
-    {1, "abe0efcfc7b0de50", "ee05591d24372918", "d0d1b0c3099d20d4"},
-    {2, "74f072ad13a36f0d", "888ca6f1b0817e7b", "efafff342a474787"},
+    {1, "8e78463f8fc1e6a2", "06b0ec1e7f12d517", "d0d1b0c3099d20d4"},
+    {2, "c07ca7bc0d6d77db", "3f86290bd28ddf8e", "cf4a4c9abffe6ef3"},
 };
 
 }  // namespace

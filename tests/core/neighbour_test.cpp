@@ -91,6 +91,75 @@ TEST(NeighbourList, MatchesBruteForceAcrossPeriodicBoundaryAfterManyRebuilds) {
   }
 }
 
+// Grains that drift downstream together, with small motions of their own and no base: the
+// list is kept while their displacements since the build stay within half the skin of a
+// common shift, however far they have moved, and it still holds every touching pair.
+TEST(NeighbourList, AGasThatDriftsAsAWholeKeepsItsListAndEveryContact) {
+  for (int threads : {1, 2}) {
+    Rng rng(5);
+    Particles p;
+    for (int ix = 0; ix < 5; ++ix) {  // a loose lattice, 1.4 d apart: 5 x 4 x 8 grains
+      for (int iy = 0; iy < 4; ++iy) {
+        for (int iz = 0; iz < 8; ++iz) {
+          p.add(0.7 + 1.4 * ix, -2.1 + 1.4 * iy, 0.7 + 1.4 * iz, rng.uniform(0.4, 0.6), false);
+        }
+      }
+    }
+    for (std::size_t i = 0; i < p.n; ++i) {
+      p.vx[i] = 4.0 + rng.uniform(-0.3, 0.3);
+      p.vy[i] = rng.uniform(-0.3, 0.3);
+      p.vz[i] = rng.uniform(-0.3, 0.3);
+    }
+    EngineParams ep = chute::testing::free_space(1e4, 0.9, 0.5, 2e-4, threads);
+    ep.box = Box{true, 7.0, true, 3.0};
+    ep.gravity = {0, 0, 0};
+    ep.skin = 0.15;
+    Simulation sim(p, ep);
+    const std::uint64_t builds_before = sim.neighbours().builds;
+    double farthest = 0;  // the largest displacement seen since a build [d]
+    for (int s = 0; s < 4000; ++s) {
+      sim.step();
+      const Particles& q = sim.particles();
+      farthest = std::max(farthest, std::sqrt(sim.neighbours().max_displacement2(q, sim.params().box)));
+      if (s % 5 == 0) {
+        const PairSet list = listed(sim.neighbours(), q.n);
+        for (const auto& pr : brute_force(q, sim.params().box, 0.0)) {
+          ASSERT_TRUE(list.count(pr)) << "missed contact " << pr.first << "-" << pr.second << " at step " << s;
+        }
+      }
+    }
+    // 3.2 d downstream: the usual half-skin test would have rebuilt over 40 times
+    const std::uint64_t builds = sim.neighbours().builds - builds_before;
+    EXPECT_LE(builds, 12u) << threads << " threads";
+    EXPECT_GT(farthest, 4 * 0.5 * ep.skin) << "the list must outlive the usual test";
+    EXPECT_LT(farthest, 0.25 * ep.box.lx + 0.01) << "a quarter period is the most a list may see";
+  }
+}
+
+// Which pairs the list holds beyond the touching ones does not change a grain's bits: a run
+// that rebuilds at every step ends in the same state as one that rebuilds when it must.
+TEST(NeighbourList, RebuildingAtEveryStepLeavesTheTrajectoryBitForBit) {
+  Simulation lazy = gas(1);
+  Simulation eager = gas(1);
+  for (int s = 0; s < 2500; ++s) {
+    lazy.step();
+    eager.set_skin(eager.params().skin);  // the list is stale: rebuilt at the next step
+    eager.step();
+  }
+  ASSERT_GT(eager.neighbours().builds, 2 * lazy.neighbours().builds);
+  const Particles& a = lazy.particles();
+  const Particles& b = eager.particles();
+  EXPECT_EQ(a.x, b.x);
+  EXPECT_EQ(a.y, b.y);
+  EXPECT_EQ(a.z, b.z);
+  EXPECT_EQ(a.vx, b.vx);
+  EXPECT_EQ(a.vy, b.vy);
+  EXPECT_EQ(a.vz, b.vz);
+  EXPECT_EQ(a.wx, b.wx);
+  EXPECT_EQ(a.wy, b.wy);
+  EXPECT_EQ(a.wz, b.wz);
+}
+
 TEST(NeighbourList, ContactHistoryIsCarriedAcrossRebuilds) {
   Simulation sim = gas(1);
   sim.run(3000);

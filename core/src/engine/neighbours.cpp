@@ -322,6 +322,46 @@ double NeighbourList::max_displacement2(const Particles& p, const Box& box) cons
   return worst;
 }
 
+void NeighbourList::Spread::join(const Spread& o) {
+  for (int a = 0; a < 3; ++a) {
+    lo[a] = std::min(lo[a], o.lo[a]);
+    hi[a] = std::max(hi[a], o.hi[a]);
+  }
+}
+
+void NeighbourList::Spread::join_zero() {
+  for (int a = 0; a < 3; ++a) {
+    lo[a] = std::min(lo[a], 0.0);
+    hi[a] = std::max(hi[a], 0.0);
+  }
+}
+
+void NeighbourList::spread_of(const Particles& p, const Box& box, std::size_t begin, std::size_t end,
+                              Spread& s) const {
+  double lx = s.lo[0], hx = s.hi[0], ly = s.lo[1], hy = s.hi[1], lz = s.lo[2], hz = s.hi[2];
+  for (std::size_t i = std::max(begin, p.n_frozen); i < end; ++i) {
+    const double dx = box.wrap_dx(p.x[i] - ref_x[i]);
+    const double dy = p.y[i] - ref_y[i];
+    const double dz = p.z[i] - ref_z[i];
+    lx = std::min(lx, dx); hx = std::max(hx, dx);
+    ly = std::min(ly, dy); hy = std::max(hy, dy);
+    lz = std::min(lz, dz); hz = std::max(hz, dz);
+  }
+  s.lo[0] = lx; s.hi[0] = hx; s.lo[1] = ly; s.hi[1] = hy; s.lo[2] = lz; s.hi[2] = hz;
+}
+
+double NeighbourList::max_shifted_displacement2(const Particles& p, const Box& box, std::size_t begin,
+                                                std::size_t end, const double shift[3]) const {
+  double worst = 0;
+  for (std::size_t i = std::max(begin, p.n_frozen); i < end; ++i) {
+    const double dx = box.wrap_dx(p.x[i] - ref_x[i]) - shift[0];
+    const double dy = p.y[i] - ref_y[i] - shift[1];
+    const double dz = p.z[i] - ref_z[i] - shift[2];
+    worst = std::max(worst, dx * dx + dy * dy + dz * dz);
+  }
+  return worst;
+}
+
 std::size_t NeighbourList::springs_in_use() const {
   std::size_t c = 0;
   for (std::size_t k = 0; k < partner.size(); ++k) {

@@ -133,6 +133,7 @@ void Simulation::set_threads(int threads) {
   part_contacts_.assign(static_cast<std::size_t>(threads), 0);
   skipped_.assign(static_cast<std::size_t>(threads), std::vector<std::uint32_t>(p_.n / 4 + 1));
   worst_.assign(static_cast<std::size_t>(threads), ThreadWorst{});
+  spread_.assign(static_cast<std::size_t>(threads), ThreadSpread{});
 }
 
 void Simulation::refresh_forces() {
@@ -172,7 +173,8 @@ void Simulation::run(std::uint64_t steps) {
 }
 
 void Simulation::step_alone() {
-  if (beyond_half_skin(kick_and_drift(0, 1)) || rebuild_due_) {
+  const double worst = kick_and_drift(0, 1);
+  if (rebuild_due_ || (beyond_half_skin(worst) && !list_holds(0, 1, nullptr))) {
     nl_.build(p_, params_.box, params_.skin, 1);
     rebuild_due_ = false;
   }
@@ -188,12 +190,59 @@ void Simulation::step_in_team(int tid, int nth, SpinBarrier& barrier) {
   barrier.wait(nth);
   double worst = 0;
   for (int t = 0; t < nth; ++t) worst = std::max(worst, worst_[static_cast<std::size_t>(t)].disp2);
-  if (beyond_half_skin(worst) || rebuild_due_) {
+  if (rebuild_due_ || (beyond_half_skin(worst) && !list_holds(tid, nth, &barrier))) {
     nl_.build_in_team(p_, params_.box, params_.skin, params_.threads);  // ends with the team met
     if (tid == 0) rebuild_due_ = false;  // read again after the next step's first meeting
   }
   forces_in_team(true, tid, nth, barrier);
   barrier.wait(nth);
+}
+
+// The list holds every pair closer than R_i + R_j + skin at the last build, so a pair it
+// lacks can touch only once the displacements d_i, d_j since then differ by more than the
+// skin. For any common shift s, |d_i - d_j| <= |d_i - s| + |d_j - s|: the list holds while
+// every displacement, a base grain's zero included, lies within skin/2 of s. The usual test takes
+// s = 0; the middle of the displacements' range lets a layer that slides as a whole go on
+// without a rebuild. Bound first by the corner of the range's box, then, where that is not
+// enough, exactly. Both are maxima and minima, so the answer does not depend on the team.
+// Minimal-image displacements are only right below half the period: the test gives way
+// (rebuild) once a grain has moved a quarter of it.
+bool Simulation::list_holds(int tid, int nth, SpinBarrier* barrier) {
+  const Particles& p = p_;
+  const std::size_t parts = static_cast<std::size_t>(params_.threads);
+  auto for_own_grains = [&](auto&& f) {
+    for (std::size_t part = static_cast<std::size_t>(tid); part < parts; part += static_cast<std::size_t>(nth)) {
+      f(nl_.part_begin[part], nl_.part_begin[part + 1]);
+    }
+  };
+  NeighbourList::Spread mine;
+  for_own_grains([&](std::size_t lo, std::size_t hi) { nl_.spread_of(p, params_.box, lo, hi, mine); });
+  spread_[static_cast<std::size_t>(tid)].s = mine;
+  if (barrier) barrier->wait(nth);
+  NeighbourList::Spread all;
+  for (int t = 0; t < nth; ++t) all.join(spread_[static_cast<std::size_t>(t)].s);
+  const bool base = p.n_frozen > 0;
+  if (base) all.join_zero();
+  if (all.empty()) return true;  // nothing moves
+  if (params_.box.periodic_x && std::max(-all.lo[0], all.hi[0]) >= 0.25 * params_.box.lx) return false;
+  double shift[3], corner2 = 0;
+  for (int a = 0; a < 3; ++a) {
+    shift[a] = 0.5 * (all.lo[a] + all.hi[a]);
+    const double half = 0.5 * (all.hi[a] - all.lo[a]);
+    corner2 += half * half;
+  }
+  const double half_skin = 0.5 * params_.skin;
+  const double limit2 = half_skin * half_skin;
+  if (corner2 <= limit2) return true;
+  double worst = 0;
+  for_own_grains([&](std::size_t lo, std::size_t hi) {
+    worst = std::max(worst, nl_.max_shifted_displacement2(p, params_.box, lo, hi, shift));
+  });
+  if (tid == 0 && base) worst = std::max(worst, shift[0] * shift[0] + shift[1] * shift[1] + shift[2] * shift[2]);
+  worst_[static_cast<std::size_t>(tid)].disp2 = worst;
+  if (barrier) barrier->wait(nth);
+  for (int t = 0; t < nth; ++t) worst = std::max(worst, worst_[static_cast<std::size_t>(t)].disp2);
+  return worst <= limit2;
 }
 
 void Simulation::pack(std::size_t lo, std::size_t hi) {

@@ -46,6 +46,22 @@ class NeighbourList {
   /// Largest squared displacement of a mobile grain since the last build.
   double max_displacement2(const Particles& p, const Box& box) const;
 
+  /// The per-axis range [lo, hi] of the displacements since the last build (empty: lo > hi).
+  struct Spread {
+    double lo[3] = {kEmptyLo, kEmptyLo, kEmptyLo};
+    double hi[3] = {-kEmptyLo, -kEmptyLo, -kEmptyLo};
+    static constexpr double kEmptyLo = 1e300;
+    bool empty() const { return lo[0] > hi[0]; }
+    void join(const Spread& o);
+    /// Joins the displacement (0, 0, 0), that of a base grain.
+    void join_zero();
+  };
+  /// The range of the displacements of grains [begin, end) (mobile ones), joined into `s`.
+  void spread_of(const Particles& p, const Box& box, std::size_t begin, std::size_t end, Spread& s) const;
+  /// Largest squared distance of a displacement of grains [begin, end) from `shift`.
+  double max_shifted_displacement2(const Particles& p, const Box& box, std::size_t begin, std::size_t end,
+                                   const double shift[3]) const;
+
   /// Searches four candidates at a time where the CPU has AVX2 (`on`) or one at a time;
   /// the list is the same either way.
   void set_wide_search(bool on);

@@ -2,8 +2,8 @@
 // The DEM engine: velocity-Verlet integration of translation and rotation,
 // grain–grain and grain–sidewall spring–dashpot contacts with tangential history.
 //
-// One step is: kick (half) -> drift -> rebuild the neighbour list if a grain moved
-// more than skin/2 -> forces -> kick (half). Work is split into a fixed number of
+// One step is: kick (half) -> drift -> rebuild the neighbour list if two grains may have
+// closed the skin between them -> forces -> kick (half). Work is split into a fixed number of
 // partitions (the thread count); each writes forces into its own buffer and the
 // buffers are summed in partition order, so a run is bit-reproducible for a
 // given partition count whatever the OpenMP scheduling. On several threads, run(n)
@@ -149,6 +149,11 @@ class Simulation {
     const double half_skin = 0.5 * params_.skin;
     return disp2 > half_skin * half_skin;
   }
+  /// Whether the neighbour list still holds every touching pair although a grain moved by
+  /// more than half the skin: true while every displacement since the last build lies within
+  /// half the skin of one common shift (the middle of their range). Called by every thread of
+  /// a team (which it synchronises) with the team's `barrier`, or by one alone with none.
+  bool list_holds(int tid, int nth, detail::SpinBarrier* barrier);
   /// One step on one thread.
   void step_alone();
   /// One step, called by each of the `nth` threads of a team.
@@ -200,6 +205,8 @@ class Simulation {
   std::size_t contacts_ = 0;
   struct alignas(64) ThreadWorst { double disp2 = 0; };
   std::vector<ThreadWorst> worst_;  // per thread: largest squared displacement this step
+  struct alignas(64) ThreadSpread { NeighbourList::Spread s; };
+  std::vector<ThreadSpread> spread_;  // per thread: range of its grains' displacements
   std::vector<PosRad> pos_;
   std::vector<Motion> motion_;
   std::vector<std::vector<Load>> loads_;  // one per partition
