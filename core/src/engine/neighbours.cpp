@@ -98,9 +98,10 @@ void NeighbourList::build(const Particles& p, const Box& box, double skin_length
   build_in_team(p, box, skin_length, partitions);
 }
 
-// One pass over the candidates: each thread collects the partners of a block of rows into
-// its own buffer; once the counts are summed into offsets, it copies them into place,
-// sorted, with the springs carried over. The list does not depend on the team's size.
+// One pass over the candidates: each thread collects the partners of the chunks of rows it
+// takes into its own buffer; once the counts are summed into offsets, the chunks are copied
+// into place, sorted, with the springs carried over. Which thread took which chunk does not
+// show in the list: it depends neither on the team's size nor on the scheduling.
 void NeighbourList::build_in_team(const Particles& p, const Box& box, double skin_length,
                                   int partitions) {
   const int team = omp_get_num_threads();
@@ -108,43 +109,53 @@ void NeighbourList::build_in_team(const Particles& p, const Box& box, double ski
 #pragma omp single
   sort_into_cells(p, box, skin_length, team);
 
+  // rows in chunks handed out as threads come free (a pile under a dilute layer is far from
+  // even work per row); each chunk's partners go to its thread's buffer, whose place it notes
   const std::size_t n = p.n;
-  const std::size_t lo = n * static_cast<std::size_t>(tid) / static_cast<std::size_t>(team);
-  const std::size_t hi = n * static_cast<std::size_t>(tid + 1) / static_cast<std::size_t>(team);
+  const std::size_t chunks = (n + kChunkRows - 1) / kChunkRows;
   Found& found = found_[static_cast<std::size_t>(tid)];
   found.used = 0;
-  for (std::size_t i = lo; i < hi; ++i) new_offset_[i + 1] = collect_partners(p, box, i, found);
-#pragma omp barrier
+#pragma omp for schedule(dynamic, 1)
+  for (std::size_t c = 0; c < chunks; ++c) {
+    chunk_thread_[c] = static_cast<std::uint32_t>(tid);
+    chunk_from_[c] = found.used;
+    const std::size_t end = std::min(n, (c + 1) * kChunkRows);
+    for (std::size_t i = c * kChunkRows; i < end; ++i) new_offset_[i + 1] = collect_partners(p, box, i, found);
+  }  // the loop's barrier
 #pragma omp single
   size_new_list();
   const bool have_old = offset.size() == n + 1;
-  std::size_t from = 0;
-  for (std::size_t i = lo; i < hi; ++i) {
-    const std::size_t m = new_offset_[i + 1] - new_offset_[i];
-    std::uint32_t* out = new_partner_.data() + new_offset_[i];
-    std::copy_n(found.slot.data() + from, m, out);
-    from += m;
-    // rows are short: insertion sort
-    for (std::size_t a = 1; a < m; ++a) {
-      const std::uint32_t v = out[a];
-      std::size_t b = a;
-      for (; b > 0 && out[b - 1] > v; --b) out[b] = out[b - 1];
-      out[b] = v;
-    }
-    std::size_t k_old = have_old ? offset[i] : 0;
-    const std::size_t k_old_end = have_old ? offset[i + 1] : 0;
-    for (std::size_t k = 0; k < m; ++k) {
-      const std::size_t slot = new_offset_[i] + k;
-      while (k_old < k_old_end && partner[k_old] < out[k]) ++k_old;
-      if (k_old < k_old_end && partner[k_old] == out[k]) {
-        new_xi_x_[slot] = xi_x[k_old];
-        new_xi_y_[slot] = xi_y[k_old];
-        new_xi_z_[slot] = xi_z[k_old];
-      } else {
-        new_xi_x_[slot] = new_xi_y_[slot] = new_xi_z_[slot] = 0.0;
+#pragma omp for schedule(dynamic, 1)
+  for (std::size_t c = 0; c < chunks; ++c) {
+    const std::uint32_t* in = found_[chunk_thread_[c]].slot.data() + chunk_from_[c];
+    const std::size_t end = std::min(n, (c + 1) * kChunkRows);
+    for (std::size_t i = c * kChunkRows; i < end; ++i) {
+      const std::size_t m = new_offset_[i + 1] - new_offset_[i];
+      std::uint32_t* out = new_partner_.data() + new_offset_[i];
+      std::copy_n(in, m, out);
+      in += m;
+      // rows are short: insertion sort
+      for (std::size_t a = 1; a < m; ++a) {
+        const std::uint32_t v = out[a];
+        std::size_t b = a;
+        for (; b > 0 && out[b - 1] > v; --b) out[b] = out[b - 1];
+        out[b] = v;
+      }
+      std::size_t k_old = have_old ? offset[i] : 0;
+      const std::size_t k_old_end = have_old ? offset[i + 1] : 0;
+      for (std::size_t k = 0; k < m; ++k) {
+        const std::size_t slot = new_offset_[i] + k;
+        while (k_old < k_old_end && partner[k_old] < out[k]) ++k_old;
+        if (k_old < k_old_end && partner[k_old] == out[k]) {
+          new_xi_x_[slot] = xi_x[k_old];
+          new_xi_y_[slot] = xi_y[k_old];
+          new_xi_z_[slot] = xi_z[k_old];
+        } else {
+          new_xi_x_[slot] = new_xi_y_[slot] = new_xi_z_[slot] = 0.0;
+        }
       }
     }
-  }
+  }  // the loop's barrier
 #pragma omp barrier
 #pragma omp single
   finish_build(p, partitions);
@@ -219,10 +230,14 @@ void NeighbourList::sort_into_cells(const Particles& p, const Box& box, double s
   }
   if (found_.size() < static_cast<std::size_t>(team)) found_.resize(static_cast<std::size_t>(team));
   for (auto& f : found_) {
-    // about 7 partners per grain in a dense packing, and each scan writes a cell row ahead
-    const std::size_t want = 8 * (n / static_cast<std::size_t>(team) + 1) + 256;
+    // about 7 partners per grain in a dense packing, and each scan writes a cell row ahead;
+    // any thread may take any share of the rows
+    const std::size_t want = 8 * n + 256;
     if (f.slot.size() < want) f.slot.resize(want + want / 4);
   }
+  const std::size_t chunks = (n + kChunkRows - 1) / kChunkRows;
+  chunk_thread_.resize(chunks);
+  chunk_from_.resize(chunks);
 
   new_offset_.resize(n + 1);
   new_offset_[0] = 0;

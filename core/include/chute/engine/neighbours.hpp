@@ -78,7 +78,7 @@ class NeighbourList {
   void finish_build(const Particles& p, int partitions);
 
   /// A thread's partners found so far: slot[0, used); slot grows, and is kept, as needed.
-  struct Found {
+  struct alignas(64) Found {  // one cache line each: threads write `used` at every scan
     std::vector<std::uint32_t> slot;
     std::size_t used = 0;
   };
@@ -99,6 +99,9 @@ class NeighbourList {
   std::vector<std::uint32_t> cell_of_, cell_start_, cell_items_, count_;
   std::vector<Slot> slots_;                         // slots_[k]: grain cell_items_[k]
   std::vector<Found> found_;                        // per thread: the partners of its rows
+  static constexpr std::size_t kChunkRows = 128;    // rows handed to a thread at a time
+  std::vector<std::uint32_t> chunk_thread_;         // per chunk of rows: whose buffer holds it
+  std::vector<std::size_t> chunk_from_;             // and where in it the chunk begins
   std::vector<std::uint32_t> new_offset_, new_partner_;
   std::vector<double> new_xi_x_, new_xi_y_, new_xi_z_;
 };
