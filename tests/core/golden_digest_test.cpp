@@ -114,7 +114,7 @@ constexpr std::uint64_t kEngineSteps = 4000;
 // Committed values (see the header for when and how to change them).
 const Golden kGolden[] = {
     {1, "8e78463f8fc1e6a2", "06b0ec1e7f12d517", "d0d1b0c3099d20d4"},
-    {2, "c07ca7bc0d6d77db", "3f86290bd28ddf8e", "cf4a4c9abffe6ef3"},
+    {2, "f8b70ca1b6fb1f06", "f7b3fbb1c907c3e1", "68833d24993e817d"},
 };
 
 }  // namespace

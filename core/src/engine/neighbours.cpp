@@ -143,6 +143,7 @@ void NeighbourList::build_in_team(const Particles& p, const Box& box, double ski
       }
       std::size_t k_old = have_old ? offset[i] : 0;
       const std::size_t k_old_end = have_old ? offset[i + 1] : 0;
+      std::uint32_t springs = 0;
       for (std::size_t k = 0; k < m; ++k) {
         const std::size_t slot = new_offset_[i] + k;
         while (k_old < k_old_end && partner[k_old] < out[k]) ++k_old;
@@ -150,10 +151,12 @@ void NeighbourList::build_in_team(const Particles& p, const Box& box, double ski
           new_xi_x_[slot] = xi_x[k_old];
           new_xi_y_[slot] = xi_y[k_old];
           new_xi_z_[slot] = xi_z[k_old];
+          springs += (xi_x[k_old] != 0.0) | (xi_y[k_old] != 0.0) | (xi_z[k_old] != 0.0);
         } else {
           new_xi_x_[slot] = new_xi_y_[slot] = new_xi_z_[slot] = 0.0;
         }
       }
+      row_springs_[i] = springs;
     }
   }  // the loop's barrier
 #pragma omp barrier
@@ -237,6 +240,7 @@ void NeighbourList::sort_into_cells(const Particles& p, const Box& box, double s
   }
   const std::size_t chunks = (n + kChunkRows - 1) / kChunkRows;
   chunk_thread_.resize(chunks);
+  row_springs_.resize(n);
   chunk_from_.resize(chunks);
 
   new_offset_.resize(n + 1);
@@ -274,16 +278,20 @@ void NeighbourList::finish_build(const Particles& p, int partitions) {
   ref_y.assign(p.y.begin(), p.y.end());
   ref_z.assign(p.z.begin(), p.z.end());
 
-  // partitions of about equal work: one unit per grain plus one per pair slot; each
-  // starts on a multiple of four grains, so that its four-grain groups never straddle
-  // a cache line of the particle arrays
+  // partitions of about equal work: one unit per grain and per pair slot, and
+  // kContactWork more per pair in contact (one that carries a spring: the contact law runs
+  // only for those, and a pile under a dilute layer holds most of them); each starts on a
+  // multiple of four grains, so that its four-grain groups never straddle a cache line of
+  // the particle arrays
   part_begin.resize(static_cast<std::size_t>(partitions) + 1);
-  const double work = static_cast<double>(n + total);
+  double work = static_cast<double>(n + total);
+  for (std::size_t r = 0; r < n; ++r) work += kContactWork * row_springs_[r];
   std::size_t i = 0;
+  double before = 0;  // the work of rows [0, i)
   part_begin[0] = 0;
   for (int t = 1; t < partitions; ++t) {
     const double target = work * t / partitions;
-    while (i < n && static_cast<double>(i + offset[i]) < target) ++i;
+    for (; i < n && before < target; ++i) before += 1.0 + (offset[i + 1] - offset[i]) + kContactWork * row_springs_[i];
     part_begin[t] = std::max(part_begin[t - 1], std::min(n, (i + 2) / 4 * 4));
   }
   part_begin[partitions] = n;

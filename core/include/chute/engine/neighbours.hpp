@@ -14,6 +14,7 @@
 #include "chute/engine/box.hpp"
 #include "chute/engine/particles.hpp"
 
+
 namespace chute {
 
 class NeighbourList {
@@ -102,6 +103,8 @@ class NeighbourList {
   static constexpr std::size_t kChunkRows = 128;    // rows handed to a thread at a time
   std::vector<std::uint32_t> chunk_thread_;         // per chunk of rows: whose buffer holds it
   std::vector<std::size_t> chunk_from_;             // and where in it the chunk begins
+  std::vector<std::uint32_t> row_springs_;          // per row: pairs whose spring carried over
+  static constexpr double kContactWork = 8.0;       // a contact's work, in pair slots (measured)
   std::vector<std::uint32_t> new_offset_, new_partner_;
   std::vector<double> new_xi_x_, new_xi_y_, new_xi_z_;
 };
