@@ -9,7 +9,9 @@
 //           named flowing-<spec name>[-kn<K>]), at that run's own geometry, angle and numerics
 //           unless --flow-kn / --flow-dt-over-tc / --flow-skin say otherwise; the
 //           grains' positions, velocities and spins are taken, the contact history is
-//           not (LAMMPS cannot read it either), so both engines start alike
+//           not (LAMMPS cannot read it either), so both engines start alike; with
+//           --sort-grains its mobile grains are renumbered in cell order first (named
+//           ...-sorted), to measure what a spatially sorted numbering would gain
 //
 // Every state is cached as a LAMMPS data file (atom_style sphere) together with
 // a LAMMPS include file of the matching parameters, so that LAMMPS runs on the
@@ -32,6 +34,7 @@
 #include <sstream>
 #include <stdexcept>
 #include <string>
+#include <tuple>
 #include <thread>
 #include <vector>
 
@@ -91,6 +94,7 @@ struct Options {
   bool independent = false;  // also time T one-thread simulations at once, for each T > 1
   std::vector<fs::path> checkpoints;  // flowing states
   std::optional<double> flow_kn, flow_dt_over_tc, flow_skin;  // their numerics, if not the run's
+  bool sort_grains = false;  // flowing states: mobile grains renumbered in cell order
   int build_repeat = 20;     // neighbour builds timed alone after each run, for the rebuild share
 };
 
@@ -147,6 +151,7 @@ Options parse_options(int argc, char** argv) {
       else if (arg == "--flow-kn") o.flow_kn = std::stod(value());
       else if (arg == "--flow-dt-over-tc") o.flow_dt_over_tc = std::stod(value());
       else if (arg == "--flow-skin") o.flow_skin = std::stod(value());
+      else if (arg == "--sort-grains") o.sort_grains = true;
       else if (arg == "--build-repeat") o.build_repeat = std::stoi(value());
       else usage("unknown option " + arg);
     } catch (const std::logic_error&) {
@@ -358,6 +363,30 @@ State load_or_prepare(const std::string& name, const chute::Spec& spec, const Op
   return st;
 }
 
+// The mobile grains renumbered in the order of 1.5 d cells (z, then y, then x), base grains
+// first as before: a flowing run's numbering is scrambled along x after a few passes, and
+// this measures what partner gathers in spatial order would gain.
+Particles in_cell_order(const Particles& p) {
+  std::vector<std::size_t> order(p.n);
+  for (std::size_t i = 0; i < p.n; ++i) order[i] = i;
+  auto cell = [&p](std::size_t i) {
+    const auto c = [](double v) { return static_cast<long>(std::floor(v / 1.5)); };
+    return std::tuple(c(p.z[i]), c(p.y[i]), c(p.x[i]), i);
+  };
+  std::sort(order.begin() + static_cast<long>(p.n_frozen), order.end(),
+            [&](std::size_t a, std::size_t b) { return cell(a) < cell(b); });
+  Particles q = p;
+  for (auto [to, from] : {std::pair{&q.x, &p.x}, {&q.y, &p.y}, {&q.z, &p.z}, {&q.vx, &p.vx}, {&q.vy, &p.vy},
+                          {&q.vz, &p.vz}, {&q.wx, &p.wx}, {&q.wy, &p.wy}, {&q.wz, &p.wz}, {&q.fx, &p.fx},
+                          {&q.fy, &p.fy}, {&q.fz, &p.fz}, {&q.tx, &p.tx}, {&q.ty, &p.ty}, {&q.tz, &p.tz},
+                          {&q.radius, &p.radius}, {&q.mass, &p.mass}, {&q.inv_mass, &p.inv_mass},
+                          {&q.inv_inertia, &p.inv_inertia}}) {
+    for (std::size_t k = 0; k < p.n; ++k) (*to)[k] = (*from)[order[k]];
+  }
+  for (std::size_t k = 0; k < p.n; ++k) q.image_x[k] = p.image_x[order[k]];
+  return q;
+}
+
 // A flowing state: the grains of a real run's checkpoint, written as a LAMMPS data file
 // (with its velocities) for the other engine.
 State load_flowing(const fs::path& file, const Options& o) {
@@ -375,7 +404,8 @@ State load_flowing(const fs::path& file, const Options& o) {
     st.name += tag;
   }
   st.theta = cp.spec.protocol.theta;
-  st.particles = cp.state.particles;
+  st.particles = o.sort_grains ? in_cell_order(cp.state.particles) : cp.state.particles;
+  if (o.sort_grains) st.name += "-sorted";
   st.data = o.cache / (st.name + "-" + std::to_string(cp.state.step) + ".data");
   write_data(st.data, "chute throughput state " + st.name + " from " + file.string(), st.particles,
              bench_box(st.spec));
