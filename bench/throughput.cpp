@@ -34,8 +34,8 @@
 #include <sstream>
 #include <stdexcept>
 #include <string>
-#include <tuple>
 #include <thread>
+#include <tuple>
 #include <vector>
 
 #include "chute/engine/material.hpp"

@@ -284,14 +284,17 @@ void NeighbourList::finish_build(const Particles& p, int partitions) {
   // multiple of four grains, so that its four-grain groups never straddle a cache line of
   // the particle arrays
   part_begin.resize(static_cast<std::size_t>(partitions) + 1);
-  double work = static_cast<double>(n + total);
-  for (std::size_t r = 0; r < n; ++r) work += kContactWork * row_springs_[r];
+  auto row_work = [&](std::size_t r) {
+    return 1.0 + (offset[r + 1] - offset[r]) + kContactWork * row_springs_[r];
+  };
+  double work = 0;
+  for (std::size_t r = 0; r < n; ++r) work += row_work(r);
   std::size_t i = 0;
   double before = 0;  // the work of rows [0, i)
   part_begin[0] = 0;
   for (int t = 1; t < partitions; ++t) {
     const double target = work * t / partitions;
-    for (; i < n && before < target; ++i) before += 1.0 + (offset[i + 1] - offset[i]) + kContactWork * row_springs_[i];
+    for (; i < n && before < target; ++i) before += row_work(i);
     part_begin[t] = std::max(part_begin[t - 1], std::min(n, (i + 2) / 4 * 4));
   }
   part_begin[partitions] = n;
@@ -335,14 +338,8 @@ void NeighbourList::set_wide_search(bool on) {
 }
 
 double NeighbourList::max_displacement2(const Particles& p, const Box& box) const {
-  double worst = 0;
-  for (std::size_t i = p.n_frozen; i < p.n; ++i) {
-    const double dx = box.wrap_dx(p.x[i] - ref_x[i]);
-    const double dy = p.y[i] - ref_y[i];
-    const double dz = p.z[i] - ref_z[i];
-    worst = std::max(worst, dx * dx + dy * dy + dz * dz);
-  }
-  return worst;
+  const double none[3] = {0, 0, 0};
+  return max_shifted_displacement2(p, box, 0, p.n, none);
 }
 
 void NeighbourList::Spread::join(const Spread& o) {

@@ -231,8 +231,7 @@ bool Simulation::list_holds(int tid, int nth, SpinBarrier* barrier) {
     const double half = 0.5 * (all.hi[a] - all.lo[a]);
     corner2 += half * half;
   }
-  const double half_skin = 0.5 * params_.skin;
-  const double limit2 = half_skin * half_skin;
+  const double limit2 = half_skin2();
   if (corner2 <= limit2) return true;
   double worst = 0;
   for_own_grains([&](std::size_t lo, std::size_t hi) {

@@ -14,7 +14,6 @@
 #include "chute/engine/box.hpp"
 #include "chute/engine/particles.hpp"
 
-
 namespace chute {
 
 class NeighbourList {

@@ -145,9 +145,11 @@ class Simulation {
   /// Refreshes the packed copies of grains [lo, hi) from the particle arrays.
   void pack(std::size_t lo, std::size_t hi);
   /// Whether a grain moved by sqrt(disp2) since the last build calls for a new list.
-  bool beyond_half_skin(double disp2) const {
+  bool beyond_half_skin(double disp2) const { return disp2 > half_skin2(); }
+  /// (skin/2)^2, the squared displacement a list allows a grain against a common shift.
+  double half_skin2() const {
     const double half_skin = 0.5 * params_.skin;
-    return disp2 > half_skin * half_skin;
+    return half_skin * half_skin;
   }
   /// Whether the neighbour list still holds every touching pair although a grain moved by
   /// more than half the skin: true while every displacement since the last build lies within
